@@ -1,0 +1,87 @@
+cmake_minimum_required(VERSION 3.21)
+project(dsh
+  VERSION 0.1.0
+  DESCRIPTION "Header-only sort-last parallel image compositing (DSH, binary swap, radix-k, direct send, tree)"
+  LANGUAGES CXX)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+option(DSH_BUILD_TESTS "Build the dsh tests" ${PROJECT_IS_TOP_LEVEL})
+option(DSH_BUILD_EXAMPLES "Build the dsh examples and tools (dsh-plan, benchmarks)" ${PROJECT_IS_TOP_LEVEL})
+option(DSH_WITH_MPI "Provide dsh::mpi when MPI is found" ON)
+
+if(PROJECT_IS_TOP_LEVEL)
+  if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+  endif()
+  set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+endif()
+
+# --- dsh::dsh: the pure layer (pixels, over, rects, tiling, planners, engines).
+find_package(glm CONFIG REQUIRED)
+add_library(dsh INTERFACE)
+add_library(dsh::dsh ALIAS dsh)
+target_include_directories(dsh INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(dsh INTERFACE cxx_std_20)
+target_link_libraries(dsh INTERFACE glm::glm)
+set_target_properties(dsh PROPERTIES EXPORT_NAME dsh)
+
+# --- dsh::json: JSON I/O of layouts and schedules (dsh/json.hpp).
+find_package(nlohmann_json 3 CONFIG)
+if(nlohmann_json_FOUND)
+  add_library(dsh_json INTERFACE)
+  add_library(dsh::json ALIAS dsh_json)
+  target_link_libraries(dsh_json INTERFACE dsh::dsh nlohmann_json::nlohmann_json)
+  set_target_properties(dsh_json PROPERTIES EXPORT_NAME json)
+endif()
+
+# --- dsh::mpi: the MPI exchange engine and compositor (dsh/mpi/*).
+if(DSH_WITH_MPI)
+  set(MPI_CXX_SKIP_MPICXX ON)
+  find_package(MPI COMPONENTS CXX)
+  if(MPI_CXX_FOUND)
+    add_library(dsh_mpi INTERFACE)
+    add_library(dsh::mpi ALIAS dsh_mpi)
+    target_link_libraries(dsh_mpi INTERFACE dsh::dsh MPI::MPI_CXX)
+    set_target_properties(dsh_mpi PROPERTIES EXPORT_NAME mpi)
+  endif()
+endif()
+
+# --- install and package config: find_package(dsh CONFIG [COMPONENTS json mpi]).
+set(DSH_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/dsh)
+install(DIRECTORY include/dsh DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS dsh EXPORT dshTargets)
+install(EXPORT dshTargets NAMESPACE dsh:: DESTINATION ${DSH_CMAKE_DIR})
+if(TARGET dsh_json)
+  install(TARGETS dsh_json EXPORT dshJsonTargets)
+  install(EXPORT dshJsonTargets NAMESPACE dsh:: DESTINATION ${DSH_CMAKE_DIR})
+endif()
+if(TARGET dsh_mpi)
+  install(TARGETS dsh_mpi EXPORT dshMpiTargets)
+  install(EXPORT dshMpiTargets NAMESPACE dsh:: DESTINATION ${DSH_CMAKE_DIR})
+endif()
+configure_package_config_file(cmake/dshConfig.cmake.in ${PROJECT_BINARY_DIR}/dshConfig.cmake
+  INSTALL_DESTINATION ${DSH_CMAKE_DIR})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/dshConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+install(FILES ${PROJECT_BINARY_DIR}/dshConfig.cmake ${PROJECT_BINARY_DIR}/dshConfigVersion.cmake
+  DESTINATION ${DSH_CMAKE_DIR})
+
+# Warnings for our own targets only (never forced on consumers).
+add_library(dsh_warnings INTERFACE)
+# Designated initializers that leave members at their defaults are the
+# intended style (GCC 12 warns under -Wextra). GCC 12's -Wrestrict misfires inside libstdc++'s std::string at -O3 (GCC bug 105329).
+target_compile_options(dsh_warnings INTERFACE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wno-missing-field-initializers -Werror>
+  $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
+
+if(DSH_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(DSH_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
