@@ -1,0 +1,211 @@
+// dsh/over.hpp — the Porter–Duff "over" operator on premultiplied RGBA.
+//
+//   over(front, back) = front + (1 - alpha_front) * back      (per channel)
+//
+// computed in float for every format. The FRONT argument always comes first,
+// and every kernel's name says which operand it overwrites. Inputs must be
+// valid premultiplied pixels (0 <= c <= alpha <= 1); see dsh/validate_pixels.hpp.
+//
+// Error bounds (derivation in README "Numerics"): for inputs exactly
+// representable in the formats involved, one over on each channel obeys
+//     |computed - exact| <= rel * exact + abs          (over_error<P>)
+// and any composite of m inputs by any valid schedule (any bracketing of the
+// front-to-back sequence) obeys, on every colour channel c,
+//     |err_c| + |err_alpha| <= (1 + delta)^(m-1) - 1,  delta = 2 * (rel + abs)
+// (composite_error_bound; sending in a narrower wire format adds one factor
+// per send, see there). The step: with t = 1 - alpha, over maps
+// (c, t) -> (c_f + t_f c_b, t_f t_b), and for valid pixels the first-order
+// change of |c| + |t| is at most that of the front plus that of the back.
+#pragma once
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <cstddef>
+#include <cstring>
+#include <span>
+#include <type_traits>
+
+#include "dsh/detail/blocks.hpp"
+#include "dsh/pixel.hpp"
+
+namespace dsh {
+
+// Scalar over in float: the definition every kernel reproduces bit for bit.
+[[nodiscard]] constexpr rgba32f over(const rgba32f& front, const rgba32f& back) noexcept {
+  const float t = 1.0f - front.a;
+  return {front.r + t * back.r, front.g + t * back.g, front.b + t * back.b, front.a + t * back.a};
+}
+
+// Over in any format: decode, composite in float, encode (round to nearest).
+template <pixel_format P>
+  requires(!std::is_same_v<P, rgba32f>)
+[[nodiscard]] constexpr P over(const P& front, const P& back) noexcept {
+  return encode<P>(over(decode(front), decode(back)));
+}
+
+namespace detail {
+
+#if defined(__GNUC__) || defined(__clang__)
+// One pixel as one 4-lane vector: the same IEEE operations as the scalar
+// over(), lane by lane, so results are bit-identical to it.
+using float4_vector = float __attribute__((vector_size(16)));
+
+inline void over_pixel(const rgba32f& front, const rgba32f& back, rgba32f& out) noexcept {
+  float4_vector f, b;
+  std::memcpy(&f, &front, sizeof f);
+  std::memcpy(&b, &back, sizeof b);
+  const float4_vector alpha = __builtin_shufflevector(f, f, 3, 3, 3, 3);
+  const float4_vector r = f + (1.0f - alpha) * b;
+  std::memcpy(static_cast<void*>(&out), &r, sizeof r);
+}
+#else
+inline void over_pixel(const rgba32f& front, const rgba32f& back, rgba32f& out) noexcept {
+  out = over(front, back);
+}
+#endif
+
+// back[j] = over(front[j], back[j]) on one block of float pixels.
+inline void over_block_into_back(const rgba32f* __restrict front, rgba32f* __restrict back) noexcept {
+  for (std::size_t j = 0; j < block_pixels; ++j) over_pixel(front[j], back[j], back[j]);
+}
+
+// front[j] = over(front[j], back[j]) on one block of float pixels.
+inline void over_block_into_front(rgba32f* __restrict front, const rgba32f* __restrict back) noexcept {
+  for (std::size_t j = 0; j < block_pixels; ++j) over_pixel(front[j], back[j], front[j]);
+}
+
+}  // namespace detail
+
+// back[i] = over(front[i], back[i]) for every i. The spans must have equal
+// sizes and must not overlap.
+template <pixel_format Front, pixel_format Back>
+void over_into_back(std::span<const Front> front, std::span<Back> back) noexcept {
+  assert(front.size() == back.size());
+  detail::for_each_block(front.data(), back.data(), front.size(), [](const Front* f, Back* b) {
+    alignas(64) rgba32f ff[detail::block_pixels];
+    alignas(64) rgba32f bf[detail::block_pixels];
+    const rgba32f* fp;
+    rgba32f* bp;
+    if constexpr (std::is_same_v<Front, rgba32f>) {
+      fp = f;
+    } else {
+      detail::decode_block(f, ff);
+      fp = ff;
+    }
+    if constexpr (std::is_same_v<Back, rgba32f>) {
+      bp = b;
+    } else {
+      detail::decode_block(b, bf);
+      bp = bf;
+    }
+    detail::over_block_into_back(fp, bp);
+    if constexpr (!std::is_same_v<Back, rgba32f>) detail::encode_block(bf, b);
+  });
+}
+
+// front[i] = over(front[i], back[i]) for every i. The spans must have equal
+// sizes and must not overlap.
+template <pixel_format Front, pixel_format Back>
+void over_into_front(std::span<Front> front, std::span<const Back> back) noexcept {
+  assert(front.size() == back.size());
+  detail::for_each_block(back.data(), front.data(), back.size(), [](const Back* b, Front* f) {
+    alignas(64) rgba32f ff[detail::block_pixels];
+    alignas(64) rgba32f bf[detail::block_pixels];
+    rgba32f* fp;
+    const rgba32f* bp;
+    if constexpr (std::is_same_v<Front, rgba32f>) {
+      fp = f;
+    } else {
+      detail::decode_block(f, ff);
+      fp = ff;
+    }
+    if constexpr (std::is_same_v<Back, rgba32f>) {
+      bp = b;
+    } else {
+      detail::decode_block(b, bf);
+      bp = bf;
+    }
+    detail::over_block_into_front(fp, bp);
+    if constexpr (!std::is_same_v<Front, rgba32f>) detail::encode_block(ff, f);
+  });
+}
+
+// out[i] = over(front[i], back[i]); out must not overlap front or back.
+template <pixel_format P>
+void over(std::span<const P> front, std::span<const P> back, std::span<P> out) noexcept {
+  assert(front.size() == back.size() && back.size() == out.size());
+  std::memcpy(out.data(), back.data(), back.size_bytes());
+  over_into_back<P, P>(front, out);
+}
+
+// dst[i] = convert<To>(src[i]) (round to nearest); spans must not overlap.
+template <pixel_format To, pixel_format From>
+void convert(std::span<const From> src, std::span<To> dst) noexcept {
+  assert(src.size() == dst.size());
+  if constexpr (std::is_same_v<To, From>) {
+    std::memcpy(dst.data(), src.data(), src.size_bytes());
+  } else {
+    detail::for_each_block(src.data(), dst.data(), src.size(), [](const From* s, To* d) {
+      alignas(64) rgba32f tmp[detail::block_pixels];
+      if constexpr (std::is_same_v<From, rgba32f>) {
+        detail::encode_block(s, d);
+      } else if constexpr (std::is_same_v<To, rgba32f>) {
+        detail::decode_block(s, d);
+      } else {
+        detail::decode_block(s, tmp);
+        detail::encode_block(tmp, d);
+      }
+    });
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Error bounds.
+
+// |computed - exact| <= rel * exact + abs, per channel, for one operation.
+struct error_bound {
+  double rel = 0;
+  double abs = 0;
+};
+
+// One over on operands exactly representable in P, result stored in P. Float
+// arithmetic contributes gamma_3 = 3u/(1-3u) relative (three roundings on
+// non-negative terms) plus 2^-149 absolute for underflow; P's decode and
+// encode errors add to it; a decode error of the front alpha enters
+// (1 - alpha) absolutely, hence decode_rel also in abs.
+template <pixel_format P>
+[[nodiscard]] constexpr error_bound over_error() noexcept {
+  using T = pixel_traits<P>;
+  constexpr double u = 0x1p-24;
+  constexpr double gamma3 = 3 * u / (1 - 3 * u);
+  const double rel = gamma3 + 2 * T::decode_rel + T::encode_rel;
+  const double abs = 0x1p-149 + T::decode_rel + T::encode_abs;
+  return {rel * 1.01, abs * 1.01};  // 1% margin for products of small terms left out above
+}
+
+// Quantizing a value in [0, 1] to P and decoding it to float again.
+template <pixel_format P>
+[[nodiscard]] constexpr error_bound quantize_error() noexcept {
+  using T = pixel_traits<P>;
+  return {(T::encode_rel + T::decode_rel) * 1.01, T::encode_abs * 1.01};
+}
+
+// Bound on |err_c| + |err_alpha| (every colour channel c) at a pixel where m
+// inputs, exactly representable in Accum, are composited by any valid
+// schedule, accumulating in Accum and sending in Wire; `sends` bounds how
+// often that pixel's data is sent (each send quantizes it to Wire unless Wire
+// holds Accum exactly). Every over and every quantization multiplies (1 + N)
+// by at most (1 + delta), so the bound is (1 + d_op)^(m-1) (1 + d_wire)^sends - 1.
+template <pixel_format Accum, pixel_format Wire = Accum>
+[[nodiscard]] inline double composite_error_bound(int m, int sends = 0) noexcept {
+  const error_bound op = over_error<Accum>();
+  const error_bound q = quantize_error<Wire>();
+  const bool exact_wire = std::is_same_v<Accum, Wire> || (q.rel == 0 && q.abs == 0);
+  const double d_op = 2 * (op.rel + op.abs);
+  const double d_wire = exact_wire ? 0.0 : 2 * (q.rel + q.abs);
+  const double log_growth = double(std::max(m - 1, 0)) * std::log1p(d_op) + double(std::max(sends, 0)) * std::log1p(d_wire);
+  return std::expm1(log_growth) * (1 + 1e-12);
+}
+
+}  // namespace dsh
