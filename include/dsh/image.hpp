@@ -1,0 +1,136 @@
+// dsh/image.hpp — an owning image and a non-owning view, both placed on the screen.
+//
+// A view is (pointer, rect on the screen, row stride): a rank can hand over
+// just its bounding rectangle of a larger frame buffer. Coordinates passed to
+// at() and row() are SCREEN coordinates, not offsets into the buffer.
+#pragma once
+
+#include <cassert>
+#include <cstddef>
+#include <span>
+#include <type_traits>
+#include <vector>
+
+#include "dsh/error.hpp"
+#include "dsh/over.hpp"
+#include "dsh/pixel.hpp"
+#include "dsh/rect.hpp"
+
+namespace dsh {
+
+// P may be const-qualified (image_view<const rgba32f> is a read-only view).
+template <class P>
+  requires pixel_format<std::remove_const_t<P>>
+class image_view {
+ public:
+  using pixel_type = std::remove_const_t<P>;
+
+  image_view() = default;
+
+  // data points at pixel (bounds.x0, bounds.y0); stride is the distance in
+  // pixels between the starts of consecutive rows (>= bounds.width()).
+  image_view(P* data, rect bounds, std::ptrdiff_t stride) : data_(data), bounds_(bounds), stride_(stride) {
+    if (bounds.x1 < bounds.x0 || bounds.y1 < bounds.y0)
+      throw error(-1, "view bounds", to_string(bounds), "inverted rect");
+    bounds_ = bounds.empty() ? rect{} : bounds;
+    if (stride < bounds_.width())
+      throw error(-1, "view stride", std::to_string(stride),
+                  "row stride is smaller than the view width " + std::to_string(bounds_.width()));
+    if (data == nullptr && !bounds_.empty()) throw error(-1, "view data", "null", "non-empty view without pixels");
+  }
+  image_view(P* data, rect bounds) : image_view(data, bounds, bounds.empty() ? 0 : bounds.x1 - bounds.x0) {}
+
+  // A read-only view converts from a writable one.
+  template <class Q>
+    requires(std::is_const_v<P> && std::is_same_v<std::remove_const_t<P>, Q>)
+  image_view(const image_view<Q>& other) noexcept  // NOLINT(google-explicit-constructor)
+      : data_(other.data()), bounds_(other.bounds()), stride_(other.stride()) {}
+
+  [[nodiscard]] P* data() const noexcept { return data_; }
+  [[nodiscard]] const rect& bounds() const noexcept { return bounds_; }
+  [[nodiscard]] std::ptrdiff_t stride() const noexcept { return stride_; }
+  [[nodiscard]] bool empty() const noexcept { return bounds_.empty(); }
+
+  // Pixel at screen position (x, y), which must be inside bounds().
+  [[nodiscard]] P& at(int x, int y) const noexcept {
+    assert(bounds_.contains(x, y));
+    return data_[std::ptrdiff_t(y - bounds_.y0) * stride_ + (x - bounds_.x0)];
+  }
+
+  // Screen row y (bounds().y0 <= y < bounds().y1), all bounds().width() pixels.
+  [[nodiscard]] std::span<P> row(int y) const noexcept {
+    assert(y >= bounds_.y0 && y < bounds_.y1);
+    return {data_ + std::ptrdiff_t(y - bounds_.y0) * stride_, std::size_t(bounds_.width())};
+  }
+
+  // Pixels [x0, x1) of screen row y.
+  [[nodiscard]] std::span<P> row(int y, int x0, int x1) const noexcept {
+    assert(y >= bounds_.y0 && y < bounds_.y1 && x0 >= bounds_.x0 && x1 <= bounds_.x1 && x0 <= x1);
+    return {data_ + std::ptrdiff_t(y - bounds_.y0) * stride_ + (x0 - bounds_.x0), std::size_t(x1 - x0)};
+  }
+
+  // The part of this view inside r; r must lie within bounds().
+  [[nodiscard]] image_view subview(const rect& r) const {
+    if (!bounds_.contains(r))
+      throw error(-1, "subview", to_string(r), "outside the view bounds " + to_string(bounds_));
+    if (r.empty()) return {};
+    return image_view(&at(r.x0, r.y0), r, stride_);
+  }
+
+ private:
+  P* data_ = nullptr;
+  rect bounds_{};
+  std::ptrdiff_t stride_ = 0;
+};
+
+template <class P>
+using const_image_view = image_view<const P>;
+
+// An image that owns its pixels, placed at bounds() on the screen; new pixels
+// are transparent.
+template <pixel_format P>
+class image {
+ public:
+  image() = default;
+  explicit image(rect bounds) : bounds_(bounds.empty() ? rect{} : bounds), pixels_(std::size_t(bounds_.area())) {
+    if (bounds.x1 < bounds.x0 || bounds.y1 < bounds.y0)
+      throw error(-1, "image bounds", to_string(bounds), "inverted rect");
+  }
+  image(int width, int height) : image(rect{0, 0, width, height}) {}
+
+  [[nodiscard]] const rect& bounds() const noexcept { return bounds_; }
+  [[nodiscard]] int width() const noexcept { return bounds_.width(); }
+  [[nodiscard]] int height() const noexcept { return bounds_.height(); }
+  [[nodiscard]] bool empty() const noexcept { return bounds_.empty(); }
+
+  [[nodiscard]] image_view<P> view() noexcept { return {pixels_.data(), bounds_, bounds_.width()}; }
+  [[nodiscard]] image_view<const P> view() const noexcept { return {pixels_.data(), bounds_, bounds_.width()}; }
+  [[nodiscard]] image_view<const P> const_view() const noexcept { return view(); }
+
+  [[nodiscard]] P& at(int x, int y) noexcept { return view().at(x, y); }
+  [[nodiscard]] const P& at(int x, int y) const noexcept { return view().at(x, y); }
+
+  [[nodiscard]] std::span<P> pixels() noexcept { return pixels_; }
+  [[nodiscard]] std::span<const P> pixels() const noexcept { return pixels_; }
+
+  friend bool operator==(const image& a, const image& b) { return a.bounds_ == b.bounds_ && a.pixels_ == b.pixels_; }
+
+ private:
+  rect bounds_{};
+  std::vector<P> pixels_;
+};
+
+// Copies src into dst where they overlap (converting the format); returns the
+// rect copied.
+template <class PD, class PS>
+rect copy_pixels(image_view<PS> src, image_view<PD> dst) {
+  static_assert(!std::is_const_v<PD>, "destination view must be writable");
+  const rect r = intersect(src.bounds(), dst.bounds());
+  for (int y = r.y0; y < r.y1; ++y) {
+    convert<PD, std::remove_const_t<PS>>(std::span<const std::remove_const_t<PS>>(src.row(y, r.x0, r.x1)),
+                                          dst.row(y, r.x0, r.x1));
+  }
+  return r;
+}
+
+}  // namespace dsh
