@@ -1,0 +1,42 @@
+// dsh/plan/direct_send.hpp — direct send over a tiled screen.
+//
+// References: W. M. Hsu, "Segmented Ray Casting for Data Parallel Volume
+// Rendering", PRS 1993; U. Neumann, "Parallel Volume-Rendering Algorithm
+// Performance on Mesh-Connected Multicomputers", PRS 1993.
+// The screen is cut into D tiles; tile d is statically owned by rank d mod n
+// (interleaved, independent of the view). In one stage every rank with pixels
+// in tile d sends its rect in the tile (tight or rect ∩ tile) to the owner,
+// which combines all pieces in visibility order. Every tile has an owner,
+// including empty ones. Fewest pixels moved, but up to n - 1 messages per owner.
+#pragma once
+
+#include "dsh/layout.hpp"
+#include "dsh/schedule.hpp"
+#include "dsh/tiling.hpp"
+
+namespace dsh::plan {
+
+[[nodiscard]] inline schedule direct_send(const layout& l, const tiling& t) {
+  validate(l);
+  const tile_participants p = participants(l, t);
+  schedule s;
+  s.kind = method::direct;
+  s.ranks = l.size();
+  s.width = l.width;
+  s.height = l.height;
+  s.tile_columns = t.columns();
+  s.tile_rows = t.rows();
+  for (int d = 0; d < t.count(); ++d) {
+    const int owner = d % l.size();
+    for (int e = p.offsets[std::size_t(d)]; e < p.offsets[std::size_t(d) + 1]; ++e) {
+      const int q = p.ranks[std::size_t(e)];
+      if (q == owner) continue;
+      s.tasks.push_back(task{d, 0, q, owner, p.bounds[std::size_t(e)],
+                             l.order[std::size_t(q)] < l.order[std::size_t(owner)]});
+    }
+    s.owners.push_back(owner_region{t.tile(d), owner});
+  }
+  return s;
+}
+
+}  // namespace dsh::plan

@@ -1,0 +1,96 @@
+// dsh/schedule.hpp — a compositing schedule as plain data.
+//
+// Planners return a schedule; validate() checks it; the in-process and MPI
+// engines run it; dsh-plan prints and draws it. Semantics (what engines do
+// and validate() checks):
+//  * Stages run in increasing order. In a stage, every task's source pixels
+//    are read as they were at the start of the stage; then every receiver
+//    composites what it received into its buffer.
+//  * A task sends rank src's pixels in `region` to rank dst. If src_in_front,
+//    dst = over(received, dst), else dst = over(dst, received).
+//  * A rank that receives several pieces covering the same pixels in one stage
+//    (radix-k, direct send) applies them in the canonical order: pieces from
+//    the front by decreasing visibility position of src (nearest first), then
+//    pieces from the back by increasing position. The result never depends on
+//    the order tasks are listed in or messages arrive in.
+//  * Sending does not clear the sender's pixels; a rank that has sent pixels
+//    must not contribute them again (validate() catches double use).
+//  * At the end, owner entry (region, owner) says rank `owner` holds the final
+//    composite of `region`; owner regions do not overlap.
+#pragma once
+
+#include <algorithm>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "dsh/error.hpp"
+#include "dsh/rect.hpp"
+
+namespace dsh {
+
+enum class method { dsh_rf, dsh_sf, bswap, radixk, direct, tree };
+
+inline constexpr method all_methods[] = {method::dsh_rf, method::dsh_sf, method::bswap,
+                                          method::radixk, method::direct, method::tree};
+
+[[nodiscard]] constexpr std::string_view to_string(method m) noexcept {
+  switch (m) {
+    case method::dsh_rf: return "dsh-rf";
+    case method::dsh_sf: return "dsh-sf";
+    case method::bswap: return "bswap";
+    case method::radixk: return "radixk";
+    case method::direct: return "direct";
+    case method::tree: return "tree";
+  }
+  return "?";
+}
+
+[[nodiscard]] inline method parse_method(std::string_view text, const std::string& field = "method") {
+  for (method m : all_methods)
+    if (text == to_string(m)) return m;
+  throw error(-1, field, std::string(text), "unknown method (expected dsh-rf, dsh-sf, bswap, radixk, direct or tree)");
+}
+
+// Methods that split the screen into tiles (the others treat it as one region).
+[[nodiscard]] constexpr bool is_tiled(method m) noexcept {
+  return m == method::dsh_rf || m == method::dsh_sf || m == method::direct;
+}
+
+struct task {
+  int tile = 0;       // tile (region) the task belongs to; 0 for untiled methods
+  int stage = 0;
+  int src = 0;        // rank that sends
+  int dst = 0;        // rank that receives and composites
+  rect region{};      // the pixels sent
+  bool src_in_front = false;  // src's pixels go in front of dst's
+  friend constexpr bool operator==(const task&, const task&) = default;
+};
+
+struct owner_region {
+  rect region{};
+  int owner = 0;
+  friend constexpr bool operator==(const owner_region&, const owner_region&) = default;
+};
+
+struct schedule {
+  method kind = method::dsh_rf;
+  int ranks = 0;          // n
+  int width = 0;          // screen
+  int height = 0;
+  int tile_columns = 1;   // tx, ty (1 x 1 for untiled methods)
+  int tile_rows = 1;
+  std::vector<int> k;     // radix-k factors (empty for other methods)
+  std::vector<task> tasks;
+  std::vector<owner_region> owners;
+
+  // 1 + the largest stage index (0 without tasks).
+  [[nodiscard]] int stage_count() const noexcept {
+    int s = 0;
+    for (const task& t : tasks) s = std::max(s, t.stage + 1);
+    return s;
+  }
+  friend bool operator==(const schedule&, const schedule&) = default;
+};
+
+}  // namespace dsh
