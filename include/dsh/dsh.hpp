@@ -1,0 +1,23 @@
+// dsh/dsh.hpp — umbrella header for the pure (MPI-free) layer, for convenience.
+// It never includes dsh/mpi/*; include those explicitly.
+#pragma once
+
+#include "dsh/bounds.hpp"
+#include "dsh/camera.hpp"
+#include "dsh/error.hpp"
+#include "dsh/image.hpp"
+#include "dsh/layout.hpp"
+#include "dsh/order.hpp"
+#include "dsh/over.hpp"
+#include "dsh/pixel.hpp"
+#include "dsh/plan.hpp"
+#include "dsh/rect.hpp"
+#include "dsh/schedule.hpp"
+#include "dsh/serial/execute.hpp"
+#include "dsh/serial/front_to_back.hpp"
+#include "dsh/stats.hpp"
+#include "dsh/svg.hpp"
+#include "dsh/tiling.hpp"
+#include "dsh/validate.hpp"
+#include "dsh/validate_pixels.hpp"
+#include "dsh/version.hpp"
