@@ -1,0 +1,202 @@
+// dsh-plan — plans a compositing schedule for a layout, checks it, prints its
+// statistics, and writes it as JSON and as an SVG figure.
+//
+//   dsh-plan --layout FILE.json --method dsh-rf --tiles 8x8 [--out s.json] [--svg s.svg]
+//   dsh-plan --grid 4x4x4 --volume 512,512,269 --screen 512x512 --azimuth 30 [--elevation 20] ...
+//
+// Shows: building a layout from a block grid and a camera, make_plan(),
+// validate(), compute_stats(), to_json() and schedule_svg(). Bad input is
+// reported on one line ("dsh-plan: error: ...") with exit status 2.
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "dsh/dsh.hpp"
+#include "dsh/json.hpp"
+
+namespace {
+
+// "AxB" or "AxBxC" (or "a,b,c" with sep ',') -> integers; count 0 = any
+// number. Throws dsh::error naming the option.
+std::vector<int> parse_ints(const std::string& text, const std::string& option, std::size_t count, char sep = 'x') {
+  std::vector<int> out;
+  std::stringstream in(text);
+  std::string part;
+  const std::string what = count == 0 ? std::string("integers") : std::to_string(count) + " integers";
+  while (std::getline(in, part, sep)) {
+    try {
+      std::size_t used = 0;
+      const int v = std::stoi(part, &used);
+      if (used != part.size()) throw std::invalid_argument(part);
+      out.push_back(v);
+    } catch (const std::exception&) {
+      throw dsh::error(-1, option, text, "expected " + what + " separated by '" + sep + "'");
+    }
+  }
+  if (out.empty() || (count != 0 && out.size() != count))
+    throw dsh::error(-1, option, text, "expected " + what + " separated by '" + sep + "'");
+  return out;
+}
+
+std::vector<double> parse_numbers(const std::string& text, const std::string& option, std::size_t count) {
+  std::vector<double> out;
+  std::stringstream in(text);
+  std::string part;
+  while (std::getline(in, part, ',')) {
+    try {
+      std::size_t used = 0;
+      out.push_back(std::stod(part, &used));
+      if (used != part.size()) throw std::invalid_argument(part);
+    } catch (const std::exception&) {
+      throw dsh::error(-1, option, text, "expected numbers separated by ','");
+    }
+  }
+  if (out.size() != count)
+    throw dsh::error(-1, option, text, "expected " + std::to_string(count) + " numbers separated by ','");
+  return out;
+}
+
+void write_file(const std::string& path, const std::string& text) {
+  std::ofstream f(path, std::ios::binary);
+  if (!f) throw dsh::error(-1, "file", path, "cannot open for writing");
+  f << text;
+  if (!f) throw dsh::error(-1, "file", path, "write failed");
+}
+
+std::string summary_line(const char* what, const dsh::summary& s) {
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "  %-22s max %10.0f   mean %12.1f\n", what, s.max, s.mean);
+  return buf;
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"dsh-plan: plan, check and draw a sort-last compositing schedule"};
+  std::string layout_file, grid, volume = "1,1,1", screen = "512x512", method_name = "dsh-rf", tiles = "1x1", k_text;
+  std::string out_file, svg_file, layout_out;
+  double azimuth = 0, elevation = 0, zoom = 1, fov = 30;
+  bool perspective = false;
+  int print_tasks = 40;
+  app.add_option("--layout", layout_file, "layout JSON file");
+  app.add_option("--grid", grid, "make the layout from a BXxBYxBZ block grid instead");
+  app.add_option("--volume", volume, "volume box extents X,Y,Z for --grid")->capture_default_str();
+  app.add_option("--screen", screen, "screen WxH for --grid")->capture_default_str();
+  app.add_option("--azimuth", azimuth, "camera azimuth about the z axis in degrees (--grid)");
+  app.add_option("--elevation", elevation, "camera elevation in degrees (--grid)");
+  app.add_option("--zoom", zoom, "camera zoom (--grid)");
+  app.add_flag("--perspective", perspective, "perspective camera instead of orthographic (--grid)");
+  app.add_option("--fov", fov, "perspective vertical field of view in degrees");
+  app.add_option("--method", method_name, "dsh-rf, dsh-sf, bswap, radixk, direct or tree")->capture_default_str();
+  app.add_option("--tiles", tiles, "tile grid TXxTY (dsh-rf, dsh-sf, direct)")->capture_default_str();
+  app.add_option("--k", k_text, "radix-k factors, e.g. 4,4,4 (default: n factored into factors <= 8)");
+  app.add_option("--out", out_file, "write the schedule (with statistics) as JSON");
+  app.add_option("--svg", svg_file, "write an SVG figure of the layout and every stage");
+  app.add_option("--layout-out", layout_out, "write the layout used as JSON");
+  app.add_option("--print-tasks", print_tasks, "print at most this many tasks (-1: all)")->capture_default_str();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "dsh-plan: error: " << e.what() << " (see --help)\n";
+    return 2;
+  }
+
+  if (layout_file.empty() == grid.empty())
+    throw dsh::error(-1, "--layout/--grid", "", "give exactly one of --layout FILE or --grid BXxBYxBZ");
+  dsh::layout l;
+  if (!layout_file.empty()) {
+    l = dsh::read_layout(layout_file);
+  } else {
+    const auto g = parse_ints(grid, "--grid", 3);
+    const auto v = parse_numbers(volume, "--volume", 3);
+    const auto s = parse_ints(screen, "--screen", 2);
+    const dsh::box b{{0, 0, 0}, {v[0], v[1], v[2]}};
+    dsh::orbit o;
+    o.azimuth_deg = azimuth;
+    o.elevation_deg = elevation;
+    o.zoom = zoom;
+    o.kind = perspective ? dsh::projection::perspective : dsh::projection::orthographic;
+    o.fov_deg = fov;
+    l = dsh::block_layout(dsh::uniform_grid(b, g[0], g[1], g[2]), dsh::orbit_camera(b.lo, b.hi, s[0], s[1], o));
+  }
+  const dsh::method m = dsh::parse_method(method_name, "--method");
+  const auto t = parse_ints(tiles, "--tiles", 2);
+  dsh::plan_options po;
+  po.tile_columns = t[0];
+  po.tile_rows = t[1];
+  if (!k_text.empty())
+    po.k = parse_ints(k_text, "--k", 0, ',');
+  if (!dsh::is_tiled(m)) po.tile_columns = po.tile_rows = 1;
+
+  const dsh::schedule s = dsh::make_plan(m, l, po);
+  dsh::validate(l, s);  // a planner bug would stop here, never print a wrong schedule
+  const dsh::schedule_stats st = dsh::compute_stats(s);
+
+  std::ostringstream o;
+  o << "dsh-plan: " << dsh::to_string(m) << ", " << l.size() << " ranks, " << l.width << "x" << l.height << " screen, "
+    << s.tile_columns << "x" << s.tile_rows << " tiles";
+  if (m == dsh::method::radixk) {
+    o << ", k =";
+    for (int f : s.k) o << ' ' << f;
+  }
+  o << "\nschedule valid: every pixel's owner holds all contributions, in visibility order, each once\n";
+  o << "  stages                 " << st.stages << " (most in one tile: " << st.max_tile_stages << ")\n";
+  o << "  tasks                  " << st.tasks << "\n";
+  o << "  messages               " << st.messages << "\n";
+  o << "  pixels sent (total)    " << st.total_pixels << "\n";
+  o << summary_line("pixels sent per rank", st.pixels_sent_summary);
+  o << summary_line("pixels recv per rank", st.pixels_received_summary);
+  o << summary_line("messages sent per rank", st.messages_sent_summary);
+  o << summary_line("messages recv per rank", st.messages_received_summary);
+  o << "  per stage:   stage  tasks    pixels\n";
+  for (int stage = 0; stage < st.stages; ++stage) {
+    std::int64_t n = 0, px = 0;
+    for (const dsh::task& task : s.tasks)
+      if (task.stage == stage) {
+        ++n;
+        px += task.region.area();
+      }
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "  %16d %6lld %9lld\n", stage, static_cast<long long>(n), static_cast<long long>(px));
+    o << buf;
+  }
+  const std::size_t shown = print_tasks < 0 ? s.tasks.size() : std::min(s.tasks.size(), std::size_t(print_tasks));
+  o << "tasks (" << shown << " of " << s.tasks.size() << "): tile stage src -> dst rect [in front?]\n";
+  for (std::size_t i = 0; i < shown; ++i) {
+    const dsh::task& task = s.tasks[i];
+    o << "  " << task.tile << ' ' << task.stage << ' ' << task.src << " -> " << task.dst << ' ' << task.region
+      << (task.src_in_front ? " front\n" : " back\n");
+  }
+  std::cout << o.str();
+  if (!out_file.empty()) {
+    write_file(out_file, dsh::to_json(s).dump(1) + "\n");
+    std::cout << "wrote " << out_file << "\n";
+  }
+  if (!layout_out.empty()) {
+    write_file(layout_out, dsh::to_json(l).dump(1) + "\n");
+    std::cout << "wrote " << layout_out << "\n";
+  }
+  if (!svg_file.empty()) {
+    write_file(svg_file, dsh::schedule_svg(l, s));
+    std::cout << "wrote " << svg_file << "\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const dsh::error& e) {
+    std::cerr << "dsh-plan: error: " << e.what() << "\n";
+  } catch (const std::exception& e) {
+    std::cerr << "dsh-plan: error: " << e.what() << "\n";
+  }
+  return 2;
+}

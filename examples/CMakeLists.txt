@@ -1,0 +1,5 @@
+# Examples, numbered by topic. Each also builds on its own against an
+# installed dsh (find_package), like a user's project would.
+add_subdirectory(01-quickstart)
+add_subdirectory(02-schedule)
+add_subdirectory(bench)

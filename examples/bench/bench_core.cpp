@@ -1,0 +1,155 @@
+// dsh-bench-core — figures for the pure layer: planning cost and the over
+// kernels' throughput. Prints figures only (no pass/fail); every ratio is
+// against a baseline measured in the same process, interleaved run by run,
+// because this machine's speed drifts.
+//
+//   planning: block-grid layouts (n = 64 ... 1024 ranks, 512x512 screen,
+//             24 views 15 degrees apart), median time of make_plan() per view.
+//   kernels:  over_into_back / over_into_front / convert on 512x512 pixels,
+//             median of interleaved repetitions, and the ratio to std::memcpy
+//             of the same image (n pixels of the accumulation format).
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "dsh/dsh.hpp"
+
+namespace {
+
+using clock_type = std::chrono::steady_clock;
+
+double seconds_of(const std::function<void()>& fn) {
+  const auto t0 = clock_type::now();
+  fn();
+  return std::chrono::duration<double>(clock_type::now() - t0).count();
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
+}
+
+// Block grid with at most a factor 2 between axes, as in the paper.
+std::array<int, 3> grid_for(int n) {
+  std::array<int, 3> g{1, 1, 1};
+  int a = 0;
+  while (g[0] * g[1] * g[2] < n) {
+    g[std::size_t(a)] *= 2;
+    a = (a + 1) % 3;
+  }
+  return g;
+}
+
+void bench_planning(bool quick) {
+  std::printf("== planning cost (512x512 screen, orbit of 24 views, median per view)\n");
+  std::printf("%6s %8s %10s %10s %10s %10s %10s %10s\n", "n", "D", "dsh-rf ms", "dsh-sf ms", "bswap ms", "radixk ms",
+              "direct ms", "tree ms");
+  const std::vector<int> ns = quick ? std::vector<int>{64, 1024} : std::vector<int>{64, 256, 1024};
+  for (int n : ns) {
+    const auto g = grid_for(n);
+    const dsh::block_grid grid = dsh::uniform_grid(dsh::box{{0, 0, 0}, {512, 512, 269}}, g[0], g[1], g[2]);
+    for (int tiles_per_side : {8, 32}) {
+      std::vector<double> t[6];
+      for (int view = 0; view < 24; ++view) {
+        dsh::orbit o;
+        o.azimuth_deg = 15.0 * view;
+        o.elevation_deg = 10;
+        const dsh::layout l = dsh::block_layout(grid, dsh::orbit_camera(grid.bounds().lo, grid.bounds().hi, 512, 512, o));
+        const dsh::plan_options po{tiles_per_side, tiles_per_side, {}};
+        int mi = 0;
+        for (dsh::method m : dsh::all_methods) {
+          std::vector<double> reps;
+          for (int r = 0; r < (quick ? 2 : 5); ++r) {
+            std::size_t tasks = 0;
+            reps.push_back(seconds_of([&] { tasks = dsh::make_plan(m, l, po).tasks.size(); }));
+            if (tasks == std::size_t(-1)) std::printf("?");
+          }
+          t[mi++].push_back(median(reps) * 1e3);
+        }
+      }
+      std::printf("%6d %8d", n, tiles_per_side * tiles_per_side);
+      for (auto& v : t) std::printf(" %10.3f", median(v));
+      std::printf("\n");
+    }
+  }
+}
+
+template <dsh::pixel_format P>
+std::vector<P> random_pixels(std::size_t n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  std::vector<P> v(n);
+  for (auto& p : v) {
+    const float a = u(rng);
+    p = dsh::encode<P>(dsh::rgba32f{a * u(rng), a * u(rng), a * u(rng), a});
+  }
+  return v;
+}
+
+template <dsh::pixel_format Front, dsh::pixel_format Back>
+void bench_kernel(const char* name, std::size_t n, int reps) {
+  const auto front = random_pixels<Front>(n, 1);
+  const auto back0 = random_pixels<Back>(n, 2);
+  std::vector<Back> back = back0, copy_dst(n);
+  std::vector<double> t_over, t_copy;
+  for (int r = 0; r < reps; ++r) {
+    std::memcpy(back.data(), back0.data(), n * sizeof(Back));
+    t_over.push_back(seconds_of([&] { dsh::over_into_back<Front, Back>(front, back); }));
+    t_copy.push_back(seconds_of([&] { std::memcpy(copy_dst.data(), back0.data(), n * sizeof(Back)); }));
+  }
+  const double to = median(t_over), tc = median(t_copy);
+  const double bytes = double(n) * double(sizeof(Front) + 2 * sizeof(Back));  // read front, read+write back
+  std::printf("%-34s %8.3f ns/px %8.2f GB/s   %6.2fx memcpy of the %s image (%.2f ns/px)\n", name, to / double(n) * 1e9,
+              bytes / to * 1e-9, to / tc, std::string(dsh::pixel_traits<Back>::name).c_str(), tc / double(n) * 1e9);
+}
+
+template <dsh::pixel_format To, dsh::pixel_format From>
+void bench_convert(const char* name, std::size_t n, int reps) {
+  const auto src = random_pixels<From>(n, 3);
+  std::vector<To> dst(n);
+  std::vector<From> copy_dst(n);
+  std::vector<double> t_conv, t_copy;
+  for (int r = 0; r < reps; ++r) {
+    t_conv.push_back(seconds_of([&] { dsh::convert<To, From>(src, dst); }));
+    t_copy.push_back(seconds_of([&] { std::memcpy(copy_dst.data(), src.data(), n * sizeof(From)); }));
+  }
+  const double tv = median(t_conv), tc = median(t_copy);
+  std::printf("%-34s %8.3f ns/px %8.2f GB/s   %6.2fx memcpy of the %s image\n", name, tv / double(n) * 1e9,
+              double(n) * double(sizeof(From) + sizeof(To)) / tv * 1e-9, tv / tc,
+              std::string(dsh::pixel_traits<From>::name).c_str());
+}
+
+void bench_kernels(bool quick) {
+  const std::size_t n = 512 * 512;
+  const int reps = quick ? 11 : 41;
+  std::printf("== over kernels, %zu pixels (512x512), median of %d interleaved runs\n", n, reps);
+#if defined(__F16C__)
+  std::printf("   (rgba16f conversions use F16C instructions)\n");
+#endif
+  bench_kernel<dsh::rgba32f, dsh::rgba32f>("over_into_back rgba32f -> rgba32f", n, reps);
+  bench_kernel<dsh::rgba16f, dsh::rgba32f>("over_into_back rgba16f -> rgba32f", n, reps);
+  bench_kernel<dsh::rgba8, dsh::rgba32f>("over_into_back rgba8 -> rgba32f", n, reps);
+  bench_kernel<dsh::rgba16f, dsh::rgba16f>("over_into_back rgba16f -> rgba16f", n, reps);
+  bench_kernel<dsh::rgba8, dsh::rgba8>("over_into_back rgba8 -> rgba8", n, reps);
+  bench_convert<dsh::rgba16f, dsh::rgba32f>("convert rgba32f -> rgba16f", n, reps);
+  bench_convert<dsh::rgba8, dsh::rgba32f>("convert rgba32f -> rgba8", n, reps);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const bool quick = argc > 1 && std::string(argv[1]) == "--quick";
+  if (argc > 1 && !quick) {
+    std::fprintf(stderr, "usage: dsh-bench-core [--quick]\n");
+    return 2;
+  }
+  std::printf("dsh-bench-core: figures from this machine, this run (not test assertions)\n");
+  bench_planning(quick);
+  bench_kernels(quick);
+  return 0;
+}
