@@ -1,0 +1,96 @@
+# dsh tests. Everything is registered with ctest; `ctest --test-dir build` runs it all.
+find_package(Catch2 2 CONFIG REQUIRED)
+find_package(rapidcheck CONFIG REQUIRED)
+include(Catch)
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+
+# GMP (exact rationals for the over-operator tests); Debian libgmp-dev has no CMake config.
+find_path(GMPXX_INCLUDE_DIR gmpxx.h REQUIRED)
+find_library(GMPXX_LIBRARY gmpxx REQUIRED)
+find_library(GMP_LIBRARY gmp REQUIRED)
+
+add_library(dsh_test_support INTERFACE)
+target_include_directories(dsh_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR} ${GMPXX_INCLUDE_DIR})
+target_link_libraries(dsh_test_support INTERFACE dsh::json Catch2::Catch2 ${GMPXX_LIBRARY} ${GMP_LIBRARY} dsh_warnings)
+
+add_library(dsh_catch_main OBJECT support/catch_main.cpp)
+target_link_libraries(dsh_catch_main PRIVATE Catch2::Catch2)
+
+# --- unit tests: one file per header
+file(GLOB DSH_UNIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
+add_executable(dsh-unit ${DSH_UNIT_SOURCES} $<TARGET_OBJECTS:dsh_catch_main>)
+target_link_libraries(dsh-unit PRIVATE dsh_test_support)
+catch_discover_tests(dsh-unit TEST_PREFIX "unit: " PROPERTIES TIMEOUT 300)
+
+# --- property tests (rapidcheck; seeds printed on failure, RC_PARAMS="seed=..." reproduces)
+add_executable(dsh-property property/test_properties.cpp $<TARGET_OBJECTS:dsh_catch_main>)
+target_link_libraries(dsh-property PRIVATE dsh_test_support rapidcheck_catch rapidcheck)
+catch_discover_tests(dsh-property TEST_PREFIX "property: " PROPERTIES TIMEOUT 600 ENVIRONMENT "RC_PARAMS=max_success=1000")
+
+# --- with F16C (x86 -mf16c) the rgba16f block conversions use hardware
+# instructions; they must match the portable ones bit for bit.
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag(-mf16c DSH_HAVE_MF16C)
+if(DSH_HAVE_MF16C)
+  add_executable(dsh-unit-f16c f16c/test_half_f16c.cpp $<TARGET_OBJECTS:dsh_catch_main>)
+  target_compile_options(dsh-unit-f16c PRIVATE -mf16c)
+  target_link_libraries(dsh-unit-f16c PRIVATE dsh_test_support)
+  catch_discover_tests(dsh-unit-f16c TEST_PREFIX "unit f16c: " PROPERTIES TIMEOUT 300)
+endif()
+
+# --- every public pure header compiles on its own, twice included, without MPI:
+# a poisoned <mpi.h> comes first on the include path.
+file(GLOB_RECURSE DSH_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include CONFIGURE_DEPENDS
+     ${PROJECT_SOURCE_DIR}/include/dsh/*.hpp)
+list(FILTER DSH_PUBLIC_HEADERS EXCLUDE REGEX "^dsh/(mpi|detail)/")
+set(DSH_HEADER_SOURCES)
+foreach(header IN LISTS DSH_PUBLIC_HEADERS)
+  string(MAKE_C_IDENTIFIER ${header} name)
+  set(source ${CMAKE_CURRENT_BINARY_DIR}/headers/${name}.cpp)
+  file(GENERATE OUTPUT ${source} CONTENT "#include <${header}>\n#include <${header}>\n#ifdef OMPI_MPI_H\n#error ${header} pulled in MPI\n#endif\n")
+  list(APPEND DSH_HEADER_SOURCES ${source})
+endforeach()
+add_library(dsh-header-check OBJECT ${DSH_HEADER_SOURCES})
+target_include_directories(dsh-header-check BEFORE PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/headers/poison)
+target_link_libraries(dsh-header-check PRIVATE dsh::json dsh_warnings)
+add_test(NAME "headers: every pure header compiles alone without MPI"
+         COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target dsh-header-check)
+set_tests_properties("headers: every pure header compiles alone without MPI" PROPERTIES TIMEOUT 600)
+
+# --- the kernels vectorize at -O2 and -O3 (GCC's vectorizer report + the assembly)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_test(NAME "vectorize: over and conversion kernels at -O2 and -O3"
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/vectorize/check_vectorized.py
+                   ${CMAKE_CXX_COMPILER} ${PROJECT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/vectorize/kernels.cpp)
+  set_tests_properties("vectorize: over and conversion kernels at -O2 and -O3" PROPERTIES TIMEOUT 300)
+endif()
+
+# --- the installed package works with find_package (and the examples build against it)
+add_test(NAME "cmake: find_package(dsh) consumer builds and runs"
+         COMMAND ${CMAKE_COMMAND} -DDSH_BUILD_DIR=${PROJECT_BINARY_DIR} -DDSH_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+                 -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/cmake-consumer -DGENERATOR=${CMAKE_GENERATOR}
+                 -DCXX=${CMAKE_CXX_COMPILER}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/run_consumer_test.cmake)
+set_tests_properties("cmake: find_package(dsh) consumer builds and runs" PROPERTIES TIMEOUT 900)
+
+# --- dsh-plan from the command line, and its DSH schedules against the Python rules
+if(TARGET dsh-plan)
+  add_test(NAME "cli: dsh-plan (errors, JSON, SVG, DSH rules vs reference/dsh_plan.py)"
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/cli
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties("cli: dsh-plan (errors, JSON, SVG, DSH rules vs reference/dsh_plan.py)" PROPERTIES
+    TIMEOUT 600 ENVIRONMENT "DSH_PLAN=$<TARGET_FILE:dsh-plan>")
+endif()
+
+# --- the README's usage example is the quickstart example, verbatim, and runs
+add_test(NAME "readme: usage example is examples/01-quickstart/main.cpp"
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/readme/check_readme.py
+                 ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/examples/01-quickstart/main.cpp)
+if(TARGET dsh-quickstart)
+  add_test(NAME "examples: quickstart runs" COMMAND dsh-quickstart)
+  set_tests_properties("examples: quickstart runs" PROPERTIES PASS_REGULAR_EXPRESSION "stages, [0-9]+ messages")
+endif()
+if(TARGET dsh-bench-core)
+  add_test(NAME "examples: dsh-bench-core --quick runs" COMMAND dsh-bench-core --quick)
+  set_tests_properties("examples: dsh-bench-core --quick runs" PROPERTIES TIMEOUT 300)
+endif()

@@ -1,0 +1,149 @@
+"""dsh-plan from the command line: bad input, JSON and SVG output, and its DSH
+schedules compared with reference/dsh_plan.py (the rules implemented again,
+plainly) on random layouts. DSH_PLAN names the binary (set by ctest)."""
+import json
+import os
+import random
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.join(ROOT, "reference"))
+import dsh_plan  # noqa: E402
+
+DSH_PLAN = os.environ.get("DSH_PLAN", os.path.join(ROOT, "build", "bin", "dsh-plan"))
+
+
+def run(*args):
+    return subprocess.run([DSH_PLAN, *map(str, args)], capture_output=True, text=True, timeout=120)
+
+
+def write(tmp_path, obj, name="layout.json"):
+    p = tmp_path / name
+    p.write_text(obj if isinstance(obj, str) else json.dumps(obj))
+    return p
+
+
+def expect_error(r, *words):
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert lines[0].startswith("dsh-plan: error: "), lines[0]
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+
+
+GOOD = {"screen": [16, 8], "ranks": [{"rect": [0, 0, 8, 8], "order": 1}, {"rect": [4, 2, 16, 6], "order": 0},
+                                     {"rect": None, "order": 2}]}
+
+
+def test_layout_file_plans_and_writes_json_and_svg(tmp_path):
+    out, svg = tmp_path / "s.json", tmp_path / "s.svg"
+    r = run("--layout", write(tmp_path, GOOD), "--method", "dsh-rf", "--tiles", "2x2", "--out", out, "--svg", svg)
+    assert r.returncode == 0, r.stderr
+    assert "schedule valid" in r.stdout
+    s = json.loads(out.read_text())
+    assert s["method"] == "dsh-rf" and s["tiles"] == [2, 2] and s["ranks"] == 3 and s["screen"] == [16, 8]
+    for t in s["tasks"]:
+        assert set(t) == {"tile", "stage", "src", "dst", "rect", "src_in_front"}
+    assert [o["rect"] for o in s["owners"]] == [[0, 0, 8, 4], [8, 0, 16, 4], [0, 4, 8, 8], [8, 4, 16, 8]]
+    assert s["stats"]["stages"] >= 1
+    root = ET.parse(svg).getroot()
+    assert root.tag.endswith("svg")
+
+
+@pytest.mark.parametrize("method", ["dsh-rf", "dsh-sf", "bswap", "radixk", "direct", "tree"])
+def test_every_method_from_a_block_grid(tmp_path, method):
+    r = run("--grid", "3x2x2", "--volume", "100,80,60", "--screen", "97x61", "--azimuth", "33", "--elevation", "-12",
+            "--method", method, "--tiles", "5x3", "--out", tmp_path / "s.json", "--layout-out", tmp_path / "l.json")
+    assert r.returncode == 0, r.stderr
+    s = json.loads((tmp_path / "s.json").read_text())
+    assert s["method"] == method
+    assert len(json.loads((tmp_path / "l.json").read_text())["ranks"]) == 12
+
+
+def test_perspective_and_k(tmp_path):
+    r = run("--grid", "2x2x3", "--perspective", "--fov", "50", "--method", "radixk", "--k", "3,4", "--out",
+            tmp_path / "s.json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "s.json").read_text())["k"] == [3, 4]
+
+
+def test_bad_inputs_give_one_line_errors(tmp_path):
+    expect_error(run("--layout", write(tmp_path, '{"screen": [4, 4], "ranks": [')), "malformed JSON")
+    bad = json.loads(json.dumps(GOOD))
+    bad["ranks"][2]["order"] = 1
+    expect_error(run("--layout", write(tmp_path, bad)), "rank 2", "ranks[2].order = 1", "permutation")
+    bad = json.loads(json.dumps(GOOD))
+    bad["ranks"][0]["rect"] = [0, 0, 17, 8]
+    expect_error(run("--layout", write(tmp_path, bad)), "rank 0", "ranks[0].rect = [0,0,17,8]", "outside the 16x8 screen")
+    bad["ranks"][0]["rect"] = [5, 0, 2, 8]
+    expect_error(run("--layout", write(tmp_path, bad)), "rank 0", "inverted")
+    bad["ranks"][0]["rect"] = "wide"
+    expect_error(run("--layout", write(tmp_path, bad)), "ranks[0].rect = \"wide\"")
+    expect_error(run("--layout", write(tmp_path, GOOD), "--tiles", "0x2"), "tiles = 0x2")
+    expect_error(run("--layout", write(tmp_path, GOOD), "--tiles", "17x1"), "more tiles than pixels")
+    expect_error(run("--layout", write(tmp_path, GOOD), "--tiles", "2by2"), "--tiles = 2by2")
+    expect_error(run("--layout", write(tmp_path, GOOD), "--method", "swap"), "method = swap")
+    expect_error(run("--layout", write(tmp_path, GOOD), "--method", "radixk", "--k", "2,2"), "k = 2,2",
+                 "number of ranks 3")
+    expect_error(run("--layout", tmp_path / "missing.json"), "cannot open")
+    expect_error(run("--grid", "2x2"), "--grid = 2x2")
+    expect_error(run("--grid", "2x2x2", "--layout", write(tmp_path, GOOD)), "exactly one of")
+    expect_error(run("--no-such-option"), "see --help")
+
+
+def random_layout(rng, tight=False):
+    w, h = rng.randint(1, 90), rng.randint(1, 70)
+    n = rng.choice([1, 2, 3, 5, 8, 13, 40, rng.randint(1, 120)])
+    order = list(range(n))
+    rng.shuffle(order)
+    ranks = []
+    for q in range(n):
+        if rng.random() < 0.15:
+            rect = None
+        else:
+            x0, y0 = rng.randrange(w), rng.randrange(h)
+            rect = [x0, y0, rng.randint(x0 + 1, w), rng.randint(y0 + 1, h)]
+        ranks.append({"rect": rect, "order": order[q]})
+    return {"screen": [w, h], "ranks": ranks}
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_dsh_matches_the_reference_rules(tmp_path, seed):
+    rng = random.Random(seed)
+    layout = random_layout(rng)
+    w, h = layout["screen"]
+    tx, ty = rng.randint(1, min(w, 12)), rng.randint(1, min(h, 12))
+    for scheme in ("rf", "sf"):
+        out = tmp_path / ("s-%s.json" % scheme)
+        r = run("--layout", write(tmp_path, layout), "--method", "dsh-" + scheme, "--tiles", "%dx%d" % (tx, ty),
+                "--out", out, "--print-tasks", "0")
+        assert r.returncode == 0, r.stderr
+        got = json.loads(out.read_text())
+        tasks, owners = dsh_plan.plan(layout, tx, ty, scheme)
+        assert got["tasks"] == tasks
+        assert got["owners"] == owners
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_dsh_matches_the_reference_rules_on_block_grids(tmp_path, seed):
+    rng = random.Random(1000 + seed)
+    lay = tmp_path / "l.json"
+    g = "%dx%dx%d" % (rng.randint(1, 6), rng.randint(1, 6), rng.randint(1, 6))
+    r = run("--grid", g, "--volume", "512,512,269", "--screen", "128x96", "--azimuth", rng.randint(0, 359),
+            "--elevation", rng.randint(-60, 60), "--layout-out", lay, "--print-tasks", "0")
+    assert r.returncode == 0, r.stderr
+    layout = json.loads(lay.read_text())
+    for scheme in ("rf", "sf"):
+        tx, ty = rng.choice([(1, 1), (2, 2), (4, 4), (8, 8), (16, 12)])
+        out = tmp_path / "s.json"
+        r = run("--layout", lay, "--method", "dsh-" + scheme, "--tiles", "%dx%d" % (tx, ty), "--out", out,
+                "--print-tasks", "0")
+        assert r.returncode == 0, r.stderr
+        got = json.loads(out.read_text())
+        tasks, owners = dsh_plan.plan(layout, tx, ty, scheme)
+        assert got["tasks"] == tasks and got["owners"] == owners

@@ -1,0 +1,249 @@
+// Property tests (rapidcheck): over's algebra within its bounds, every
+// planner's schedules valid on random layouts, DSH stage bounds, the engine
+// against exact arithmetic, and visibility order against ray casting.
+// Reproduce a failure with RC_PARAMS="seed=<printed seed>".
+#include <catch2/catch.hpp>
+#include <rapidcheck/catch.h>
+
+#include <cmath>
+
+#include "dsh/dsh.hpp"
+#include "support/exact.hpp"
+#include "support/generators.hpp"
+
+using dsh_test::gen_layout;
+using dsh_test::gen_pixel;
+
+namespace {
+
+template <dsh::pixel_format P>
+void over_algebra() {
+  rc::prop(std::string("over is associative within its bound: ") + std::string(dsh::pixel_traits<P>::name), [] {
+    const P a = *gen_pixel<P>(), b = *gen_pixel<P>(), c = *gen_pixel<P>();
+    const P left = dsh::over(dsh::over(a, b), c);
+    const P right = dsh::over(a, dsh::over(b, c));
+    const auto exact = dsh_test::over_long(dsh_test::over_long(dsh_test::exact_long(a), dsh_test::exact_long(b)),
+                                           dsh_test::exact_long(c));
+    const long double bound = dsh::composite_error_bound<P>(3) + 1e-15L;
+    RC_ASSERT(dsh_test::composite_norm_error(left, exact) <= bound);
+    RC_ASSERT(dsh_test::composite_norm_error(right, exact) <= bound);
+    // Hence |left - right| <= 2 * bound in the same norm.
+    RC_ASSERT(dsh_test::composite_norm_error(left, dsh_test::exact_long(right)) <= 2 * bound);
+  });
+  rc::prop(std::string("transparent is the identity, opaque absorbs: ") + std::string(dsh::pixel_traits<P>::name), [] {
+    const P a = *gen_pixel<P>(), b = *gen_pixel<P>();
+    RC_ASSERT(dsh::over(dsh::transparent<P>(), a) == a);
+    RC_ASSERT(dsh::over(a, dsh::transparent<P>()) == a);
+    P opaque = a;
+    opaque.a = dsh::pixel_traits<P>::encode(1.0f);
+    RC_ASSERT(dsh::over(opaque, b) == opaque);
+  });
+}
+
+// Ranks with empty rects, odd screens, 1..32 tiles per side: every method's schedule validates.
+void all_planners_valid(const dsh::layout& l, int tx, int ty) {
+  for (dsh::method m : dsh::all_methods) {
+    const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
+    try {
+      dsh::validate(l, s);
+    } catch (const dsh::schedule_error& e) {
+      RC_FAIL(std::string(dsh::to_string(m)) + ": " + e.what());
+    }
+  }
+}
+
+int ceil_log2(int m) {
+  int s = 0;
+  while ((1 << s) < m) ++s;
+  return s;
+}
+
+// Random partial images over each rank's rect; some pixels transparent.
+template <dsh::pixel_format P>
+std::vector<dsh::image<P>> random_partials(const dsh::layout& l) {
+  std::vector<dsh::image<P>> out;
+  for (int q = 0; q < l.size(); ++q) {
+    dsh::image<P> img(l.rects[std::size_t(q)]);
+    const bool sparse = *rc::gen::arbitrary<bool>();
+    for (auto& p : img.pixels())
+      p = (sparse && *rc::gen::inRange(0, 3) == 0) ? dsh::transparent<P>() : *gen_pixel<P>();
+    out.push_back(std::move(img));
+  }
+  return out;
+}
+
+template <dsh::pixel_format Accum, dsh::pixel_format Wire>
+void engine_matches_exact(const dsh::layout& l, const dsh::schedule& s,
+                          const std::vector<dsh::image<Accum>>& partials) {
+  const auto result = dsh::serial::composite<Accum, Wire>(l, s, partials);
+  const auto again = dsh::serial::composite<Accum, Wire>(l, s, partials);
+  RC_ASSERT(result == again);  // bitwise reproducible
+  const auto serial = dsh::serial::composite_front_to_back<Accum>(l, partials);
+  const std::vector<int> ranks = dsh::front_to_back(l);
+  for (int y = 0; y < l.height; ++y)
+    for (int x = 0; x < l.width; ++x) {
+      dsh_test::long_pixel exact;
+      int m = 0, sends = 0;
+      for (const dsh::task& t : s.tasks) sends += t.region.contains(x, y) ? 1 : 0;
+      for (auto it = ranks.rbegin(); it != ranks.rend(); ++it) {  // back to front: exact = p over exact
+        const int q = *it;
+        if (!l.rects[std::size_t(q)].contains(x, y)) continue;
+        exact = dsh_test::over_long(dsh_test::exact_long(partials[std::size_t(q)].at(x, y)), exact);
+        ++m;
+      }
+      const long double bound = dsh::composite_error_bound<Accum, Wire>(m, sends) + 1e-15L;
+      const long double err = dsh_test::composite_norm_error(result.at(x, y), exact);
+      if (err > bound) {
+        RC_FAIL(std::string(dsh::to_string(s.kind)) + " pixel (" + std::to_string(x) + "," + std::to_string(y) +
+                ") m=" + std::to_string(m) + " sends=" + std::to_string(sends) + " error " + std::to_string(double(err)) + " > bound " +
+                std::to_string(double(bound)));
+      }
+      RC_ASSERT(dsh_test::composite_norm_error(serial.at(x, y), exact) <= dsh::composite_error_bound<Accum>(m) + 1e-15L);
+    }
+}
+
+// Slab intersection of a ray with a box: entry and exit distances.
+bool hit(const dsh::ray& r, const dsh::box& b, double& t0, double& t1) {
+  t0 = -1e300;
+  t1 = 1e300;
+  for (int a = 0; a < 3; ++a) {
+    if (std::fabs(r.direction[a]) < 1e-15) {
+      if (r.origin[a] < b.lo[a] || r.origin[a] > b.hi[a]) return false;
+      continue;
+    }
+    double u = (b.lo[a] - r.origin[a]) / r.direction[a], v = (b.hi[a] - r.origin[a]) / r.direction[a];
+    if (u > v) std::swap(u, v);
+    t0 = std::max(t0, u);
+    t1 = std::min(t1, v);
+  }
+  return t1 > t0 + 1e-9 && t1 > 0;
+}
+
+}  // namespace
+
+TEST_CASE("over: associativity, identity and absorption", "[property][over]") {
+  over_algebra<dsh::rgba32f>();
+  over_algebra<dsh::rgba16f>();
+  over_algebra<dsh::rgba8>();
+}
+
+TEST_CASE("every planner's schedule passes validate on random layouts", "[property][plan]") {
+  rc::prop("random rect layouts, n 1..256, odd screens, 1..32 tiles per side", [] {
+    const dsh::layout l = *gen_layout(256, 97);
+    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    all_planners_valid(l, tx, ty);
+  });
+  rc::prop("block-grid layouts from random cameras", [] {
+    const dsh::layout l = *dsh_test::gen_block_layout(5, 80);
+    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    all_planners_valid(l, tx, ty);
+  });
+}
+
+TEST_CASE("DSH stages per tile: ceil(log2 m) <= stages <= f(m)", "[property][dsh]") {
+  rc::prop("per-tile stage bounds, RF and SF", [] {
+    const dsh::layout l = *rc::gen::weightedOneOf<dsh::layout>({{1, gen_layout(256, 97)}, {1, dsh_test::gen_block_layout(6, 120)}});
+    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const dsh::tiling t(l.width, l.height, tx, ty);
+    const dsh::tile_participants p = dsh::participants(l, t);
+    for (auto scheme : {dsh::plan::dsh_scheme::receiver_first, dsh::plan::dsh_scheme::sender_first}) {
+      const dsh::schedule s = dsh::plan::dsh(l, t, scheme);
+      const dsh::schedule_stats st = dsh::compute_stats(s);
+      for (int d = 0; d < t.count(); ++d) {
+        const int m = p.count(d);
+        const int stages = st.tile_stages[std::size_t(d)];
+        RC_ASSERT(stages >= ceil_log2(m));
+        RC_ASSERT(stages <= dsh::plan::dsh_stage_bound(m));
+        // Stage numbers in a tile are 0..stages-1 without gaps.
+        int top = -1;
+        for (const dsh::task& task : s.tasks)
+          if (task.tile == d) top = std::max(top, task.stage);
+        RC_ASSERT(top + 1 == stages);
+      }
+    }
+  });
+}
+
+TEST_CASE("the in-process engine equals the exact composite within the bound", "[property][execute]") {
+  rc::prop("every method, float accumulation, wire rgba32f / rgba16f / rgba8", [] {
+    const dsh::layout l = *gen_layout(24, 33);
+    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const auto partials = random_partials<dsh::rgba32f>(l);
+    const dsh::method m = *rc::gen::elementOf(std::vector<dsh::method>(std::begin(dsh::all_methods), std::end(dsh::all_methods)));
+    const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
+    engine_matches_exact<dsh::rgba32f, dsh::rgba32f>(l, s, partials);
+    engine_matches_exact<dsh::rgba32f, dsh::rgba16f>(l, s, partials);
+    engine_matches_exact<dsh::rgba32f, dsh::rgba8>(l, s, partials);
+  });
+  rc::prop("16-bit and 8-bit accumulation", [] {
+    const dsh::layout l = *gen_layout(12, 25);
+    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const dsh::method m = *rc::gen::elementOf(std::vector<dsh::method>(std::begin(dsh::all_methods), std::end(dsh::all_methods)));
+    const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
+    engine_matches_exact<dsh::rgba16f, dsh::rgba16f>(l, s, random_partials<dsh::rgba16f>(l));
+    engine_matches_exact<dsh::rgba8, dsh::rgba8>(l, s, random_partials<dsh::rgba8>(l));
+  });
+}
+
+TEST_CASE("tight per-tile rects from real images give valid, exact schedules", "[property][bounds]") {
+  rc::prop("active_bounds_per_tile -> layout.tight -> dsh / direct", [] {
+    dsh::layout l = *gen_layout(16, 40);
+    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const dsh::tiling t(l.width, l.height, tx, ty);
+    auto partials = random_partials<dsh::rgba32f>(l);
+    l.tight_columns = tx;
+    l.tight_rows = ty;
+    l.tight.clear();
+    for (int q = 0; q < l.size(); ++q) {
+      l.rects[std::size_t(q)] = dsh::active_bounds(partials[std::size_t(q)].const_view());
+      l.tight.push_back(dsh::active_bounds_per_tile(partials[std::size_t(q)].const_view(), t));
+      RC_ASSERT(l.rects[std::size_t(q)].empty() == l.tight.back().empty());
+    }
+    dsh::validate(l);
+    for (int q = 0; q < l.size(); ++q) dsh::validate_partial(l, q, partials[std::size_t(q)].const_view());
+    for (dsh::method m : {dsh::method::dsh_rf, dsh::method::dsh_sf, dsh::method::direct, dsh::method::bswap}) {
+      const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
+      dsh::validate(l, s);
+      engine_matches_exact<dsh::rgba32f, dsh::rgba32f>(l, s, partials);
+    }
+  });
+}
+
+TEST_CASE("visibility order never puts a block in front of one that occludes it", "[property][order]") {
+  rc::prop("rays through random pixels meet blocks in visibility order", [] {
+    const int bx = *rc::gen::inRange(1, 6), by = *rc::gen::inRange(1, 6), bz = *rc::gen::inRange(1, 6);
+    const dsh::box b{{0, 0, 0}, {double(*rc::gen::inRange(5, 100)), double(*rc::gen::inRange(5, 100)), double(*rc::gen::inRange(5, 100))}};
+    dsh::orbit o;
+    o.azimuth_deg = *rc::gen::inRange(-360, 360) + *rc::gen::inRange(0, 100) / 100.0;
+    o.elevation_deg = *rc::gen::inRange(-90, 91);
+    o.zoom = 0.3 + *rc::gen::inRange(0, 40) / 10.0;
+    o.kind = *rc::gen::arbitrary<bool>() ? dsh::projection::perspective : dsh::projection::orthographic;
+    o.fov_deg = *rc::gen::inRange(5, 120);
+    const dsh::block_grid g = dsh::uniform_grid(b, bx, by, bz);
+    const dsh::camera cam = dsh::orbit_camera(b.lo, b.hi, 64, 48, o);
+    const std::vector<int> order = dsh::visibility_order(g, cam);
+    std::vector<int> position(order.size());
+    for (std::size_t k = 0; k < order.size(); ++k) position[std::size_t(order[k])] = int(k);
+    const dsh::layout l = dsh::block_layout(g, cam);
+    for (int i = 0; i < 40; ++i) {
+      // Half the rays through pixel centres (whose blocks must lie in the block's rect).
+      const int x = *rc::gen::inRange(0, 64), y = *rc::gen::inRange(0, 48);
+      const bool centre = i % 2 == 0;
+      const double px = centre ? x + 0.5 : x + *rc::gen::inRange(0, 100) / 100.0;
+      const double py = centre ? y + 0.5 : y + *rc::gen::inRange(0, 100) / 100.0;
+      const dsh::ray r = cam.ray_through(px, py);
+      std::vector<std::pair<double, int>> hits;
+      for (int blk = 0; blk < g.size(); ++blk) {
+        double t0, t1;
+        if (!hit(r, g.block_box(blk), t0, t1)) continue;
+        hits.emplace_back(std::max(t0, 0.0), blk);
+        if (centre) RC_ASSERT(l.rects[std::size_t(blk)].contains(x, y));
+      }
+      std::sort(hits.begin(), hits.end());
+      for (std::size_t k = 1; k < hits.size(); ++k) {
+        if (hits[k].first - hits[k - 1].first < 1e-7) continue;  // entered together (along a shared face/edge)
+        RC_ASSERT(position[std::size_t(hits[k - 1].second)] < position[std::size_t(hits[k].second)]);
+      }
+    }
+  });
+}

@@ -1,0 +1,68 @@
+// Images, views and active bounds (dsh/image.hpp, dsh/bounds.hpp).
+#include <catch2/catch.hpp>
+
+#include <random>
+
+#include "dsh/bounds.hpp"
+#include "dsh/image.hpp"
+
+TEST_CASE("views address pixels in screen coordinates through a stride", "[image]") {
+  // A 10x6 frame buffer placed at (100, 50); the view is its middle part.
+  std::vector<dsh::rgba32f> frame(60);
+  for (int i = 0; i < 60; ++i) frame[std::size_t(i)].r = float(i);
+  const dsh::image_view<dsh::rgba32f> whole(frame.data(), dsh::rect{100, 50, 110, 56}, 10);
+  CHECK(whole.at(100, 50).r == 0);
+  CHECK(whole.at(103, 52).r == 23);
+  const auto part = whole.subview({102, 51, 106, 55});
+  CHECK(part.stride() == 10);
+  CHECK(part.at(102, 51).r == 12);
+  CHECK(part.row(54).size() == 4);
+  CHECK(part.row(54)[0].r == 42);
+  const dsh::image_view<const dsh::rgba32f> read_only = part;
+  CHECK(read_only.at(105, 54).r == 45);
+  CHECK_THROWS_WITH(whole.subview({99, 50, 101, 51}), Catch::Contains("outside the view bounds"));
+  CHECK_THROWS_WITH(dsh::image_view<dsh::rgba32f>(frame.data(), dsh::rect{0, 0, 10, 6}, 9),
+                    Catch::Contains("stride"));
+}
+
+TEST_CASE("owning images start transparent and copy between formats", "[image]") {
+  dsh::image<dsh::rgba32f> a(dsh::rect{2, 2, 6, 5});
+  CHECK(a.width() == 4);
+  CHECK(a.height() == 3);
+  for (auto& p : a.pixels()) CHECK(p == dsh::rgba32f{});
+  a.at(3, 3) = {0.25f, 0.5f, 0, 0.5f};
+  dsh::image<dsh::rgba16f> b(dsh::rect{0, 0, 4, 4});
+  const dsh::rect copied = dsh::copy_pixels(a.const_view(), b.view());
+  CHECK(copied == dsh::rect{2, 2, 4, 4});
+  CHECK(dsh::decode(b.at(3, 3)) == dsh::rgba32f{0.25f, 0.5f, 0, 0.5f});
+}
+
+TEST_CASE("active bounds are tight, globally and per tile", "[image][bounds]") {
+  std::mt19937 rng(9);
+  for (int trial = 0; trial < 200; ++trial) {
+    const int w = 1 + int(rng() % 40), h = 1 + int(rng() % 30);
+    const dsh::rect where{int(rng() % 5), int(rng() % 5), 0, 0};
+    dsh::image<dsh::rgba8> img(dsh::rect{where.x0, where.y0, where.x0 + w, where.y0 + h});
+    const int count = int(rng() % 6);
+    for (int k = 0; k < count; ++k)
+      img.at(where.x0 + int(rng() % unsigned(w)), where.y0 + int(rng() % unsigned(h))) = {1, 1, 1, 2};
+    const dsh::tiling t(50, 40, 1 + int(rng() % 7), 1 + int(rng() % 5));
+    const dsh::rect global = dsh::active_bounds(img.const_view());
+    const auto per_tile = dsh::active_bounds_per_tile(img.const_view(), t);
+    // Brute force.
+    dsh::rect want;
+    std::vector<dsh::rect> want_tile(std::size_t(t.count()));
+    for (int y = img.bounds().y0; y < img.bounds().y1; ++y)
+      for (int x = img.bounds().x0; x < img.bounds().x1; ++x)
+        if (img.at(x, y).a > 0) {
+          want = dsh::unite(want, {x, y, x + 1, y + 1});
+          auto& r = want_tile[std::size_t(t.tile_of(x, y))];
+          r = dsh::unite(r, {x, y, x + 1, y + 1});
+        }
+    REQUIRE(global == want);
+    std::vector<dsh::tile_rect> expected;
+    for (int d = 0; d < t.count(); ++d)
+      if (!want_tile[std::size_t(d)].empty()) expected.push_back({d, want_tile[std::size_t(d)]});
+    REQUIRE(per_tile == expected);
+  }
+}

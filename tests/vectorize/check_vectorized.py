@@ -1,0 +1,67 @@
+"""Checks that dsh's span kernels vectorize, at -O2 and at -O3, with GCC.
+
+How: each kernel in kernels.cpp is compiled alone with -fopt-info-vec-optimized.
+ * Conversion loops (dsh/detail/blocks.hpp, marked "// dsh-vectorize: decode"
+   and "encode"): the report must say "loop vectorized" for each marked loop
+   the kernel uses.
+ * The over step is written with GCC/Clang vector types (one pixel per 128-bit
+   vector), so there is no loop report for it; instead the kernel's assembly
+   must contain packed float multiplies and adds (mulps/addps, or vmulps/vaddps)
+   and no scalar float multiply or add (mulss/addss).
+
+usage: check_vectorized.py CXX INCLUDE_DIR kernels.cpp
+"""
+import os
+import re
+import subprocess
+import sys
+import tempfile
+
+cxx, include, source = sys.argv[1:4]
+blocks = os.path.join(include, "dsh", "detail", "blocks.hpp")
+marked = {}
+for number, line in enumerate(open(blocks), 1):
+    m = re.search(r"// dsh-vectorize: (decode|encode)$", line.rstrip())
+    if m:
+        marked[m.group(1)] = number
+if sorted(marked) != ["decode", "encode"]:
+    sys.exit("expected a decode and an encode loop marked in %s, found %s" % (blocks, marked))
+
+# kernel id -> (name, conversion loops it must run vectorized, has an over step)
+kernels = {
+    1: ("over_into_back rgba32f -> rgba32f", [], True),
+    2: ("over_into_back rgba16f -> rgba32f", ["decode"], True),
+    3: ("over_into_back rgba8 -> rgba32f", ["decode"], True),
+    4: ("over_into_front rgba32f <- rgba16f", ["decode"], True),
+    5: ("over_into_back rgba16f -> rgba16f", ["decode", "encode"], True),
+    6: ("over_into_back rgba8 -> rgba8", ["decode", "encode"], True),
+    7: ("convert rgba32f -> rgba16f", ["encode"], False),
+    8: ("convert rgba32f -> rgba8", ["encode"], False),
+}
+
+failed = False
+for level in ("-O2", "-O3"):
+    for kid, (name, loops, has_over) in kernels.items():
+        with tempfile.TemporaryDirectory() as tmp:
+            asm = os.path.join(tmp, "k.s")
+            cmd = [cxx, "-std=c++20", level, "-DNDEBUG", "-DDSH_KERNEL=%d" % kid, "-I", include, "-S", "-o", asm,
+                   source, "-fopt-info-vec-optimized"]
+            r = subprocess.run(cmd, capture_output=True, text=True)
+            if r.returncode != 0:
+                sys.exit("compile failed: %s\n%s" % (" ".join(cmd), r.stderr))
+            notes = []
+            for loop in loops:
+                pattern = r"blocks\.hpp:%d:\d+: optimized: loop vectorized using (\d+) byte vectors" % marked[loop]
+                sizes = sorted(set(re.findall(pattern, r.stderr)))
+                notes.append("%s loop %s" % (loop, ("vectorized (%s-byte)" % "/".join(sizes)) if sizes else "NOT VECTORIZED"))
+                failed |= not sizes
+            if has_over:
+                text = open(asm).read()
+                packed = bool(re.search(r"\bv?mulps\b", text)) and bool(re.search(r"\bv?addps\b", text))
+                scalar = bool(re.search(r"\bv?(mul|add)ss\b", text))
+                notes.append("over step " + ("packed mulps/addps" if packed and not scalar
+                                             else "NOT PACKED (packed=%s, scalar=%s)" % (packed, scalar)))
+                failed |= not packed or scalar
+            print("%s %-36s %s" % (level, name, "; ".join(notes)))
+print("FAILED" if failed else "all kernels vectorized at -O2 and -O3")
+sys.exit(1 if failed else 0)
