@@ -21,3 +21,4 @@
 #include "dsh/validate.hpp"
 #include "dsh/validate_pixels.hpp"
 #include "dsh/version.hpp"
+#include "dsh/wire.hpp"

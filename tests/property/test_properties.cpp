@@ -78,6 +78,9 @@ void engine_matches_exact(const dsh::layout& l, const dsh::schedule& s,
   const auto result = dsh::serial::composite<Accum, Wire>(l, s, partials);
   const auto again = dsh::serial::composite<Accum, Wire>(l, s, partials);
   RC_ASSERT(result == again);  // bitwise reproducible
+  // Active-pixel encoding changes the bytes on the wire, never the image.
+  const auto runs = dsh::serial::composite<Accum, Wire>(l, s, partials, dsh::engine_options{.active_pixels = true});
+  RC_ASSERT(result == runs);
   const auto serial = dsh::serial::composite_front_to_back<Accum>(l, partials);
   const std::vector<int> ranks = dsh::front_to_back(l);
   for (int y = 0; y < l.height; ++y)

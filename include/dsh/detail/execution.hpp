@@ -42,6 +42,61 @@ struct stage_tasks {
   return stages;
 }
 
+// One message: all tasks of one (src, dst) pair in one stage, ascending task index.
+struct message_plan {
+  int src = 0;
+  int dst = 0;
+  std::vector<int> tasks;
+};
+
+struct stage_plan {
+  int stage = 0;
+  std::vector<message_plan> messages;  // ordered by (src, dst)
+  std::vector<int> receives;           // task indices in canonical apply order (by dst)
+};
+
+// Stages with their messages; message_of[t] / piece_of[t] locate task t
+// (message index within its stage, position within the message).
+struct execution_plan {
+  std::vector<stage_plan> stages;
+  std::vector<int> message_of;
+  std::vector<int> piece_of;
+};
+
+[[nodiscard]] inline execution_plan plan_execution(const schedule& s, const std::vector<int>& order) {
+  execution_plan p;
+  p.message_of.assign(s.tasks.size(), -1);
+  p.piece_of.assign(s.tasks.size(), -1);
+  for (stage_tasks& st : stage_order(s, order)) {
+    stage_plan sp;
+    sp.stage = st.stage;
+    std::vector<int> by_pair = st.sends;
+    std::stable_sort(by_pair.begin(), by_pair.end(), [&](int a, int b) {
+      const task &ta = s.tasks[std::size_t(a)], &tb = s.tasks[std::size_t(b)];
+      return std::tie(ta.src, ta.dst) < std::tie(tb.src, tb.dst);
+    });
+    for (int t : by_pair) {
+      const task& tk = s.tasks[std::size_t(t)];
+      if (sp.messages.empty() || sp.messages.back().src != tk.src || sp.messages.back().dst != tk.dst)
+        sp.messages.push_back(message_plan{tk.src, tk.dst, {}});
+      p.message_of[std::size_t(t)] = int(sp.messages.size()) - 1;
+      p.piece_of[std::size_t(t)] = int(sp.messages.back().tasks.size());
+      sp.messages.back().tasks.push_back(t);
+    }
+    sp.receives = std::move(st.receives);
+    p.stages.push_back(std::move(sp));
+  }
+  return p;
+}
+
+// The regions of a message's tasks, in message order.
+[[nodiscard]] inline std::vector<rect> message_regions(const schedule& s, const message_plan& m) {
+  std::vector<rect> r;
+  r.reserve(m.tasks.size());
+  for (int t : m.tasks) r.push_back(s.tasks[std::size_t(t)].region);
+  return r;
+}
+
 // The rect each rank's working buffer must cover: its own rect and every
 // region it sends or receives.
 [[nodiscard]] inline std::vector<rect> buffer_hulls(const layout& l, const schedule& s) {

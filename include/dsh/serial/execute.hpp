@@ -3,31 +3,63 @@
 //
 // The reference engine for tests, and how benchmarks separate compute from
 // communication. Each rank gets a working buffer in Accum (float by default)
-// covering everything it will hold; every task's region is packed into Wire
-// (as it would be sent) and composited into the receiver. Stages, canonical
-// receive order and packing are the ones the MPI engine uses, so for the same
-// schedule the two produce bitwise identical images, and every run of this
-// engine gives the same bits.
+// covering everything it will hold. Every stage builds the same messages the
+// MPI engine sends (dsh/wire.hpp: one per (src, dst, stage), pieces in Wire,
+// optionally active-pixel encoded) and applies the received pieces in the
+// canonical order. So for the same schedule and options the two engines
+// produce bitwise identical images, and every run gives the same bits.
 #pragma once
 
+#include <cstdint>
 #include <span>
 #include <string>
 #include <vector>
 
 #include "dsh/detail/execution.hpp"
-#include "dsh/detail/pieces.hpp"
 #include "dsh/error.hpp"
 #include "dsh/image.hpp"
 #include "dsh/layout.hpp"
 #include "dsh/schedule.hpp"
+#include "dsh/wire.hpp"
 
-namespace dsh::serial {
+namespace dsh {
+
+// Traffic of one rank in one run of a schedule.
+struct traffic {
+  std::int64_t bytes_sent = 0, bytes_received = 0;
+  std::int64_t pixels_sent = 0, pixels_received = 0;  // region pixels, before encoding
+  std::int64_t messages_sent = 0, messages_received = 0;
+};
+
+struct engine_options {
+  bool active_pixels = false;  // active-pixel (run) encoding where it is smaller
+};
+
+namespace detail {
+
+// Rank q's working buffer: covers hull, holds q's partial inside its rect.
+template <pixel_format Accum, class In>
+image<Accum> working_buffer(const layout& l, const rect& hull, int q, image_view<const In> partial) {
+  const rect& r = l.rects[std::size_t(q)];
+  if (!partial.bounds().contains(r))
+    throw error(q, "partials[" + std::to_string(q) + "].bounds", to_string(partial.bounds()),
+                "does not cover the rank's rect " + to_string(r));
+  image<Accum> b(hull);
+  if (!r.empty()) copy_pixels(partial.subview(r), b.view());
+  return b;
+}
+
+}  // namespace detail
+
+namespace serial {
 
 // Runs s and returns every rank's working buffer after the last stage.
 // partials[q] must cover layout rect q; only pixels inside it are used.
+// If per_rank is given it receives every rank's traffic.
 template <pixel_format Accum = rgba32f, pixel_format Wire = Accum, class In>
 [[nodiscard]] std::vector<image<Accum>> run(const layout& l, const schedule& s,
-                                            std::span<const image_view<const In>> partials) {
+                                            std::span<const image_view<const In>> partials,
+                                            const engine_options& options = {}, std::vector<traffic>* per_rank = nullptr) {
   const int n = l.size();
   if (int(partials.size()) != n)
     throw error(-1, "partials", std::to_string(partials.size()) + " images",
@@ -36,27 +68,38 @@ template <pixel_format Accum = rgba32f, pixel_format Wire = Accum, class In>
   const std::vector<rect> hull = detail::buffer_hulls(l, s);
   std::vector<image<Accum>> buffers;
   buffers.reserve(std::size_t(n));
-  for (int q = 0; q < n; ++q) {
-    const rect& r = l.rects[std::size_t(q)];
-    const image_view<const In>& v = partials[std::size_t(q)];
-    if (!v.bounds().contains(r))
-      throw error(q, "partials[" + std::to_string(q) + "].bounds", to_string(v.bounds()),
-                  "does not cover the rank's rect " + to_string(r));
-    buffers.emplace_back(hull[std::size_t(q)]);
-    if (!r.empty()) copy_pixels(v.subview(r), buffers.back().view());
-  }
-  std::vector<std::vector<Wire>> pieces(s.tasks.size());
-  for (const detail::stage_tasks& st : detail::stage_order(s, l.order)) {
-    for (int ti : st.sends) {
-      const task& t = s.tasks[std::size_t(ti)];
-      pieces[std::size_t(ti)].resize(std::size_t(t.region.area()));
-      detail::pack_region<Wire, Accum>(buffers[std::size_t(t.src)].const_view(), t.region, pieces[std::size_t(ti)]);
+  for (int q = 0; q < n; ++q)
+    buffers.push_back(detail::working_buffer<Accum, In>(l, hull[std::size_t(q)], q, partials[std::size_t(q)]));
+  if (per_rank) per_rank->assign(std::size_t(n), traffic{});
+  const detail::execution_plan plan = detail::plan_execution(s, l.order);
+  std::vector<Wire> scratch;
+  for (const detail::stage_plan& st : plan.stages) {
+    // Every message of the stage is built from the buffers as they were at its start.
+    std::vector<std::vector<std::byte>> bytes(st.messages.size());
+    std::vector<std::vector<piece_view>> pieces(st.messages.size());
+    for (std::size_t m = 0; m < st.messages.size(); ++m) {
+      const detail::message_plan& mp = st.messages[m];
+      const std::vector<rect> regions = detail::message_regions(s, mp);
+      build_message<Wire, Accum>(bytes[m], buffers[std::size_t(mp.src)].const_view(), regions, options.active_pixels,
+                                 scratch);
+      pieces[m] = parse_message<Wire>(bytes[m], regions, mp.src);
+      if (per_rank) {
+        std::int64_t px = 0;
+        for (const rect& r : regions) px += r.area();
+        traffic& a = (*per_rank)[std::size_t(mp.src)];
+        traffic& b = (*per_rank)[std::size_t(mp.dst)];
+        a.bytes_sent += std::int64_t(bytes[m].size());
+        b.bytes_received += std::int64_t(bytes[m].size());
+        a.pixels_sent += px;
+        b.pixels_received += px;
+        ++a.messages_sent;
+        ++b.messages_received;
+      }
     }
-    for (int ti : st.receives) {
-      const task& t = s.tasks[std::size_t(ti)];
-      detail::composite_piece<Accum, Wire>(buffers[std::size_t(t.dst)].view(), t.region,
-                                           std::span<const Wire>(pieces[std::size_t(ti)]), t.src_in_front);
-      pieces[std::size_t(ti)] = {};
+    for (int t : st.receives) {
+      const task& tk = s.tasks[std::size_t(t)];
+      const piece_view& p = pieces[std::size_t(plan.message_of[std::size_t(t)])][std::size_t(plan.piece_of[std::size_t(t)])];
+      composite_piece<Accum, Wire>(buffers[std::size_t(tk.dst)].view(), p, tk.src_in_front);
     }
   }
   return buffers;
@@ -77,17 +120,19 @@ template <pixel_format Accum>
 
 // run() then assemble().
 template <pixel_format Accum = rgba32f, pixel_format Wire = Accum, class In>
-[[nodiscard]] image<Accum> composite(const layout& l, const schedule& s,
-                                     std::span<const image_view<const In>> partials) {
-  return assemble(s, run<Accum, Wire, In>(l, s, partials));
+[[nodiscard]] image<Accum> composite(const layout& l, const schedule& s, std::span<const image_view<const In>> partials,
+                                     const engine_options& options = {}) {
+  return assemble(s, run<Accum, Wire, In>(l, s, partials, options));
 }
 
 template <pixel_format Accum = rgba32f, pixel_format Wire = Accum, pixel_format In>
-[[nodiscard]] image<Accum> composite(const layout& l, const schedule& s, const std::vector<image<In>>& partials) {
+[[nodiscard]] image<Accum> composite(const layout& l, const schedule& s, const std::vector<image<In>>& partials,
+                                     const engine_options& options = {}) {
   std::vector<image_view<const In>> views;
   views.reserve(partials.size());
   for (const auto& p : partials) views.push_back(p.const_view());
-  return composite<Accum, Wire, In>(l, s, std::span<const image_view<const In>>(views));
+  return composite<Accum, Wire, In>(l, s, std::span<const image_view<const In>>(views), options);
 }
 
-}  // namespace dsh::serial
+}  // namespace serial
+}  // namespace dsh

@@ -1,0 +1,70 @@
+// Messages on the wire (dsh/wire.hpp): raw and active-pixel pieces.
+#include <catch2/catch.hpp>
+
+#include "dsh/wire.hpp"
+
+namespace {
+dsh::image<dsh::rgba32f> sparse_image() {
+  dsh::image<dsh::rgba32f> img(dsh::rect{0, 0, 10, 6});
+  img.at(3, 1) = {0.5f, 0, 0, 0.5f};
+  img.at(4, 1) = {0, 0.25f, 0, 0.25f};
+  img.at(9, 5) = {0.1f, 0.1f, 0.1f, 1};
+  return img;
+}
+}  // namespace
+
+TEST_CASE("active runs are used when smaller and composite like raw", "[wire]") {
+  const auto img = sparse_image();
+  const std::vector<dsh::rect> regions{{0, 0, 10, 6}, {2, 1, 6, 2}};
+  std::vector<dsh::rgba32f> scratch;
+  std::vector<std::byte> raw, runs;
+  dsh::build_message<dsh::rgba32f, dsh::rgba32f>(raw, img.const_view(), regions, false, scratch);
+  dsh::build_message<dsh::rgba32f, dsh::rgba32f>(runs, img.const_view(), regions, true, scratch);
+  CHECK(raw.size() == dsh::max_message_bytes<dsh::rgba32f>(regions));
+  CHECK(raw.size() == 4 + 8 + 60 * 16 + 8 + 4 * 16);
+  CHECK(runs.size() < raw.size());
+  const auto pr = dsh::parse_message<dsh::rgba32f>(raw, regions);
+  const auto pa = dsh::parse_message<dsh::rgba32f>(runs, regions);
+  REQUIRE(pa.size() == 2);
+  CHECK(pa[0].kind == dsh::encoding::active_runs);
+  // Composite both into the same background, in front and behind: identical.
+  for (bool front : {true, false}) {
+    dsh::image<dsh::rgba32f> a(dsh::rect{0, 0, 10, 6}), b(dsh::rect{0, 0, 10, 6});
+    for (int y = 0; y < 6; ++y)
+      for (int x = 0; x < 10; ++x) a.at(x, y) = b.at(x, y) = {0.05f * float(x % 3), 0, 0.1f, 0.2f};
+    for (std::size_t i = 0; i < 2; ++i) {
+      dsh::composite_piece<dsh::rgba32f, dsh::rgba32f>(a.view(), pr[i], front);
+      dsh::composite_piece<dsh::rgba32f, dsh::rgba32f>(b.view(), pa[i], front);
+    }
+    CHECK(a == b);
+  }
+}
+
+TEST_CASE("dense pieces stay raw; wire formats quantize", "[wire]") {
+  dsh::image<dsh::rgba32f> img(dsh::rect{0, 0, 4, 4});
+  for (auto& p : img.pixels()) p = {0.2f, 0.2f, 0.2f, 0.4f};
+  const std::vector<dsh::rect> regions{{0, 0, 4, 4}};
+  std::vector<dsh::rgba8> scratch;
+  std::vector<std::byte> msg;
+  dsh::build_message<dsh::rgba8, dsh::rgba32f>(msg, img.const_view(), regions, true, scratch);
+  CHECK(msg.size() == 4 + 8 + 16 * 4);
+  const auto pieces = dsh::parse_message<dsh::rgba8>(msg, regions);
+  CHECK(pieces[0].kind == dsh::encoding::raw);
+  dsh::image<dsh::rgba32f> out(dsh::rect{0, 0, 4, 4});
+  dsh::composite_piece<dsh::rgba32f, dsh::rgba8>(out.view(), pieces[0], true);
+  CHECK(out.at(1, 1) == dsh::decode(dsh::encode<dsh::rgba8>(dsh::rgba32f{0.2f, 0.2f, 0.2f, 0.4f})));
+}
+
+TEST_CASE("messages that do not match the schedule are errors", "[wire]") {
+  const auto img = sparse_image();
+  const std::vector<dsh::rect> regions{{0, 0, 10, 6}};
+  std::vector<dsh::rgba16f> scratch;
+  std::vector<std::byte> msg;
+  dsh::build_message<dsh::rgba16f, dsh::rgba32f>(msg, img.const_view(), regions, false, scratch);
+  const std::vector<dsh::rect> other{{0, 0, 10, 5}};
+  CHECK_THROWS_WITH(dsh::parse_message<dsh::rgba16f>(msg, other, 3), Catch::Contains("rank 3") && Catch::Contains("raw piece size"));
+  const std::vector<dsh::rect> two{{0, 0, 10, 6}, {0, 0, 1, 1}};
+  CHECK_THROWS_WITH(dsh::parse_message<dsh::rgba16f>(msg, two), Catch::Contains("piece count"));
+  msg.pop_back();
+  CHECK_THROWS_WITH(dsh::parse_message<dsh::rgba16f>(msg, regions), Catch::Contains("truncated"));
+}
