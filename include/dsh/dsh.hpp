@@ -4,6 +4,7 @@
 
 #include "dsh/bounds.hpp"
 #include "dsh/camera.hpp"
+#include "dsh/cost_model.hpp"
 #include "dsh/error.hpp"
 #include "dsh/image.hpp"
 #include "dsh/layout.hpp"

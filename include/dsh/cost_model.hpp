@@ -1,0 +1,94 @@
+// dsh/cost_model.hpp — a latency/bandwidth/compute model of a schedule's
+// compositing time, and the tile count it recommends.
+//
+// Model (per stage, the slowest rank decides; stages add up):
+//   T = sum over stages s of  max over ranks r of
+//         latency * (messages_sent + messages_received)
+//       + seconds_per_byte * max(bytes_sent, bytes_received)     (full duplex)
+//       + seconds_per_pixel * pixels_received                     (compositing)
+// with bytes counted raw in the wire format (headers included), i.e. before
+// active-pixel encoding, which can only shrink them. latency and
+// seconds_per_byte come from a ping-pong on the communicator,
+// seconds_per_pixel from timing the over kernel (dsh/mpi/compositor.hpp
+// measures them once per communicator). It ignores contention and the
+// overlap of sends with compositing, so it is an estimate, not a bound.
+#pragma once
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "dsh/detail/execution.hpp"
+#include "dsh/layout.hpp"
+#include "dsh/plan.hpp"
+#include "dsh/schedule.hpp"
+
+namespace dsh {
+
+struct cost_model {
+  double latency = 0;            // seconds per message end
+  double seconds_per_byte = 0;   // 1 / bandwidth
+  double seconds_per_pixel = 0;  // compositing one received pixel
+};
+
+[[nodiscard]] inline double estimate_seconds(const schedule& s, const layout& l, const cost_model& m,
+                                             std::size_t wire_bytes_per_pixel) {
+  const detail::execution_plan plan = detail::plan_execution(s, l.order);
+  const std::size_t n = std::size_t(s.ranks);
+  std::vector<double> msgs(n), sent(n), received(n), pixels(n);
+  double total = 0;
+  for (const detail::stage_plan& st : plan.stages) {
+    std::fill(msgs.begin(), msgs.end(), 0.0);
+    std::fill(sent.begin(), sent.end(), 0.0);
+    std::fill(received.begin(), received.end(), 0.0);
+    std::fill(pixels.begin(), pixels.end(), 0.0);
+    for (const detail::message_plan& mp : st.messages) {
+      double px = 0;
+      for (int t : mp.tasks) px += double(s.tasks[std::size_t(t)].region.area());
+      const double bytes = 4.0 + 8.0 * double(mp.tasks.size()) + px * double(wire_bytes_per_pixel);
+      msgs[std::size_t(mp.src)] += 1;
+      msgs[std::size_t(mp.dst)] += 1;
+      sent[std::size_t(mp.src)] += bytes;
+      received[std::size_t(mp.dst)] += bytes;
+      pixels[std::size_t(mp.dst)] += px;
+    }
+    double slowest = 0;
+    for (std::size_t r = 0; r < n; ++r)
+      slowest = std::max(slowest, m.latency * msgs[r] + m.seconds_per_byte * std::max(sent[r], received[r]) +
+                                      m.seconds_per_pixel * pixels[r]);
+    total += slowest;
+  }
+  return total;
+}
+
+struct tiles_estimate {
+  int columns = 1, rows = 1;
+  double seconds = 0;
+};
+
+// The square tilings 1x1, 2x2, 4x4, ... up to max_side (and the screen) for
+// method m, each with its estimated time; the best one first is not implied —
+// use best_tiles().
+[[nodiscard]] inline std::vector<tiles_estimate> estimate_tilings(method m, const layout& l, const cost_model& model,
+                                                                  std::size_t wire_bytes_per_pixel, int max_side = 32,
+                                                                  const std::vector<int>& k = {}) {
+  std::vector<tiles_estimate> out;
+  for (int side = 1; side <= max_side && side <= l.width && side <= l.height; side *= 2) {
+    const schedule s = make_plan(m, l, plan_options{side, side, k});
+    out.push_back({side, side, estimate_seconds(s, l, model, wire_bytes_per_pixel)});
+    if (!is_tiled(m)) break;
+  }
+  return out;
+}
+
+// The candidate with the smallest estimate (ties: fewer tiles).
+[[nodiscard]] inline tiles_estimate best_tiles(const std::vector<tiles_estimate>& candidates) {
+  tiles_estimate best{1, 1, std::numeric_limits<double>::infinity()};
+  for (const tiles_estimate& c : candidates)
+    if (c.seconds < best.seconds) best = c;
+  return best;
+}
+
+}  // namespace dsh

@@ -1,0 +1,64 @@
+// dsh/mpi/error.hpp — MPI failures as exceptions.
+//
+// dsh's MPI layer runs on a duplicate of the caller's communicator with
+// MPI_ERRORS_RETURN, so a failing MPI call surfaces as dsh::mpi_error carrying
+// the MPI error string instead of aborting the job.
+#pragma once
+
+#include <mpi.h>
+
+#include <string>
+
+#include "dsh/error.hpp"
+
+namespace dsh {
+
+class mpi_error : public error {
+ public:
+  mpi_error(const std::string& call, int code) : error(call + " failed: " + describe(code)), code_(code) {}
+  [[nodiscard]] int code() const noexcept { return code_; }
+
+  static std::string describe(int code) {
+    char text[MPI_MAX_ERROR_STRING];
+    int length = 0;
+    if (MPI_Error_string(code, text, &length) != MPI_SUCCESS) return "MPI error " + std::to_string(code);
+    return std::string(text, std::size_t(length)) + " (MPI error " + std::to_string(code) + ")";
+  }
+
+ private:
+  int code_ = 0;
+};
+
+namespace mpi::detail {
+
+inline void check(int code, const char* call) {
+  if (code != MPI_SUCCESS) throw mpi_error(call, code);
+}
+
+// Owns a duplicate of a communicator that returns errors instead of aborting.
+class owned_comm {
+ public:
+  explicit owned_comm(MPI_Comm parent) {
+    check(MPI_Comm_dup(parent, &comm_), "MPI_Comm_dup");
+    check(MPI_Comm_set_errhandler(comm_, MPI_ERRORS_RETURN), "MPI_Comm_set_errhandler");
+    check(MPI_Comm_rank(comm_, &rank_), "MPI_Comm_rank");
+    check(MPI_Comm_size(comm_, &size_), "MPI_Comm_size");
+  }
+  owned_comm(const owned_comm&) = delete;
+  owned_comm& operator=(const owned_comm&) = delete;
+  ~owned_comm() {
+    int finalized = 0;
+    MPI_Finalized(&finalized);
+    if (!finalized && comm_ != MPI_COMM_NULL) MPI_Comm_free(&comm_);
+  }
+  [[nodiscard]] MPI_Comm get() const noexcept { return comm_; }
+  [[nodiscard]] int rank() const noexcept { return rank_; }
+  [[nodiscard]] int size() const noexcept { return size_; }
+
+ private:
+  MPI_Comm comm_ = MPI_COMM_NULL;
+  int rank_ = 0, size_ = 1;
+};
+
+}  // namespace mpi::detail
+}  // namespace dsh

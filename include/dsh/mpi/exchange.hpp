@@ -1,0 +1,139 @@
+// dsh/mpi/exchange.hpp — runs any schedule over an MPI communicator.
+//
+// Per stage, each rank builds one message per (me, dst) pair holding all of
+// that pair's regions (dsh/wire.hpp), posts every receive and send
+// non-blocking, and composites each message as it arrives (MPI_Waitany), so
+// communication and compositing overlap. Pieces that cover the same pixels
+// are applied in the schedule's canonical order whatever the arrival order,
+// which makes the result bitwise identical to the in-process engine's
+// (dsh/serial/execute.hpp) for the same schedule and options.
+#pragma once
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <climits>
+#include <vector>
+
+#include "dsh/detail/execution.hpp"
+#include "dsh/image.hpp"
+#include "dsh/layout.hpp"
+#include "dsh/mpi/error.hpp"
+#include "dsh/schedule.hpp"
+#include "dsh/serial/execute.hpp"
+#include "dsh/wire.hpp"
+
+namespace dsh::mpi {
+
+struct exchange_options {
+  bool active_pixels = true;  // active-pixel runs for pieces where they are smaller
+  int tag_base = 7000;        // tags tag_base + stage % 16000
+};
+
+// This rank's part of running s: `buffer` is its working buffer (it must
+// cover detail::buffer_hulls(l, s)[rank]); every rank of comm calls this with
+// the same layout and schedule. Returns this rank's traffic.
+template <pixel_format Wire, pixel_format Accum>
+traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>& buffer,
+                 const exchange_options& o = {}, const dsh::detail::execution_plan* precomputed = nullptr) {
+  int me = 0;
+  detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
+  dsh::detail::execution_plan own_plan;
+  if (precomputed == nullptr) own_plan = dsh::detail::plan_execution(s, l.order);
+  const dsh::detail::execution_plan& plan = precomputed ? *precomputed : own_plan;
+  traffic t;
+  std::vector<Wire> scratch;
+  for (const dsh::detail::stage_plan& st : plan.stages) {
+    std::vector<int> sends, receives;
+    for (std::size_t m = 0; m < st.messages.size(); ++m) {
+      if (st.messages[m].src == me) sends.push_back(int(m));
+      if (st.messages[m].dst == me) receives.push_back(int(m));
+    }
+    if (sends.empty() && receives.empty()) continue;
+    const int tag = o.tag_base + st.stage % 16000;
+
+    // Receives first, sized for the largest encoding.
+    std::vector<std::vector<std::byte>> in(receives.size());
+    std::vector<MPI_Request> in_req(receives.size(), MPI_REQUEST_NULL);
+    for (std::size_t i = 0; i < receives.size(); ++i) {
+      const dsh::detail::message_plan& mp = st.messages[std::size_t(receives[i])];
+      const std::vector<rect> regions = dsh::detail::message_regions(s, mp);
+      const std::size_t bytes = max_message_bytes<Wire>(regions);
+      if (bytes > std::size_t(INT_MAX)) throw error(mp.src, "message", std::to_string(bytes) + " bytes", "larger than MPI's int count");
+      in[i].resize(bytes);
+      detail::check(MPI_Irecv(in[i].data(), int(bytes), MPI_BYTE, mp.src, tag, comm, &in_req[i]), "MPI_Irecv");
+    }
+    // Sends: built from the buffer as it is at the start of the stage.
+    std::vector<std::vector<std::byte>> out(sends.size());
+    std::vector<MPI_Request> out_req(sends.size(), MPI_REQUEST_NULL);
+    for (std::size_t i = 0; i < sends.size(); ++i) {
+      const dsh::detail::message_plan& mp = st.messages[std::size_t(sends[i])];
+      const std::vector<rect> regions = dsh::detail::message_regions(s, mp);
+      build_message<Wire, Accum>(out[i], buffer.const_view(), regions, o.active_pixels, scratch);
+      if (out[i].size() > std::size_t(INT_MAX)) throw error(mp.dst, "message", std::to_string(out[i].size()) + " bytes", "larger than MPI's int count");
+      for (const rect& r : regions) t.pixels_sent += r.area();
+      t.bytes_sent += std::int64_t(out[i].size());
+      ++t.messages_sent;
+      detail::check(MPI_Isend(out[i].data(), int(out[i].size()), MPI_BYTE, mp.dst, tag, comm, &out_req[i]), "MPI_Isend");
+    }
+
+    // This rank's pieces in canonical order; a piece waits for the earlier
+    // pieces it overlaps (same tile), never for unrelated ones.
+    std::vector<int> order;
+    for (int task_index : st.receives)
+      if (s.tasks[std::size_t(task_index)].dst == me) order.push_back(task_index);
+    std::vector<std::vector<int>> before(order.size());
+    for (std::size_t j = 0; j < order.size(); ++j)
+      for (std::size_t i = 0; i < j; ++i) {
+        const task &a = s.tasks[std::size_t(order[i])], &b = s.tasks[std::size_t(order[j])];
+        if (a.tile == b.tile && overlaps(a.region, b.region)) before[j].push_back(int(i));
+      }
+    std::vector<int> slot_of_message(st.messages.size(), -1);
+    for (std::size_t i = 0; i < receives.size(); ++i) slot_of_message[std::size_t(receives[i])] = int(i);
+    std::vector<std::vector<piece_view>> parsed(receives.size());
+    std::vector<char> arrived(receives.size(), 0), applied(order.size(), 0);
+    std::size_t remaining_pieces = order.size();
+    auto progress = [&] {
+      for (bool changed = true; changed;) {
+        changed = false;
+        for (std::size_t j = 0; j < order.size(); ++j) {
+          if (applied[j]) continue;
+          const int ti = order[j];
+          const int slot = slot_of_message[std::size_t(plan.message_of[std::size_t(ti)])];
+          if (!arrived[std::size_t(slot)]) continue;
+          bool ready = true;
+          for (int i : before[j]) ready = ready && applied[std::size_t(i)];
+          if (!ready) continue;
+          const task& tk = s.tasks[std::size_t(ti)];
+          composite_piece<Accum, Wire>(buffer.view(), parsed[std::size_t(slot)][std::size_t(plan.piece_of[std::size_t(ti)])],
+                                       tk.src_in_front);
+          applied[j] = 1;
+          --remaining_pieces;
+          changed = true;
+        }
+      }
+    };
+    for (std::size_t done = 0; done < receives.size(); ++done) {
+      int index = MPI_UNDEFINED;
+      MPI_Status status;
+      detail::check(MPI_Waitany(int(in_req.size()), in_req.data(), &index, &status), "MPI_Waitany");
+      if (index == MPI_UNDEFINED) break;
+      int count = 0;
+      detail::check(MPI_Get_count(&status, MPI_BYTE, &count), "MPI_Get_count");
+      const dsh::detail::message_plan& mp = st.messages[std::size_t(receives[std::size_t(index)])];
+      const std::vector<rect> regions = dsh::detail::message_regions(s, mp);
+      in[std::size_t(index)].resize(std::size_t(count));
+      parsed[std::size_t(index)] = parse_message<Wire>(in[std::size_t(index)], regions, mp.src);
+      arrived[std::size_t(index)] = 1;
+      for (const rect& r : regions) t.pixels_received += r.area();
+      t.bytes_received += count;
+      ++t.messages_received;
+      progress();
+    }
+    if (remaining_pieces != 0) throw error("internal: pieces left unapplied after all messages arrived");
+    detail::check(MPI_Waitall(int(out_req.size()), out_req.data(), MPI_STATUSES_IGNORE), "MPI_Waitall");
+  }
+  return t;
+}
+
+}  // namespace dsh::mpi
