@@ -10,6 +10,9 @@ include(CMakePackageConfigHelpers)
 option(DSH_BUILD_TESTS "Build the dsh tests" ${PROJECT_IS_TOP_LEVEL})
 option(DSH_BUILD_EXAMPLES "Build the dsh examples and tools (dsh-plan, benchmarks)" ${PROJECT_IS_TOP_LEVEL})
 option(DSH_WITH_MPI "Provide dsh::mpi when MPI is found" ON)
+# SimGrid build: configure with -DDSH_SMPI=ON -DCMAKE_CXX_COMPILER=smpicxx in a
+# separate folder; builds only the MPI programs (tests, 03-mpi-minimal, benchmarks).
+option(DSH_SMPI "Build the MPI programs for SimGrid SMPI (compiler smpicxx)" OFF)
 
 if(PROJECT_IS_TOP_LEVEL)
   if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -39,7 +42,16 @@ if(nlohmann_json_FOUND)
 endif()
 
 # --- dsh::mpi: the MPI exchange engine and compositor (dsh/mpi/*).
-if(DSH_WITH_MPI)
+if(DSH_SMPI)
+  # smpicxx provides <mpi.h> and the library; -fno-gnu-unique keeps static
+  # members of class templates and inline variables private to each
+  # simulated rank.
+  find_program(DSH_SMPIRUN smpirun REQUIRED)
+  add_library(dsh_mpi INTERFACE)
+  add_library(dsh::mpi ALIAS dsh_mpi)
+  target_link_libraries(dsh_mpi INTERFACE dsh::dsh)
+  target_compile_options(dsh_mpi INTERFACE -fno-gnu-unique)
+elseif(DSH_WITH_MPI)
   set(MPI_CXX_SKIP_MPICXX ON)
   find_package(MPI COMPONENTS CXX)
   if(MPI_CXX_FOUND)
@@ -48,6 +60,19 @@ if(DSH_WITH_MPI)
     target_link_libraries(dsh_mpi INTERFACE dsh::dsh MPI::MPI_CXX)
     set_target_properties(dsh_mpi PROPERTIES EXPORT_NAME mpi)
   endif()
+endif()
+
+if(DSH_SMPI)
+  add_library(dsh_warnings INTERFACE)
+  target_compile_options(dsh_warnings INTERFACE -Wall -Wextra -Wno-missing-field-initializers -Wno-restrict)
+  if(DSH_BUILD_EXAMPLES)
+    add_subdirectory(examples/03-mpi-minimal)
+    add_executable(dsh-bench-mpi examples/bench/bench_mpi.cpp)
+    target_link_libraries(dsh-bench-mpi PRIVATE dsh::mpi dsh_warnings)
+  endif()
+  enable_testing()
+  add_subdirectory(tests)
+  return()
 endif()
 
 # --- install and package config: find_package(dsh CONFIG [COMPONENTS json mpi]).

@@ -2,4 +2,7 @@
 # installed dsh (find_package), like a user's project would.
 add_subdirectory(01-quickstart)
 add_subdirectory(02-schedule)
+if(TARGET dsh::mpi)
+  add_subdirectory(03-mpi-minimal)
+endif()
 add_subdirectory(bench)

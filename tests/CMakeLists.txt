@@ -1,4 +1,9 @@
 # dsh tests. Everything is registered with ctest; `ctest --test-dir build` runs it all.
+if(DSH_SMPI)
+  # SimGrid build: only the MPI programs (Catch2/rapidcheck do not link into SMPI's shared objects).
+  add_subdirectory(mpi)
+  return()
+endif()
 find_package(Catch2 2 CONFIG REQUIRED)
 find_package(rapidcheck CONFIG REQUIRED)
 include(Catch)
@@ -56,6 +61,31 @@ target_link_libraries(dsh-header-check PRIVATE dsh::json dsh_warnings)
 add_test(NAME "headers: every pure header compiles alone without MPI"
          COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target dsh-header-check)
 set_tests_properties("headers: every pure header compiles alone without MPI" PROPERTIES TIMEOUT 600)
+
+# --- MPI: the exchange engine and compositor over real Open MPI, and every
+# MPI header compiles on its own.
+if(TARGET dsh::mpi)
+  add_subdirectory(mpi)
+  file(GLOB DSH_MPI_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/include/dsh/mpi/*.hpp)
+  set(DSH_MPI_HEADER_SOURCES)
+  foreach(header IN LISTS DSH_MPI_HEADERS)
+    string(MAKE_C_IDENTIFIER ${header} name)
+    set(source ${CMAKE_CURRENT_BINARY_DIR}/headers/${name}.cpp)
+    file(GENERATE OUTPUT ${source} CONTENT "#include <${header}>\n#include <${header}>\n")
+    list(APPEND DSH_MPI_HEADER_SOURCES ${source})
+  endforeach()
+  add_library(dsh-mpi-header-check OBJECT ${DSH_MPI_HEADER_SOURCES})
+  target_link_libraries(dsh-mpi-header-check PRIVATE dsh::mpi dsh_warnings)
+  # The same MPI programs under SimGrid at 64 and 256 simulated ranks, in their own build folder.
+  find_program(DSH_SMPICXX smpicxx)
+  find_program(DSH_SMPIRUN_PROGRAM smpirun)
+  if(DSH_SMPICXX AND DSH_SMPIRUN_PROGRAM)
+    add_test(NAME "smpi: MPI tests built with smpicxx, 64 and 256 simulated ranks"
+             COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DBUILD_DIR=${PROJECT_BINARY_DIR}/smpi
+                     -DGENERATOR=${CMAKE_GENERATOR} -P ${CMAKE_CURRENT_SOURCE_DIR}/mpi/run_smpi.cmake)
+    set_tests_properties("smpi: MPI tests built with smpicxx, 64 and 256 simulated ranks" PROPERTIES TIMEOUT 1800)
+  endif()
+endif()
 
 # --- the kernels vectorize at -O2 and -O3 (GCC's vectorizer report + the assembly)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")

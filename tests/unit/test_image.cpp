@@ -51,7 +51,7 @@ TEST_CASE("active bounds are tight, globally and per tile", "[image][bounds]") {
     const auto per_tile = dsh::active_bounds_per_tile(img.const_view(), t);
     // Brute force.
     dsh::rect want;
-    std::vector<dsh::rect> want_tile(std::size_t(t.count()));
+    std::vector<dsh::rect> want_tile(static_cast<std::size_t>(t.count()));
     for (int y = img.bounds().y0; y < img.bounds().y1; ++y)
       for (int x = img.bounds().x0; x < img.bounds().x1; ++x)
         if (img.at(x, y).a > 0) {

@@ -1,0 +1,139 @@
+// MPI compositor and exchange engine against the in-process engine.
+//
+// Run with any number of ranks (ctest runs 1, 2, 3, 4, 5, 7, 8; SimGrid 64
+// and 256). For random scenes, every method, wire format and encoding:
+//  * the gathered image equals the in-process engine's for the same layout
+//    and schedule, bit for bit;
+//  * it is within the documented bound of the exact front-to-back composite;
+//  * distributed results equal the gathered image;
+//  * all-empty and single-contributor scenes, and automatic tiles, work.
+// usage: test_compositor [seeds] [max_side] [all]   (all = 0: fewer format/encoding
+// combinations, for large simulated runs)
+#include <mpi.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "common.hpp"
+#include "dsh/mpi/compositor.hpp"
+
+using dsh_mpi_test::checker;
+using dsh_mpi_test::scene;
+
+namespace {
+
+template <class W>
+bool same_as_in_process(const dsh::mpi::compositor& c, const scene& s, const dsh::image<dsh::rgba32f>& got, bool runs) {
+  const auto v = dsh_mpi_test::views(s);
+  const auto want = dsh::serial::composite<dsh::rgba32f, W, dsh::rgba32f>(
+      c.last_layout(), c.last_schedule(), std::span<const dsh::image_view<const dsh::rgba32f>>(v),
+      dsh::engine_options{.active_pixels = runs});
+  return got == want;
+}
+
+struct wire_case {
+  dsh::format wire;
+  bool runs;
+};
+
+void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string& label, bool all_methods, bool all_cases) {
+  int me = 0, n = 1;
+  MPI_Comm_rank(comm, &me);
+  MPI_Comm_size(comm, &n);
+  const int tx = std::max(1, std::min(s.width, 1 + int(s.width % 5))), ty = std::max(1, std::min(s.height, 1 + int(s.height % 4)));
+  for (dsh::method m : dsh::all_methods) {
+    if (!all_methods && m != dsh::method::dsh_rf) continue;
+    std::vector<wire_case> cases{{dsh::format::rgba32f, false}, {dsh::format::rgba16f, true}, {dsh::format::rgba8, true}};
+    if (all_cases) cases.insert(cases.end(), {{dsh::format::rgba32f, true}, {dsh::format::rgba16f, false}, {dsh::format::rgba8, false}});
+    for (const auto [wire, runs] : cases) {
+      {
+        const std::string what = label + " " + std::string(dsh::to_string(m)) + " " +
+                                 std::string(dsh::to_string(wire)) + (runs ? " runs" : " raw");
+        dsh::mpi::options o;
+        o.method = m;
+        o.tiles = {tx, ty};
+        o.wire = wire;
+        o.active_pixels = runs;
+        o.validate = true;
+        o.result = dsh::result::gather(n - 1);  // a root other than 0 (when n > 1)
+        dsh::mpi::compositor c(comm, o);
+        const dsh::mpi::frame f = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+        // Everybody gets the same statistics.
+        check(f.stats.ranks == n && f.stats.stages == c.last_schedule().stage_count(), what + ": stats");
+        dsh::image<dsh::rgba32f> gathered(s.width, s.height);
+        if (me == n - 1) {
+          check(f.final_image.bounds() == (dsh::rect{0, 0, s.width, s.height}), what + ": gathered bounds");
+          gathered = f.final_image;
+          const bool same = dsh::visit_format(wire, [&]<class W>() { return same_as_in_process<W>(c, s, f.final_image, runs); });
+          check(same, what + ": differs from the in-process engine");
+          const double ratio = dsh::visit_format(wire, [&]<class W>() {
+            return dsh_mpi_test::worst_error_ratio<W>(s, c.last_schedule(), f.final_image);
+          });
+          check(ratio <= 1.0, what + ": error " + std::to_string(ratio) + " x the bound");
+        } else {
+          check(f.final_image.empty(), what + ": non-root got an image");
+        }
+        // Distributed: every rank's owned regions equal the gathered image there.
+        o.result = dsh::result::distributed();
+        dsh::mpi::compositor d(comm, o);
+        const dsh::mpi::frame g = d.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+        MPI_Bcast(gathered.pixels().data(), int(gathered.pixels().size_bytes()), MPI_BYTE, n - 1, comm);
+        for (const auto& piece : g.owned)
+          for (int y = piece.bounds().y0; y < piece.bounds().y1; ++y)
+            for (int x = piece.bounds().x0; x < piece.bounds().x1; ++x)
+              if (!(piece.at(x, y) == gathered.at(x, y))) {
+                check(false, what + ": distributed differs from gathered at (" + std::to_string(x) + "," + std::to_string(y) + ")");
+                y = piece.bounds().y1;
+                break;
+              }
+        int owned = 0;
+        for (const dsh::owner_region& ow : d.last_schedule().owners) owned += ow.owner == me ? 1 : 0;
+        check(int(g.owned.size()) == owned, what + ": owned piece count");
+      }
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  int me = 0, n = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &me);
+  MPI_Comm_size(MPI_COMM_WORLD, &n);
+  const int seeds = argc > 1 ? std::atoi(argv[1]) : 6;
+  const int max_side = argc > 2 ? std::atoi(argv[2]) : 48;
+  const bool all = argc > 3 ? std::atoi(argv[3]) != 0 : true;
+  const int root = n - 1;  // where results are gathered and checked
+  auto scene_for = [&](unsigned seed, int side, bool empty = false) {
+    return dsh_mpi_test::make_scene(seed, n, side, empty, me == root ? -1 : me);
+  };
+  checker check{me, 0};
+  try {
+    for (int seed = 0; seed < seeds; ++seed)
+      run_scene(scene_for(unsigned(1000 * n + seed), max_side), check, MPI_COMM_WORLD, "seed " + std::to_string(seed), true, all);
+    run_scene(scene_for(7u, max_side, true), check, MPI_COMM_WORLD, "all empty", false, all);
+    // Only rank 0 has pixels.
+    scene one = dsh_mpi_test::make_scene(8u, n, max_side, false, me == root ? -1 : 0);
+    for (std::size_t q = 1; q < one.frames.size(); ++q) one.frames[q] = dsh::image<dsh::rgba32f>(one.width, one.height);
+    run_scene(one, check, MPI_COMM_WORLD, "one contributor", false, all);
+    // Automatic tiles: the cost model picks D the same on every rank.
+    const scene s = scene_for(9u, 96);
+    dsh::mpi::compositor c(MPI_COMM_WORLD, {.method = dsh::method::dsh_rf, .tiles = dsh::auto_tiles,
+                                            .result = dsh::result::gather(root), .validate = true});
+    const auto f = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+    check(!c.last_tile_estimates().empty(), "auto tiles: estimates");
+    if (me == root) check(same_as_in_process<dsh::rgba32f>(c, s, f.final_image, true), "auto tiles: result");
+    const auto again = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+    if (me == root) check(again.final_image == f.final_image, "auto tiles: second frame");
+    if (me == root) std::printf("auto tiles chose %dx%d; stats %s\n", f.stats.tile_columns, f.stats.tile_rows, f.stats.to_json().c_str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "rank %d: unexpected exception: %s\n", me, e.what());
+    MPI_Abort(MPI_COMM_WORLD, 3);
+  }
+  const int failures = check.total(MPI_COMM_WORLD);
+  if (me == 0) std::printf("test_compositor: %d ranks, %s\n", n, failures ? "FAILED" : "all checks passed");
+  MPI_Finalize();
+  return failures ? 1 : 0;
+}

@@ -1,0 +1,118 @@
+// Bad input on one rank: every rank throws the same dsh::error, naming the
+// offending rank and value, and nobody hangs (ctest puts a 30 s timeout on
+// this). Afterwards the compositor still works.
+#include <mpi.h>
+
+#include <cstdio>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "common.hpp"
+#include "dsh/mpi/compositor.hpp"
+
+namespace {
+
+// Gathers every rank's message to rank 0 and checks they are all equal and
+// contain the expected words; returns true on every rank if so.
+bool same_error_everywhere(const std::string& msg, const std::vector<std::string>& words, MPI_Comm comm, const char* label) {
+  int me = 0, n = 1;
+  MPI_Comm_rank(comm, &me);
+  MPI_Comm_size(comm, &n);
+  int length = int(msg.size());
+  std::vector<int> lengths(static_cast<std::size_t>(n));
+  MPI_Gather(&length, 1, MPI_INT, lengths.data(), 1, MPI_INT, 0, comm);
+  std::vector<int> displs(static_cast<std::size_t>(n));
+  int total = 0;
+  for (int q = 0; q < n; ++q) {
+    displs[std::size_t(q)] = total;
+    total += lengths[std::size_t(q)];
+  }
+  std::vector<char> all(std::size_t(std::max(total, 1)));
+  MPI_Gatherv(msg.data(), length, MPI_CHAR, all.data(), lengths.data(), displs.data(), MPI_CHAR, 0, comm);
+  int ok = 1;
+  if (me == 0) {
+    for (int q = 0; q < n; ++q) {
+      const std::string other(all.data() + displs[std::size_t(q)], std::size_t(lengths[std::size_t(q)]));
+      if (other != msg) {
+        std::fprintf(stderr, "%s: rank %d says \"%s\" but rank 0 says \"%s\"\n", label, q, other.c_str(), msg.c_str());
+        ok = 0;
+      }
+    }
+    for (const std::string& w : words)
+      if (msg.find(w) == std::string::npos) {
+        std::fprintf(stderr, "%s: \"%s\" lacks \"%s\"\n", label, msg.c_str(), w.c_str());
+        ok = 0;
+      }
+    if (ok) std::printf("%s: every rank: %s\n", label, msg.c_str());
+  }
+  MPI_Bcast(&ok, 1, MPI_INT, 0, comm);
+  return ok == 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  int me = 0, n = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &me);
+  MPI_Comm_size(MPI_COMM_WORLD, &n);
+  const int bad = n - 1;  // the offending rank
+  const std::string bad_text = "rank " + std::to_string(bad);
+  int failures = 0;
+  const dsh_mpi_test::scene s = dsh_mpi_test::make_scene(42u, n, 32);
+  dsh::mpi::compositor c(MPI_COMM_WORLD, {.method = dsh::method::dsh_rf, .tiles = {2, 2}, .validate = true});
+
+  auto attempt = [&](const char* label, const dsh::image<dsh::rgba32f>& mine, int position,
+                     const std::vector<std::string>& words, dsh::mpi::compositor& comp) {
+    std::string msg = "(no error)";
+    try {
+      (void)comp.composite(mine.const_view(), position);
+    } catch (const dsh::error& e) {
+      msg = e.what();
+    }
+    if (!same_error_everywhere(msg, words, MPI_COMM_WORLD, label)) ++failures;
+  };
+  const dsh::image<dsh::rgba32f>& good = s.frames[std::size_t(me)];
+  const int position = s.order[std::size_t(me)];
+
+  if (n >= 2) {
+    dsh::image<dsh::rgba32f> bigger(s.width + 1, s.height);
+    attempt("image size", me == bad ? bigger : good, position,
+            {bad_text, "image size = " + std::to_string(s.width + 1) + "x", "differs from rank 0's"}, c);
+    const int duplicate = s.order[0];
+    attempt("duplicate position", good, me == bad ? duplicate : position,
+            {bad_text, "visibility_position = " + std::to_string(duplicate), "same as rank 0's"}, c);
+  }
+  attempt("position out of range", good, me == bad ? n : position, {bad_text, "visibility_position = " + std::to_string(n)}, c);
+  dsh::image<dsh::rgba32f> poisoned = good;
+  poisoned.at(s.width / 2, s.height / 2) = {std::numeric_limits<float>::quiet_NaN(), 0, 0, 0.5f};
+  attempt("NaN pixel", me == bad ? poisoned : good, position, {bad_text, "not a finite number"}, c);
+  poisoned.at(s.width / 2, s.height / 2) = {0.5f, 0, 0, 1.5f};
+  attempt("alpha > 1", me == bad ? poisoned : good, position, {bad_text, ".a = 1.5", "alpha > 1"}, c);
+  {
+    dsh::mpi::compositor fixed(MPI_COMM_WORLD, {.method = dsh::method::bswap, .validate = true, .width = s.width, .height = s.height});
+    dsh::image<dsh::rgba32f> outside(dsh::rect{s.width - 1, 0, s.width + 2, 1});
+    attempt("view outside the screen", me == bad ? outside : good, position, {bad_text, "outside the"}, fixed);
+  }
+  {
+    dsh::mpi::compositor zero(MPI_COMM_WORLD, {.method = dsh::method::dsh_rf, .tiles = {0, 4}});
+    attempt("zero tiles", good, position, {"tiles = 0x4"}, zero);
+  }
+  // The compositor is still usable and right after all that.
+  const auto f = c.composite(good.const_view(), position);
+  if (me == 0) {
+    const auto v = dsh_mpi_test::views(s);
+    const auto want = dsh::serial::composite<dsh::rgba32f, dsh::rgba32f, dsh::rgba32f>(
+        c.last_layout(), c.last_schedule(), std::span<const dsh::image_view<const dsh::rgba32f>>(v),
+        dsh::engine_options{.active_pixels = true});
+    if (!(f.final_image == want)) {
+      std::fprintf(stderr, "compositing after errors differs from the in-process engine\n");
+      ++failures;
+    }
+  }
+  MPI_Bcast(&failures, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  if (me == 0) std::printf("test_errors: %d ranks, %s\n", n, failures ? "FAILED" : "all checks passed");
+  MPI_Finalize();
+  return failures ? 1 : 0;
+}
