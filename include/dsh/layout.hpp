@@ -55,7 +55,7 @@ inline void validate(const layout& l) {
   if (l.order.size() != l.rects.size())
     throw error(-1, "order", std::to_string(l.order.size()) + " entries",
                 "expected one visibility position per rank (" + std::to_string(n) + ")");
-  std::vector<int> seen(std::size_t(n), -1);
+  std::vector<int> seen(static_cast<std::size_t>(n), -1);
   for (int q = 0; q < n; ++q) {
     const std::string field = "ranks[" + std::to_string(q) + "]";
     const int k = l.order[std::size_t(q)];

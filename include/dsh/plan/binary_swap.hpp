@@ -72,7 +72,7 @@ inline std::vector<int> fold_to_power_of_two(const std::vector<int>& ranks, std:
   const std::vector<int> kept = detail::fold_to_power_of_two(front_to_back(l), bounds, s.tasks);
   const int P = int(kept.size());
   const int first_stage = P < l.size() ? 1 : 0;
-  std::vector<rect> region(std::size_t(P), l.screen());
+  std::vector<rect> region(static_cast<std::size_t>(P), l.screen());
   std::vector<rect> next_bounds(static_cast<std::size_t>(P));
   for (int k = 0; (1 << k) < P; ++k) {
     const int stage = first_stage + k;

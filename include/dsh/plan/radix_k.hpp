@@ -85,7 +85,7 @@ inline rect strip(const rect& r, int j, int k) {
   const std::vector<int> ranks = front_to_back(l);
   std::vector<rect> bounds(static_cast<std::size_t>(n));  // by position
   for (int i = 0; i < n; ++i) bounds[std::size_t(i)] = l.rects[std::size_t(ranks[std::size_t(i)])];
-  std::vector<rect> region(std::size_t(n), l.screen());
+  std::vector<rect> region(static_cast<std::size_t>(n), l.screen());
   std::vector<rect> next_bounds(static_cast<std::size_t>(n));
   int stride = 1;
   for (int round = 0; round < int(k.size()); ++round) {
