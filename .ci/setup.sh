@@ -4,7 +4,7 @@
 set -euo pipefail
 
 APT_PACKAGES=(cmake ninja-build g++ python3 python3-pip libglm-dev catch2 librapidcheck-dev
-              nlohmann-json3-dev libcli11-dev libgmp-dev libopenmpi-dev openmpi-bin)
+              nlohmann-json3-dev libcli11-dev libgmp-dev libopenmpi-dev openmpi-bin libsimgrid-dev)
 PY_MODULES=(pytest)
 
 SUDO=""

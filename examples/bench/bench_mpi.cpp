@@ -10,7 +10,11 @@
 // printed: the exchange (compositing) time and the gather, both the max over
 // ranks, bytes and messages per rank, stages. Figures, not assertions.
 //
-//   mpiexec -n 4 build/bin/dsh-bench-mpi [--views 8] [--reps 3] [--screen 512] [--tiles 8x8|auto]
+// As in the paper, when n does not split evenly over the three axes the
+// figures are medians over every assignment of the factors to the axes
+// (--grid BXxBYxBZ picks one).
+//
+//   mpiexec -n 4 build/bin/dsh-bench-mpi [--views 8] [--reps 3] [--screen 512] [--tiles 8x8|auto] [--grid 2x1x2]
 //            [--methods dsh-rf,bswap,...] [--wires rgba32f,rgba16f,rgba8] [--csv FILE]
 #include <mpi.h>
 
@@ -96,7 +100,7 @@ int main(int argc, char** argv) {
   MPI_Comm_rank(MPI_COMM_WORLD, &me);
   MPI_Comm_size(MPI_COMM_WORLD, &n);
   int views = 8, reps = 3, screen = 512;
-  std::string tiles = "8x8", methods = "dsh-rf,dsh-sf,bswap,radixk,direct,tree", wires = "rgba32f,rgba16f,rgba8",
+  std::string grid_option, tiles = "8x8", methods = "dsh-rf,dsh-sf,bswap,radixk,direct,tree", wires = "rgba32f,rgba16f,rgba8",
               csv;
   bool encodings_both = true;
   for (int i = 1; i < argc; ++i) {
@@ -106,6 +110,7 @@ int main(int argc, char** argv) {
     else if (a == "--reps") reps = std::stoi(next());
     else if (a == "--screen") screen = std::stoi(next());
     else if (a == "--tiles") tiles = next();
+    else if (a == "--grid") grid_option = next();
     else if (a == "--methods") methods = next();
     else if (a == "--wires") wires = next();
     else if (a == "--csv") csv = next();
@@ -117,10 +122,18 @@ int main(int argc, char** argv) {
     }
   }
   try {
-    const auto g = grid_for(n);
+    std::vector<std::array<int, 3>> grids;
+    if (!grid_option.empty()) {
+      const auto t = split(grid_option, 'x');
+      grids.push_back({std::stoi(t.at(0)), std::stoi(t.at(1)), std::stoi(t.at(2))});
+      if (grids[0][0] * grids[0][1] * grids[0][2] != n) throw dsh::error(-1, "--grid", grid_option, "the block count must equal the number of ranks");
+    } else {
+      std::array<int, 3> g = grid_for(n);
+      std::sort(g.begin(), g.end());
+      do grids.push_back(g);
+      while (std::next_permutation(g.begin(), g.end()));
+    }
     const dsh::box volume{{0, 0, 0}, {512, 512, 269}};
-    const dsh::block_grid grid = dsh::uniform_grid(volume, g[0], g[1], g[2]);
-    const dsh::box mine = grid.block_box(me);
     const float hue = float(me) / float(std::max(n - 1, 1));
     const dsh::rgba32f colour{1.0f - hue, 0.3f + 0.4f * hue, hue, 1.0f};
     const float density = 0.004f + 0.004f * float((me * 7) % 5) / 4.0f;
@@ -144,6 +157,8 @@ int main(int argc, char** argv) {
       o.wire = c.w;
       o.active_pixels = c.runs;
       o.validate = false;
+      o.width = screen;
+      o.height = screen;
       if (tiles == "auto") {
         o.tiles = dsh::auto_tiles;
       } else {
@@ -154,35 +169,44 @@ int main(int argc, char** argv) {
     }
     std::vector<series> results(configs.size());
     double render_seconds = 0;
-    for (int v = 0; v < views; ++v) {
-      dsh::orbit o;
-      o.azimuth_deg = 15.0 * v;
-      o.elevation_deg = 0;
-      const dsh::camera cam = dsh::orbit_camera(volume.lo, volume.hi, screen, screen, o);
-      const double t0 = MPI_Wtime();
-      const dsh::image<dsh::rgba32f> partial = render_block(cam, mine, density, colour);
-      render_seconds += MPI_Wtime() - t0;
-      const int position = dsh::block_layout(grid, cam).order[std::size_t(me)];
-      for (int r = 0; r < reps; ++r)
-        for (std::size_t c = 0; c < configs.size(); ++c) {
-          MPI_Barrier(MPI_COMM_WORLD);
-          const dsh::mpi::frame f = comps[c]->composite(partial, position);
-          series& s = results[c];
-          s.plan.push_back(f.stats.plan.max);
-          s.exchange.push_back(f.stats.exchange.max);
-          s.gather.push_back(f.stats.gather.max);
-          s.bytes_max.push_back(f.stats.bytes_sent.max);
-          s.bytes_mean.push_back(f.stats.bytes_sent.mean);
-          s.messages_max.push_back(std::max(f.stats.messages_sent.max, f.stats.messages_received.max));
-          s.pixels_max.push_back(f.stats.pixels_sent.max);
-          s.stages.push_back(f.stats.stages);
-          s.tiles_c = f.stats.tile_columns;
-          s.tiles_r = f.stats.tile_rows;
-        }
+    for (const auto& g : grids) {
+      const dsh::block_grid grid = dsh::uniform_grid(volume, g[0], g[1], g[2]);
+      const dsh::box mine = grid.block_box(me);
+      for (int v = 0; v < views; ++v) {
+        dsh::orbit o;
+        o.azimuth_deg = 15.0 * v;
+        o.elevation_deg = 0;
+        const dsh::camera cam = dsh::orbit_camera(volume.lo, volume.hi, screen, screen, o);
+        const double t0 = MPI_Wtime();
+        const dsh::image<dsh::rgba32f> frame = render_block(cam, mine, density, colour);
+        // Hand over only the block's projected rect, as a renderer would.
+        const dsh::image_view<const dsh::rgba32f> partial = frame.const_view().subview(dsh::project_box(cam, mine));
+        render_seconds += MPI_Wtime() - t0;
+        const int position = dsh::block_layout(grid, cam).order[std::size_t(me)];
+        for (int r = 0; r < reps; ++r)
+          for (std::size_t c = 0; c < configs.size(); ++c) {
+            MPI_Barrier(MPI_COMM_WORLD);
+            const dsh::mpi::frame f = comps[c]->composite(partial, position);
+            series& s = results[c];
+            s.plan.push_back(f.stats.plan.max);
+            s.exchange.push_back(f.stats.exchange.max);
+            s.gather.push_back(f.stats.gather.max);
+            s.bytes_max.push_back(f.stats.bytes_sent.max);
+            s.bytes_mean.push_back(f.stats.bytes_sent.mean);
+            s.messages_max.push_back(std::max(f.stats.messages_sent.max, f.stats.messages_received.max));
+            s.pixels_max.push_back(f.stats.pixels_sent.max);
+            s.stages.push_back(f.stats.stages);
+            s.tiles_c = f.stats.tile_columns;
+            s.tiles_r = f.stats.tile_rows;
+          }
+      }
     }
     if (me == 0) {
-      std::printf("dsh-bench-mpi: n = %d ranks (grid %dx%dx%d), %dx%d screen, %d views x %d reps, tiles %s\n", n, g[0],
-                  g[1], g[2], screen, screen, views, reps, tiles.c_str());
+      std::string grid_text;
+      for (const auto& g : grids)
+        grid_text += (grid_text.empty() ? "" : ", ") + std::to_string(g[0]) + "x" + std::to_string(g[1]) + "x" + std::to_string(g[2]);
+      std::printf("dsh-bench-mpi: n = %d ranks, block grids %s of a 512x512x269 box, %dx%d screen, %d views 15 deg apart x %d reps, tiles %s\n",
+                  n, grid_text.c_str(), screen, screen, views, reps, tiles.c_str());
       std::printf("median over views and repetitions; times are the max over ranks (MPI_Wtime)\n\n");
       std::printf("| method | wire | encoding | tiles | plan ms | exchange ms | gather ms | max bytes sent/rank | mean bytes sent/rank | max pixels sent/rank | max msgs/rank | stages |\n");
       std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
@@ -208,7 +232,7 @@ int main(int argc, char** argv) {
                        median(s.stages));
       }
       if (out) std::fclose(out);
-      std::printf("\nrendering the partial images took %.3f s per view on rank 0\n", render_seconds / views);
+      std::printf("\nrendering the partial images took %.3f s per view on rank 0\n", render_seconds / (views * double(grids.size())));
     }
   } catch (const dsh::error& e) {
     std::fprintf(stderr, "rank %d: dsh-bench-mpi: error: %s\n", me, e.what());

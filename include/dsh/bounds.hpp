@@ -56,17 +56,22 @@ template <class P>
   const tile_range tr = t.overlapping(b);
   const int columns = tr.i1 - tr.i0;
   std::vector<rect> acc(std::size_t(columns) * std::size_t(tr.j1 - tr.j0));
-  std::vector<int> column_of(static_cast<std::size_t>(b.width()));
-  for (int x = b.x0; x < b.x1; ++x) column_of[std::size_t(x - b.x0)] = t.column_of(x) - tr.i0;
   for (int y = b.y0; y < b.y1; ++y) {
     const int j = t.row_of(y) - tr.j0;
-    const auto row = v.row(y, b.x0, b.x1);
-    for (int i = 0; i < int(row.size()); ++i) {
-      if (!is_active<Q>(row[std::size_t(i)])) continue;
-      rect& r = acc[std::size_t(j * columns + column_of[std::size_t(i)])];
-      const int x = b.x0 + i;
-      r = r.empty() ? rect{x, y, x + 1, y + 1}
-                    : rect{std::min(r.x0, x), std::min(r.y0, y), std::max(r.x1, x + 1), std::max(r.y1, y + 1)};
+    for (int i = 0; i < columns; ++i) {
+      // This row's part of tile column i: only the first and the last active
+      // pixel matter, so scan in from both ends.
+      const int x0 = std::max(b.x0, t.column_edge(tr.i0 + i)), x1 = std::min(b.x1, t.column_edge(tr.i0 + i + 1));
+      const auto seg = v.row(y, x0, x1);
+      int first = 0;
+      const int count = int(seg.size());
+      while (first < count && !is_active<Q>(seg[std::size_t(first)])) ++first;
+      if (first == count) continue;
+      int last = count - 1;
+      while (!is_active<Q>(seg[std::size_t(last)])) --last;
+      rect& r = acc[std::size_t(j * columns + i)];
+      const rect hit{x0 + first, y, x0 + last + 1, y + 1};
+      r = unite(r, hit);
     }
   }
   for (int j = 0; j < tr.j1 - tr.j0; ++j)

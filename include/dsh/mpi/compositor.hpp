@@ -168,20 +168,25 @@ class compositor {
         throw error(me, "view bounds", to_string(local.bounds()),
                     "outside the " + std::to_string(width) + "x" + std::to_string(height) + " screen");
       if (options_.validate) validate_pixels(image_view<const In>(local), me);
-      active = active_bounds(image_view<const In>(local));
     } catch (const error& e) {
       local_error = e;
     }
 
-    // (2) One small collective: everybody's record.
+    // (2) One small collective: everybody's record. With fixed tiles the
+    // per-tile bounds come from the same pass over the pixels as the global ones.
     std::vector<std::array<int, 9>> records(static_cast<std::size_t>(n));
     std::vector<tile_rect> my_tiles;
     tiling fixed_tiling;
     const bool fixed = tiled && !options_.tiles.automatic;
-    if (fixed && !local_error) {
+    if (!local_error) {
       try {
-        fixed_tiling = tiling(width, height, options_.tiles.columns, options_.tiles.rows);
-        if (options_.tight_tiles) my_tiles = active_bounds_per_tile(image_view<const In>(local), fixed_tiling);
+        if (fixed) fixed_tiling = tiling(width, height, options_.tiles.columns, options_.tiles.rows);
+        if (fixed && options_.tight_tiles) {
+          my_tiles = active_bounds_per_tile(image_view<const In>(local), fixed_tiling);
+          for (const tile_rect& tr : my_tiles) active = unite(active, tr.bounds);
+        } else {
+          active = active_bounds(image_view<const In>(local));
+        }
       } catch (const error& e) {
         local_error = error(me, e.field(), e.value(), e.problem());
       }
