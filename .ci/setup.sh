@@ -3,9 +3,11 @@
 # Safe to rerun: it only installs what is not there. Runs as root or via sudo.
 set -euo pipefail
 
-APT_PACKAGES=(cmake ninja-build g++ python3 python3-pip libglm-dev catch2 librapidcheck-dev
-              nlohmann-json3-dev libcli11-dev libgmp-dev libopenmpi-dev openmpi-bin libsimgrid-dev)
-PY_MODULES=(pytest)
+APT_PACKAGES=(cmake ninja-build g++ pkg-config python3 python3-pip libglm-dev catch2 librapidcheck-dev
+              nlohmann-json3-dev libcli11-dev libgmp-dev libopenmpi-dev openmpi-bin libsimgrid-dev
+              libzip-dev libnifti2-dev libpng-dev zlib1g-dev)
+# import name:PyPI name
+PY_MODULES=(pytest:pytest numpy:numpy PIL:pillow nibabel:nibabel)
 
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
@@ -21,10 +23,11 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 
 PYTHON="$(command -v python3)"
-for m in "${PY_MODULES[@]}"; do
-  if ! "$PYTHON" -c "import $m" 2>/dev/null; then
-    echo "setup: installing Python module $m for $PYTHON"
-    "$PYTHON" -m pip install --quiet "$m" 2>/dev/null ||
-      "$PYTHON" -m pip install --quiet --break-system-packages "$m"
+for entry in "${PY_MODULES[@]}"; do
+  module="${entry%%:*}" package="${entry##*:}"
+  if ! "$PYTHON" -c "import $module" 2>/dev/null; then
+    echo "setup: installing Python package $package for $PYTHON"
+    "$PYTHON" -m pip install --quiet --root-user-action=ignore "$package" 2>/dev/null ||
+      "$PYTHON" -m pip install --quiet --root-user-action=ignore --break-system-packages "$package"
   fi
 done

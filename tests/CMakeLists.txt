@@ -112,6 +112,19 @@ if(TARGET dsh-plan)
     TIMEOUT 600 ENVIRONMENT "DSH_PLAN=$<TARGET_FILE:dsh-plan>")
 endif()
 
+# --- the NumPy oracle, and dsh-render against it (pixel-exact tests)
+add_test(NAME "reference: NumPy oracle and compare.py"
+         COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/reference/tests
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties("reference: NumPy oracle and compare.py" PROPERTIES TIMEOUT 600)
+if(TARGET dsh-render)
+  add_test(NAME "render: dsh-render vs the oracle, n = 1..8, every method and wire format"
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/render
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties("render: dsh-render vs the oracle, n = 1..8, every method and wire format" PROPERTIES
+    TIMEOUT 1800 ENVIRONMENT "DSH_RENDER=$<TARGET_FILE:dsh-render>;MPIEXEC=${MPIEXEC_EXECUTABLE};DSH_TEST_DATA=${PROJECT_BINARY_DIR}/test-data")
+endif()
+
 # --- the README's usage example is the quickstart example, verbatim, and runs
 add_test(NAME "readme: usage example is examples/01-quickstart/main.cpp"
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/readme/check_readme.py

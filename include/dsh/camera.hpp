@@ -8,6 +8,10 @@
 //  * Orthographic ray: origin = eye + ndc_x hw right + ndc_y hh up, direction = forward.
 //    Perspective ray: origin = eye, direction = normalize(forward + ndc_x hw right + ndc_y hh up),
 //    with hw, hh the half extents (world units for orthographic, tangents for perspective).
+//  * The arithmetic is written out (explicit operation order, normalize as a
+//    division by sqrt of the sum of squares, no fused multiply-add) so that
+//    reference/raycast.py computes bit-identical rays in NumPy: sample
+//    positions, and so which block owns a sample, then agree exactly.
 #pragma once
 
 #include <cmath>
@@ -20,6 +24,18 @@
 #include "dsh/error.hpp"
 
 namespace dsh {
+
+namespace detail {
+// v / |v| with |v| = sqrt((x*x + y*y) + z*z), component by component.
+[[nodiscard]] inline glm::dvec3 unit(const glm::dvec3& v) noexcept {
+  const double length = std::sqrt(v.x * v.x + v.y * v.y + v.z * v.z);
+  return {v.x / length, v.y / length, v.z / length};
+}
+// a x b, the products paired as written.
+[[nodiscard]] inline glm::dvec3 cross(const glm::dvec3& a, const glm::dvec3& b) noexcept {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+}  // namespace detail
 
 enum class projection { orthographic, perspective };
 
@@ -43,9 +59,12 @@ struct camera {
   [[nodiscard]] ray ray_through(double px, double py) const noexcept {
     const double nx = 2.0 * px / width - 1.0;
     const double ny = 1.0 - 2.0 * py / height;
+    const double sx = nx * half_width, sy = ny * half_height;
     if (kind == projection::orthographic)
-      return {eye + nx * half_width * right + ny * half_height * up, forward};
-    return {eye, glm::normalize(forward + nx * half_width * right + ny * half_height * up)};
+      return {{eye.x + sx * right.x + sy * up.x, eye.y + sx * right.y + sy * up.y, eye.z + sx * right.z + sy * up.z},
+              forward};
+    return {eye, detail::unit({forward.x + sx * right.x + sy * up.x, forward.y + sx * right.y + sy * up.y,
+                               forward.z + sx * right.z + sy * up.z})};
   }
 
   // Continuous screen position of world point p, or nothing when p is not in
@@ -100,23 +119,26 @@ struct orbit {
   constexpr double deg = std::numbers::pi / 180.0;
   const double az = o.azimuth_deg * deg;
   const double el = o.elevation_deg * deg;
-  const glm::dvec3 c = 0.5 * (box_min + box_max);
-  const double r = 0.5 * glm::length(box_max - box_min);
+  const glm::dvec3 c(0.5 * (box_min.x + box_max.x), 0.5 * (box_min.y + box_max.y), 0.5 * (box_min.z + box_max.z));
+  const glm::dvec3 e(box_max.x - box_min.x, box_max.y - box_min.y, box_max.z - box_min.z);
+  const double r = 0.5 * std::sqrt(e.x * e.x + e.y * e.y + e.z * e.z);
   const glm::dvec3 d(std::sin(az) * std::cos(el), -std::cos(az) * std::cos(el), std::sin(el));
   camera cam;
   cam.kind = o.kind;
   cam.width = width;
   cam.height = height;
-  cam.forward = -d;
-  cam.up = glm::dvec3(-std::sin(az) * std::sin(el), std::cos(az) * std::sin(el), std::cos(el));
-  cam.right = glm::normalize(glm::cross(cam.forward, cam.up));
+  cam.forward = glm::dvec3(-d.x, -d.y, -d.z);
+  cam.up = glm::dvec3(-(std::sin(az) * std::sin(el)), std::cos(az) * std::sin(el), std::cos(el));
+  cam.right = detail::unit(detail::cross(cam.forward, cam.up));
   const double aspect = double(width) / double(height);
   if (o.kind == projection::orthographic) {
-    cam.eye = c + 2.0 * r * d;
+    const double distance = 2.0 * r;
+    cam.eye = glm::dvec3(c.x + distance * d.x, c.y + distance * d.y, c.z + distance * d.z);
     cam.half_height = r / o.zoom;
   } else {
     const double half = 0.5 * o.fov_deg * deg;
-    cam.eye = c + d * (r / std::sin(half));
+    const double distance = r / std::sin(half);
+    cam.eye = glm::dvec3(c.x + distance * d.x, c.y + distance * d.y, c.z + distance * d.z);
     cam.half_height = std::tan(half) / o.zoom;
   }
   cam.half_width = cam.half_height * aspect;

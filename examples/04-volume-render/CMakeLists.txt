@@ -1,0 +1,30 @@
+cmake_minimum_required(VERSION 3.21)
+if(PROJECT_IS_TOP_LEVEL OR NOT DEFINED PROJECT_NAME)
+  project(dsh-render LANGUAGES CXX)
+endif()
+if(NOT TARGET dsh::mpi OR NOT TARGET dsh::json)
+  find_package(dsh CONFIG REQUIRED COMPONENTS mpi json)
+endif()
+find_package(CLI11 CONFIG REQUIRED)
+find_package(PNG REQUIRED)
+find_package(OpenMP COMPONENTS CXX)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+# niftilib (Debian libnifti2-dev): its CMake export lists tools that are not
+# installed, so find the library and headers directly.
+find_path(NIFTI_INCLUDE_DIR nifti/nifti2_io.h REQUIRED)
+find_library(NIFTI2_LIBRARY nifti2 REQUIRED)
+find_library(ZNZ_LIBRARY znz REQUIRED)
+
+add_executable(dsh-render main.cpp)
+target_link_libraries(dsh-render PRIVATE dsh::mpi dsh::json CLI11::CLI11 PNG::PNG PkgConfig::LIBZIP
+                      ${NIFTI2_LIBRARY} ${ZNZ_LIBRARY})
+target_include_directories(dsh-render SYSTEM PRIVATE ${NIFTI_INCLUDE_DIR} ${NIFTI_INCLUDE_DIR}/nifti)
+# Sample positions must match reference/raycast.py bit for bit: no fused multiply-add.
+target_compile_options(dsh-render PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(dsh-render PRIVATE OpenMP::OpenMP_CXX)
+endif()
+if(TARGET dsh_warnings)
+  target_link_libraries(dsh-render PRIVATE dsh_warnings)
+endif()

@@ -1,0 +1,366 @@
+// dsh-render — sort-last parallel volume rendering: segmented ray casting of
+// one block per MPI rank, composited with dsh.
+//
+//   mpiexec -n N build/bin/dsh-render --volume FILE --scene scene.json --method dsh-rf --tiles 8x8
+//           --wire rgba32f --out DIR [--grid BXxBYxBZ] [--orbit 24] [--early-termination 0.99]
+//           [--no-skip] [--threads T]
+//
+// Volume: .npy, .npz or NIfTI (.nii, .nii.gz). Each rank reads only its block
+// plus a one-voxel ghost layer. Writes DIR/image.png (8-bit over the
+// background), DIR/image.npy (float32 premultiplied RGBA) and DIR/stats.json.
+// With --orbit N it renders N views 15 degrees apart about the body (z) axis,
+// writes the first view's images and reports averages over all views.
+#include <mpi.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+#include <png.h>
+
+#include <CLI/CLI.hpp>
+
+#include "dsh/mpi/compositor.hpp"
+#include "dsh/order.hpp"
+#include "raycast.hpp"
+#include "scene.hpp"
+#include "volume_io.hpp"
+
+namespace {
+
+using namespace dsh_render;
+
+std::vector<int> parse_ints(const std::string& text, const std::string& option, std::size_t count) {
+  std::vector<int> out;
+  std::stringstream in(text);
+  std::string part;
+  while (std::getline(in, part, 'x')) {
+    try {
+      std::size_t used = 0;
+      out.push_back(std::stoi(part, &used));
+      if (used != part.size()) throw std::invalid_argument(part);
+    } catch (const std::exception&) {
+      throw dsh::error(-1, option, text, "expected " + std::to_string(count) + " integers separated by 'x'");
+    }
+  }
+  if (out.size() != count) throw dsh::error(-1, option, text, "expected " + std::to_string(count) + " integers separated by 'x'");
+  return out;
+}
+
+// n ranks as bx * by * bz blocks: each prime factor goes to the axis whose
+// blocks are longest (world extent / blocks), so blocks stay near cubes.
+std::array<int, 3> choose_grid(int n, const volume_geometry& g) {
+  std::vector<int> primes;
+  for (int p = 2, m = n; m > 1;) {
+    if (m % p == 0) {
+      primes.push_back(p);
+      m /= p;
+    } else {
+      ++p;
+    }
+  }
+  std::sort(primes.rbegin(), primes.rend());
+  std::array<int, 3> b{1, 1, 1};
+  for (int p : primes) {
+    int best = 0;
+    double longest = -1;
+    for (int a = 0; a < 3; ++a) {
+      const double len = double(g.n[std::size_t(a)] - 1) * g.s[std::size_t(a)] / b[std::size_t(a)];
+      if (len > longest && (g.n[std::size_t(a)] - 1) >= std::int64_t(b[std::size_t(a)]) * p) {
+        longest = len;
+        best = a;
+      }
+    }
+    b[std::size_t(best)] *= p;
+  }
+  return b;
+}
+
+void write_npy(const std::string& path, const dsh::image<dsh::rgba32f>& img) {
+  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(img.height()) + ", " +
+                       std::to_string(img.width()) + ", 4), }";
+  while ((10 + header.size() + 1) % 64 != 0) header += ' ';
+  header += '\n';
+  std::ofstream f(path, std::ios::binary);
+  if (!f) throw dsh::error(-1, "--out", path, "cannot write");
+  f.write("\x93NUMPY\x01\x00", 8);
+  const unsigned short len = static_cast<unsigned short>(header.size());
+  f.put(char(len & 0xff));
+  f.put(char(len >> 8));
+  f << header;
+  f.write(reinterpret_cast<const char*>(img.pixels().data()), std::streamsize(img.pixels().size_bytes()));
+}
+
+// 8-bit RGB over the background, rounded to nearest (ties to even), in double.
+void write_png(const std::string& path, const dsh::image<dsh::rgba32f>& img, const std::array<double, 3>& bg) {
+  std::vector<unsigned char> rgb(std::size_t(img.width()) * std::size_t(img.height()) * 3);
+  std::size_t i = 0;
+  for (const dsh::rgba32f& p : img.pixels()) {
+    const double c[3] = {p.r, p.g, p.b};
+    for (int k = 0; k < 3; ++k) {
+      const double v = std::clamp(c[k] + (1.0 - double(p.a)) * bg[std::size_t(k)], 0.0, 1.0);
+      rgb[i++] = static_cast<unsigned char>(std::nearbyint(v * 255.0));
+    }
+  }
+  png_image image{};
+  image.version = PNG_IMAGE_VERSION;
+  image.width = png_uint_32(img.width());
+  image.height = png_uint_32(img.height());
+  image.format = PNG_FORMAT_RGB;
+  if (!png_image_write_to_file(&image, path.c_str(), 0, rgb.data(), 0, nullptr))
+    throw dsh::error(-1, "--out", path, std::string("cannot write PNG: ") + image.message);
+}
+
+// Collective: if any rank failed, all throw the lowest failing rank's message.
+void agree(const std::string& failure, int me, int n) {
+  int first = failure.empty() ? n : me;
+  MPI_Allreduce(MPI_IN_PLACE, &first, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+  if (first == n) return;
+  std::string text = failure;
+  int length = int(text.size());
+  MPI_Bcast(&length, 1, MPI_INT, first, MPI_COMM_WORLD);
+  text.resize(std::size_t(length));
+  MPI_Bcast(text.data(), length, MPI_CHAR, first, MPI_COMM_WORLD);
+  throw dsh::error("rank " + std::to_string(first) + ": " + text);
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+int run(int argc, char** argv, int me, int n) {
+  CLI::App app{"dsh-render: sort-last parallel volume rendering (segmented ray casting + dsh compositing)"};
+  std::string volume_path, scene_path, method = "dsh-rf", tiles = "8x8", wire = "rgba32f", out_dir = "out", grid_text;
+  int orbit = 1, threads = 0;
+  double early = 2.0;
+  bool no_skip = false, validate = false;
+  app.add_option("--volume", volume_path, "volume file (.npy, .npz, .nii, .nii.gz)")->required();
+  app.add_option("--scene", scene_path, "scene JSON")->required();
+  app.add_option("--method", method, "dsh-rf, dsh-sf, bswap, radixk, direct or tree")->capture_default_str();
+  app.add_option("--tiles", tiles, "TXxTY or auto")->capture_default_str();
+  app.add_option("--wire", wire, "rgba32f, rgba16f or rgba8")->capture_default_str();
+  app.add_option("--out", out_dir, "output folder")->capture_default_str();
+  app.add_option("--grid", grid_text, "block grid BXxBYxBZ (default: chosen from the rank count)");
+  app.add_option("--orbit", orbit, "views 15 degrees apart about the z axis")->capture_default_str();
+  app.add_option("--early-termination", early, "stop ray segments at this opacity (default: off)");
+  app.add_flag("--no-skip", no_skip, "disable empty-space skipping");
+  app.add_flag("--validate", validate, "validate pixels and schedules (slower)");
+  app.add_option("--threads", threads, "OpenMP threads for rendering (default: OMP_NUM_THREADS or all)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    if (me == 0) app.exit(e);
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    throw dsh::error(-1, "command line", "", std::string(e.what()) + " (see --help)");
+  }
+#ifdef _OPENMP
+  // Default: share the node's cores among the ranks on it (unless OMP_NUM_THREADS says otherwise).
+  if (threads <= 0 && std::getenv("OMP_NUM_THREADS") == nullptr) {
+    MPI_Comm node;
+    MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, me, MPI_INFO_NULL, &node);
+    int on_node = 1;
+    MPI_Comm_size(node, &on_node);
+    MPI_Comm_free(&node);
+    threads = std::max(1, omp_get_num_procs() / on_node);
+  }
+  if (threads > 0) omp_set_num_threads(threads);
+#endif
+  const scene sc = read_scene(scene_path);
+  const volume_info info = read_info(volume_path);
+  volume_geometry g;
+  g.n = {info.shape[2], info.shape[1], info.shape[0]};
+  const spacing3 sp = sc.spacing ? *sc.spacing : (info.spacing ? *info.spacing : spacing3{});
+  g.s = {sp.x, sp.y, sp.z};
+  for (int a = 0; a < 3; ++a)
+    if (g.n[std::size_t(a)] < 2)
+      throw dsh::error(-1, "volume", volume_path, "every axis needs at least 2 voxels");
+  const std::array<int, 3> b = grid_text.empty() ? choose_grid(n, g) : [&] {
+    const auto v = parse_ints(grid_text, "--grid", 3);
+    return std::array<int, 3>{v[0], v[1], v[2]};
+  }();
+  if (b[0] * b[1] * b[2] != n)
+    throw dsh::error(-1, "--grid", grid_text, "needs exactly one block per rank (" + std::to_string(n) + ")");
+  // Block edges in voxel coordinates: floor(i (n - 1) / b).
+  std::array<std::vector<std::int64_t>, 3> edges;
+  std::array<std::vector<double>, 3> world_edges;
+  for (int a = 0; a < 3; ++a) {
+    if (b[std::size_t(a)] > g.n[std::size_t(a)] - 1)
+      throw dsh::error(-1, "--grid", std::to_string(b[0]) + "x" + std::to_string(b[1]) + "x" + std::to_string(b[2]),
+                       "more blocks than voxel intervals on an axis");
+    for (int i = 0; i <= b[std::size_t(a)]; ++i) {
+      edges[std::size_t(a)].push_back(std::int64_t(i) * (g.n[std::size_t(a)] - 1) / b[std::size_t(a)]);
+      world_edges[std::size_t(a)].push_back(double(edges[std::size_t(a)].back()) * g.s[std::size_t(a)]);
+    }
+  }
+  const dsh::block_grid blocks(world_edges);
+  const auto cell = blocks.cell(me);
+  block_extent e;
+  for (int a = 0; a < 3; ++a) {
+    e.lo[std::size_t(a)] = edges[std::size_t(a)][std::size_t(cell[std::size_t(a)])];
+    e.hi[std::size_t(a)] = edges[std::size_t(a)][std::size_t(cell[std::size_t(a)]) + 1];
+  }
+
+  // Read this block (+ ghost). Read failures and non-finite voxels are agreed
+  // on by all ranks, so every rank throws the same error and nobody waits.
+  block_data data;
+  std::string read_failure;
+  try {
+    data = read_block(volume_path, {e.lo[2], e.lo[1], e.lo[0]}, {e.hi[2], e.hi[1], e.hi[0]});
+  } catch (const std::exception& ex) {
+    read_failure = ex.what();
+  }
+  agree(read_failure, me, n);
+  long long first_bad = std::numeric_limits<long long>::max();
+  for (std::size_t i = 0; i < data.values.size(); ++i)
+    if (!std::isfinite(data.values[i])) {
+      const std::int64_t x = std::int64_t(i) % data.dims[2], y = (std::int64_t(i) / data.dims[2]) % data.dims[1],
+                         z = std::int64_t(i) / (data.dims[2] * data.dims[1]);
+      const long long linear = ((z + data.origin[0]) * info.shape[1] + (y + data.origin[1])) * info.shape[2] + x + data.origin[2];
+      first_bad = std::min(first_bad, linear);
+    }
+  MPI_Allreduce(MPI_IN_PLACE, &first_bad, 1, MPI_LONG_LONG, MPI_MIN, MPI_COMM_WORLD);
+  if (first_bad != std::numeric_limits<long long>::max()) {
+    const long long x = first_bad % info.shape[2], y = (first_bad / info.shape[2]) % info.shape[1],
+                    z = first_bad / (info.shape[2] * info.shape[1]);
+    throw dsh::error(-1, "volume", volume_path,
+                     "voxel (z=" + std::to_string(z) + ", y=" + std::to_string(y) + ", x=" + std::to_string(x) +
+                         ") is not a finite number; volumes must be finite");
+  }
+
+  render_options ro;
+  ro.skip_empty = !no_skip;
+  ro.early_termination = early;
+  const block_renderer renderer(g, e, data, sc, ro);
+
+  dsh::mpi::options co;
+  co.method = dsh::parse_method(method, "--method");
+  co.wire = dsh::parse_format(wire, "--wire");
+  if (tiles == "auto") {
+    co.tiles = dsh::auto_tiles;
+  } else {
+    const auto t = parse_ints(tiles, "--tiles", 2);
+    co.tiles = {t[0], t[1]};
+  }
+  co.validate = validate;
+  co.width = sc.width;
+  co.height = sc.height;
+  co.result = dsh::result::gather(0);
+  dsh::mpi::compositor compositor(MPI_COMM_WORLD, co);
+
+  std::vector<double> render_s, composite_s, frame_s;
+  std::vector<dsh::mpi::frame_stats> stats;
+  render_counters counters;
+  double my_render_total = 0;
+  int max_sends = 0;
+  dsh::image<dsh::rgba32f> first_image;
+  for (int view = 0; view < orbit; ++view) {
+    dsh::orbit o = sc.camera;
+    o.azimuth_deg += 15.0 * view;
+    const dsh::camera cam = dsh::orbit_camera(g.box().lo, g.box().hi, sc.width, sc.height, o);
+    const int position = dsh::block_layout(blocks, cam).order[std::size_t(me)];
+    MPI_Barrier(MPI_COMM_WORLD);
+    const double t0 = MPI_Wtime();
+    const dsh::image<dsh::rgba32f> partial = renderer.render(cam, counters);
+    const double t1 = MPI_Wtime();
+    dsh::mpi::frame f = compositor.composite(partial, position);
+    const double t2 = MPI_Wtime();
+    my_render_total += t1 - t0;
+    double times[3] = {t1 - t0, t2 - t1, t2 - t0};
+    MPI_Allreduce(MPI_IN_PLACE, times, 3, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+    render_s.push_back(times[0]);
+    composite_s.push_back(times[1]);
+    frame_s.push_back(times[2]);
+    stats.push_back(f.stats);
+    if (view == 0) {
+      first_image = std::move(f.final_image);
+      // How often one pixel can be sent (and so quantized to the wire format):
+      // the most task regions covering one pixel (enters the error bound).
+      if (me == 0) {
+        std::vector<int> cover(std::size_t(sc.width) * std::size_t(sc.height), 0);
+        for (const dsh::task& t : compositor.last_schedule().tasks)
+          for (int y = t.region.y0; y < t.region.y1; ++y)
+            for (int x = t.region.x0; x < t.region.x1; ++x) ++cover[std::size_t(y) * std::size_t(sc.width) + std::size_t(x)];
+        max_sends = cover.empty() ? 0 : *std::max_element(cover.begin(), cover.end());
+      }
+    }
+  }
+  // Per-rank render times and sample counts, for stats.json.
+  double mean_render = 0;
+  for (double t : render_s) mean_render += t;
+  mean_render /= double(render_s.size());
+  std::vector<double> per_rank_render(static_cast<std::size_t>(n));
+  const double mine_render = my_render_total / double(orbit);
+  long long local_counts[3] = {counters.rays, counters.samples, counters.skipped_samples}, total_counts[3] = {0, 0, 0};
+  MPI_Reduce(local_counts, total_counts, 3, MPI_LONG_LONG, MPI_SUM, 0, MPI_COMM_WORLD);
+  MPI_Gather(&mine_render, 1, MPI_DOUBLE, per_rank_render.data(), 1, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+
+  if (me == 0) {
+    std::filesystem::create_directories(out_dir);
+    write_npy(out_dir + "/image.npy", first_image);
+    write_png(out_dir + "/image.png", first_image, sc.background);
+    double mean_comp = 0, mean_frame = 0;
+    for (std::size_t i = 0; i < frame_s.size(); ++i) {
+      mean_comp += composite_s[i];
+      mean_frame += frame_s[i];
+    }
+    mean_comp /= double(frame_s.size());
+    mean_frame /= double(frame_s.size());
+    int threads_used = 1;
+#ifdef _OPENMP
+    threads_used = omp_get_max_threads();
+#endif
+    std::ostringstream js;
+    js.precision(9);
+    js << "{\"ranks\": " << n << ", \"grid\": [" << b[0] << ", " << b[1] << ", " << b[2] << "], \"method\": \"" << method
+       << "\", \"wire\": \"" << wire << "\", \"views\": " << orbit << ", \"threads_per_rank\": " << threads_used
+       << ", \"empty_space_skipping\": " << (no_skip ? "false" : "true") << ", \"early_termination\": "
+       << (early <= 1 ? std::to_string(early) : std::string("null")) << ",\n \"render_seconds_mean\": " << mean_render
+       << ", \"composite_seconds_mean\": " << mean_comp << ", \"frame_seconds_mean\": " << mean_frame
+       << ", \"max_sends_per_pixel\": " << max_sends << ", \"fps\": " << (mean_frame > 0 ? 1.0 / mean_frame : 0.0) << ", \"render_seconds_median\": " << median(render_s)
+       << ", \"composite_seconds_median\": " << median(composite_s) << ",\n \"rays\": " << total_counts[0]
+       << ", \"samples\": " << total_counts[1] << ", \"skipped_samples\": " << total_counts[2]
+       << ", \"samples_per_second_per_core\": "
+       << (mean_render > 0 ? double(total_counts[1] + total_counts[2]) / double(orbit) / mean_render / double(n * threads_used) : 0.0)
+       << ",\n \"render_seconds_per_rank\": [";
+    for (int q = 0; q < n; ++q) js << (q ? ", " : "") << per_rank_render[std::size_t(q)];
+    js << "],\n \"compositing\": [";
+    for (std::size_t i = 0; i < stats.size(); ++i) js << (i ? ",\n  " : "\n  ") << stats[i].to_json();
+    js << "]}\n";
+    std::ofstream(out_dir + "/stats.json") << js.str();
+    std::printf("dsh-render: %d ranks (%dx%dx%d blocks), %s, %s, %d view(s): render %.4f s, composite %.4f s, %.2f fps; "
+                "wrote %s/image.png, image.npy, stats.json\n",
+                n, b[0], b[1], b[2], method.c_str(), wire.c_str(), orbit, mean_render, mean_comp,
+                mean_frame > 0 ? 1 / mean_frame : 0.0, out_dir.c_str());
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  int me = 0, n = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &me);
+  MPI_Comm_size(MPI_COMM_WORLD, &n);
+  int rc = 0;
+  try {
+    rc = run(argc, argv, me, n);
+  } catch (const std::exception& e) {
+    // Errors here are the same on every rank (input checked identically or agreed on); rank 0 reports.
+    if (me == 0) std::fprintf(stderr, "dsh-render: error: %s\n", e.what());
+    rc = 2;
+  }
+  MPI_Finalize();
+  return rc;
+}

@@ -1,0 +1,249 @@
+// raycast.hpp — segmented ray casting of one block (Hsu 1993).
+//
+// Every ray samples ONE global grid, t_k = t_0 + k * delta from its entry t_0
+// into the volume box — the grid of reference/raycast.py, computed with the
+// same operations. Sample k belongs to the block whose half-open coordinate
+// range [e_lo, e_hi) contains it on every axis (the last block includes the
+// volume's far face), so every sample of the full ray is taken by exactly one
+// block, and compositing the segments in visibility order reproduces the
+// whole ray. A segment is accumulated in double (front to back) and stored
+// as float: the only float roundings are that store and the compositing.
+//
+// Empty-space skipping: the block is cut into macro-cells of 8^3 voxels with
+// the min and max of the voxels their samples interpolate; a cell whose value
+// range the transfer function maps to opacity 0 contributes exactly nothing,
+// so its samples are skipped (jumping to one sample before the cell's exit).
+// Early ray termination (optional) stops a segment at a given opacity.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "dsh/camera.hpp"
+#include "dsh/image.hpp"
+#include "dsh/order.hpp"
+#include "scene.hpp"
+#include "volume_io.hpp"
+
+namespace dsh_render {
+
+// The whole volume's geometry: voxel (i, j, k) at world (i sx, j sy, k sz).
+struct volume_geometry {
+  std::array<std::int64_t, 3> n{0, 0, 0};  // voxels per axis, (x, y, z)
+  std::array<double, 3> s{1, 1, 1};        // spacing, (x, y, z)
+  [[nodiscard]] dsh::box box() const noexcept {
+    return {{0, 0, 0}, {double(n[0] - 1) * s[0], double(n[1] - 1) * s[1], double(n[2] - 1) * s[2]}};
+  }
+  [[nodiscard]] double delta(double step) const noexcept { return step * std::min({s[0], s[1], s[2]}); }
+};
+
+// One block: sample coordinates u with lo[a] <= u < hi[a] (<= on the volume's
+// last voxel plane); data holds voxels lo .. hi inclusive (the +1 ghost).
+struct block_extent {
+  std::array<std::int64_t, 3> lo{0, 0, 0}, hi{0, 0, 0};  // (x, y, z), voxel coordinates
+};
+
+struct render_options {
+  bool skip_empty = true;
+  double early_termination = 2.0;  // > 1: off
+  int cell = 8;                    // macro-cell edge in voxels
+};
+
+struct render_counters {
+  std::int64_t rays = 0, samples = 0, skipped_samples = 0;
+};
+
+// Entry (>= 0) and exit of a ray into box b, in reference/raycast.py's order.
+inline void slab(const dsh::ray& r, const dsh::box& b, double& t0, double& t1) noexcept {
+  double tmin = -std::numeric_limits<double>::infinity(), tmax = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < 3; ++a) {
+    const double o = r.origin[a], d = r.direction[a];
+    if (d != 0) {
+      const double u = (b.lo[a] - o) / d, v = (b.hi[a] - o) / d;
+      tmin = std::max(tmin, std::min(u, v));
+      tmax = std::min(tmax, std::max(u, v));
+    } else if (o < b.lo[a] || o > b.hi[a]) {
+      tmax = -std::numeric_limits<double>::infinity();
+    }
+  }
+  t0 = std::max(tmin, 0.0);
+  t1 = tmax;
+}
+
+class block_renderer {
+ public:
+  block_renderer(const volume_geometry& g, const block_extent& e, const block_data& data, const scene& sc,
+                 const render_options& o)
+      : g_(g), e_(e), data_(data), scene_(sc), options_(o) {
+    build_cells();
+  }
+
+  // The block's world box (its sample range).
+  [[nodiscard]] dsh::box world_box() const noexcept {
+    return {{double(e_.lo[0]) * g_.s[0], double(e_.lo[1]) * g_.s[1], double(e_.lo[2]) * g_.s[2]},
+            {double(e_.hi[0]) * g_.s[0], double(e_.hi[1]) * g_.s[1], double(e_.hi[2]) * g_.s[2]}};
+  }
+
+  // The block's partial image over its projected rect (premultiplied, float).
+  dsh::image<dsh::rgba32f> render(const dsh::camera& cam, render_counters& counters) const {
+    const dsh::rect r = dsh::project_box(cam, world_box());
+    dsh::image<dsh::rgba32f> img(r);
+    const dsh::box vbox = g_.box();
+    const double delta = g_.delta(scene_.step);
+    std::int64_t samples = 0, skipped = 0, rays = 0;
+#pragma omp parallel for schedule(dynamic, 4) reduction(+ : samples, skipped, rays)
+    for (int y = r.y0; y < r.y1; ++y) {
+      for (int x = r.x0; x < r.x1; ++x) {
+        const dsh::ray ray = cam.ray_through(x + 0.5, y + 0.5);
+        double t0, t1;
+        slab(ray, vbox, t0, t1);
+        if (!(t1 >= t0)) continue;
+        double b0, b1;
+        slab(ray, world_box(), b0, b1);
+        if (!(b1 >= b0)) continue;
+        ++rays;
+        // Candidate sample indices, one sample of margin each side; the
+        // exact ownership test below decides.
+        const std::int64_t k_lo = std::max<std::int64_t>(0, std::int64_t(std::floor((b0 - t0) / delta)) - 1);
+        const std::int64_t k_hi = std::min(std::int64_t(std::floor((b1 - t0) / delta)) + 2,
+                                           std::int64_t(std::floor((t1 - t0) / delta)) + 2);
+        img.at(x, y) = march(ray, t0, delta, k_lo, k_hi, samples, skipped);
+      }
+    }
+    counters.rays += rays;
+    counters.samples += samples;
+    counters.skipped_samples += skipped;
+    return img;
+  }
+
+ private:
+  // Samples k_lo..k_hi of one ray that this block owns, front to back.
+  dsh::rgba32f march(const dsh::ray& ray, double t0, double delta, std::int64_t k_lo, std::int64_t k_hi,
+                     std::int64_t& samples, std::int64_t& skipped) const {
+    double c[4] = {0, 0, 0, 0};
+    const double power = scene_.step;
+    for (std::int64_t k = k_lo; k <= k_hi; ++k) {
+      const double t = t0 + double(k) * delta;
+      const double u[3] = {(ray.origin.x + t * ray.direction.x) / g_.s[0], (ray.origin.y + t * ray.direction.y) / g_.s[1],
+                           (ray.origin.z + t * ray.direction.z) / g_.s[2]};
+      if (!owns(u)) continue;
+      std::int64_t i[3];
+      double f[3];
+      for (int a = 0; a < 3; ++a) {
+        i[a] = std::min(std::int64_t(std::floor(u[a])), g_.n[std::size_t(a)] - 2);
+        f[a] = u[a] - double(i[a]);
+      }
+      if (options_.skip_empty) {
+        const std::size_t cell = cell_index(i);
+        if (empty_[cell]) {
+          ++skipped;
+          // Jump to one sample before the ray leaves this cell.
+          const dsh::box cb = cell_box(i);
+          double c0, c1;
+          slab(ray, cb, c0, c1);
+          const std::int64_t next = std::int64_t(std::ceil((c1 - t0) / delta)) - 2;
+          if (next > k) {
+            skipped += next - k;
+            k = next;
+          }
+          continue;
+        }
+      }
+      ++samples;
+      const double v = trilinear(i, f);
+      const auto rgba = scene_.tf.at_x(scene_.tf.normalize(v));
+      const double a = 1.0 - std::pow(1.0 - std::clamp(rgba[3], 0.0, 1.0), power);
+      const double transmit = 1.0 - c[3];
+      c[0] += transmit * (rgba[0] * a);
+      c[1] += transmit * (rgba[1] * a);
+      c[2] += transmit * (rgba[2] * a);
+      c[3] += transmit * a;
+      if (c[3] >= options_.early_termination) break;
+    }
+    return {float(c[0]), float(c[1]), float(c[2]), float(c[3])};
+  }
+
+  [[nodiscard]] bool owns(const double u[3]) const noexcept {
+    for (int a = 0; a < 3; ++a) {
+      const double lo = double(e_.lo[std::size_t(a)]), hi = double(e_.hi[std::size_t(a)]);
+      const double last = double(g_.n[std::size_t(a)] - 1);
+      if (!(u[a] >= lo)) return false;
+      if (hi == last ? !(u[a] <= hi) : !(u[a] < hi)) return false;
+    }
+    return true;
+  }
+
+  [[nodiscard]] double trilinear(const std::int64_t i[3], const double f[3]) const noexcept {
+    auto v = [&](int dx, int dy, int dz) { return double(data_.at(i[2] + dz, i[1] + dy, i[0] + dx)); };
+    const double fx = f[0], fy = f[1], fz = f[2];
+    const double c00 = v(0, 0, 0) * (1 - fx) + v(1, 0, 0) * fx;
+    const double c10 = v(0, 1, 0) * (1 - fx) + v(1, 1, 0) * fx;
+    const double c01 = v(0, 0, 1) * (1 - fx) + v(1, 0, 1) * fx;
+    const double c11 = v(0, 1, 1) * (1 - fx) + v(1, 1, 1) * fx;
+    const double c0 = c00 * (1 - fy) + c10 * fy;
+    const double c1 = c01 * (1 - fy) + c11 * fy;
+    return c0 * (1 - fz) + c1 * fz;
+  }
+
+  // Macro-cells: cell (cx, cy, cz) holds samples whose floor(u) is in
+  // [lo + c*cell, lo + (c+1)*cell); their values mix voxels up to one more.
+  void build_cells() {
+    for (int a = 0; a < 3; ++a) {
+      const std::int64_t span = std::max<std::int64_t>(e_.hi[std::size_t(a)] - e_.lo[std::size_t(a)], 1);
+      cells_[std::size_t(a)] = int((span + options_.cell - 1) / options_.cell);
+    }
+    empty_.assign(std::size_t(cells_[0]) * std::size_t(cells_[1]) * std::size_t(cells_[2]), 0);
+    if (!options_.skip_empty) return;
+    for (int cz = 0; cz < cells_[2]; ++cz)
+      for (int cy = 0; cy < cells_[1]; ++cy)
+        for (int cx = 0; cx < cells_[0]; ++cx) {
+          const std::int64_t c[3] = {cx, cy, cz};
+          std::int64_t lo[3], hi[3];
+          for (int a = 0; a < 3; ++a) {
+            lo[a] = e_.lo[std::size_t(a)] + c[a] * options_.cell;
+            hi[a] = std::min(lo[a] + options_.cell, data_.origin[std::size_t(2 - a)] + data_.dims[std::size_t(2 - a)] - 1);
+          }
+          float vmin = std::numeric_limits<float>::infinity(), vmax = -std::numeric_limits<float>::infinity();
+          for (std::int64_t z = lo[2]; z <= hi[2]; ++z)
+            for (std::int64_t y = lo[1]; y <= hi[1]; ++y)
+              for (std::int64_t x = lo[0]; x <= hi[0]; ++x) {
+                const float v = data_.at(z, y, x);
+                vmin = std::min(vmin, v);
+                vmax = std::max(vmax, v);
+              }
+          empty_[std::size_t((cz * cells_[1] + cy) * cells_[0] + cx)] = scene_.tf.max_alpha(vmin, vmax) == 0.0 ? 1 : 0;
+        }
+  }
+
+  [[nodiscard]] std::size_t cell_index(const std::int64_t i[3]) const noexcept {
+    std::int64_t c[3];
+    for (int a = 0; a < 3; ++a)
+      c[a] = std::clamp<std::int64_t>((i[a] - e_.lo[std::size_t(a)]) / options_.cell, 0, cells_[std::size_t(a)] - 1);
+    return std::size_t((c[2] * cells_[1] + c[1]) * cells_[0] + c[0]);
+  }
+
+  [[nodiscard]] dsh::box cell_box(const std::int64_t i[3]) const noexcept {
+    dsh::box b;
+    for (int a = 0; a < 3; ++a) {
+      const std::int64_t c = std::clamp<std::int64_t>((i[a] - e_.lo[std::size_t(a)]) / options_.cell, 0, cells_[std::size_t(a)] - 1);
+      const std::int64_t lo = e_.lo[std::size_t(a)] + c * options_.cell;
+      b.lo[a] = double(lo) * g_.s[std::size_t(a)];
+      b.hi[a] = double(std::min(lo + options_.cell, e_.hi[std::size_t(a)])) * g_.s[std::size_t(a)];
+    }
+    return b;
+  }
+
+  volume_geometry g_;
+  block_extent e_;
+  const block_data& data_;
+  const scene& scene_;
+  render_options options_;
+  std::array<int, 3> cells_{1, 1, 1};
+  std::vector<char> empty_;
+};
+
+}  // namespace dsh_render

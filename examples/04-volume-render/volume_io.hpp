@@ -1,0 +1,234 @@
+// volume_io.hpp — reading volumes for dsh-render: .npy, .npz (libzip) and
+// NIfTI .nii / .nii.gz (niftilib), as float, one block at a time.
+//
+// A volume is a 3-D array in (z, y, x) order (NIfTI's x-fastest layout is the
+// same memory order). read_block() returns the voxels [lo, hi] (inclusive,
+// per axis) only; for .npy it reads just the z-slices it needs.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include <zip.h>
+extern "C" {
+#include <nifti/nifti2_io.h>
+}
+
+#include "dsh/error.hpp"
+
+namespace dsh_render {
+
+struct spacing3 {
+  double x = 1, y = 1, z = 1;
+};
+
+struct volume_info {
+  std::array<std::int64_t, 3> shape{0, 0, 0};  // (z, y, x)
+  std::optional<spacing3> spacing;             // from the file, if it says
+};
+
+// Voxels [origin, origin + dims) of a volume, (z, y, x) order, as float.
+struct block_data {
+  std::array<std::int64_t, 3> origin{0, 0, 0};  // (z, y, x)
+  std::array<std::int64_t, 3> dims{0, 0, 0};
+  std::vector<float> values;
+  [[nodiscard]] float at(std::int64_t z, std::int64_t y, std::int64_t x) const noexcept {
+    return values[std::size_t(((z - origin[0]) * dims[1] + (y - origin[1])) * dims[2] + (x - origin[2]))];
+  }
+};
+
+namespace detail {
+
+inline bool ends_with(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// The parsed header of a .npy array.
+struct npy_header {
+  char kind = 'f';        // f, i, u
+  int itemsize = 4;
+  std::array<std::int64_t, 3> shape{0, 0, 0};
+  std::size_t data_offset = 0;
+};
+
+inline npy_header parse_npy_header(const std::string& bytes, const std::string& path) {
+  auto bad = [&](const std::string& why) { throw dsh::error(-1, "volume", path, "not a readable .npy: " + why); };
+  if (bytes.size() < 10 || std::memcmp(bytes.data(), "\x93NUMPY", 6) != 0) bad("missing the NUMPY magic");
+  const int major = static_cast<unsigned char>(bytes[6]);
+  std::size_t header_len, start;
+  if (major == 1) {
+    header_len = std::size_t(static_cast<unsigned char>(bytes[8])) | std::size_t(static_cast<unsigned char>(bytes[9])) << 8;
+    start = 10;
+  } else {
+    if (bytes.size() < 12) bad("truncated header");
+    header_len = 0;
+    for (int i = 0; i < 4; ++i) header_len |= std::size_t(static_cast<unsigned char>(bytes[8 + std::size_t(i)])) << (8 * i);
+    start = 12;
+  }
+  if (bytes.size() < start + header_len) bad("truncated header");
+  const std::string h = bytes.substr(start, header_len);
+  std::smatch m;
+  if (!std::regex_search(h, m, std::regex("'descr':\\s*'([<>|=])([fiu])(\\d+)'"))) bad("no dtype");
+  if (m[1] == ">") bad("big-endian data");
+  npy_header out;
+  out.kind = m[2].str()[0];
+  out.itemsize = std::stoi(m[3]);
+  if (std::regex_search(h, m, std::regex("'fortran_order':\\s*True"))) bad("Fortran order (save it C-contiguous)");
+  if (!std::regex_search(h, m, std::regex("'shape':\\s*\\(\\s*(\\d+)\\s*,\\s*(\\d+)\\s*,\\s*(\\d+)\\s*,?\\s*\\)")))
+    bad("shape is not 3-D");
+  out.shape = {std::stoll(m[1]), std::stoll(m[2]), std::stoll(m[3])};
+  const bool known = (out.kind == 'f' && (out.itemsize == 4 || out.itemsize == 8)) ||
+                     ((out.kind == 'i' || out.kind == 'u') && (out.itemsize == 1 || out.itemsize == 2 || out.itemsize == 4));
+  if (!known) bad(std::string("unsupported dtype ") + out.kind + std::to_string(out.itemsize));
+  out.data_offset = start + header_len;
+  return out;
+}
+
+inline float convert_one(const unsigned char* p, char kind, int itemsize) {
+  switch (kind) {
+    case 'f':
+      if (itemsize == 4) { float v; std::memcpy(&v, p, 4); return v; }
+      { double v; std::memcpy(&v, p, 8); return float(v); }
+    case 'i':
+      if (itemsize == 1) return float(std::int8_t(p[0]));
+      if (itemsize == 2) { std::int16_t v; std::memcpy(&v, p, 2); return float(v); }
+      { std::int32_t v; std::memcpy(&v, p, 4); return float(v); }
+    default:
+      if (itemsize == 1) return float(p[0]);
+      if (itemsize == 2) { std::uint16_t v; std::memcpy(&v, p, 2); return float(v); }
+      { std::uint32_t v; std::memcpy(&v, p, 4); return float(v); }
+  }
+}
+
+// Copies voxels [lo, hi] out of a whole (z, y, x) array in memory.
+inline block_data crop(const unsigned char* data, const std::array<std::int64_t, 3>& shape, char kind, int itemsize,
+                       const std::array<std::int64_t, 3>& lo, const std::array<std::int64_t, 3>& hi, std::int64_t z_offset = 0) {
+  block_data b;
+  b.origin = lo;
+  for (int a = 0; a < 3; ++a) b.dims[std::size_t(a)] = hi[std::size_t(a)] - lo[std::size_t(a)] + 1;
+  b.values.resize(std::size_t(b.dims[0] * b.dims[1] * b.dims[2]));
+  std::size_t i = 0;
+  for (std::int64_t z = lo[0]; z <= hi[0]; ++z)
+    for (std::int64_t y = lo[1]; y <= hi[1]; ++y) {
+      const unsigned char* row = data + std::size_t((((z - z_offset) * shape[1] + y) * shape[2] + lo[2]) * itemsize);
+      for (std::int64_t x = lo[2]; x <= hi[2]; ++x, row += itemsize) b.values[i++] = convert_one(row, kind, itemsize);
+    }
+  return b;
+}
+
+inline std::string read_npz_member(const std::string& path) {
+  int err = 0;
+  std::unique_ptr<zip_t, decltype(&zip_close)> z(zip_open(path.c_str(), ZIP_RDONLY, &err), &zip_close);
+  if (!z) throw dsh::error(-1, "volume", path, "cannot open as a zip (.npz) archive");
+  zip_int64_t index = zip_name_locate(z.get(), "volume.npy", 0);
+  if (index < 0) {
+    for (zip_int64_t i = 0; i < zip_get_num_entries(z.get(), 0); ++i)
+      if (ends_with(zip_get_name(z.get(), zip_uint64_t(i), 0), ".npy")) {
+        index = i;
+        break;
+      }
+  }
+  if (index < 0) throw dsh::error(-1, "volume", path, "the .npz holds no .npy array");
+  zip_stat_t st;
+  zip_stat_index(z.get(), zip_uint64_t(index), 0, &st);
+  std::unique_ptr<zip_file_t, decltype(&zip_fclose)> f(zip_fopen_index(z.get(), zip_uint64_t(index), 0), &zip_fclose);
+  if (!f) throw dsh::error(-1, "volume", path, "cannot read its array");
+  std::string bytes(std::size_t(st.size), '\0');
+  if (zip_fread(f.get(), bytes.data(), st.size) != zip_int64_t(st.size)) throw dsh::error(-1, "volume", path, "truncated array");
+  return bytes;
+}
+
+struct nifti_handle {
+  nifti_image* image = nullptr;
+  ~nifti_handle() {
+    if (image) nifti_image_free(image);
+  }
+};
+
+inline void nifti_kind(int datatype, char& kind, int& itemsize, const std::string& path) {
+  switch (datatype) {
+    case DT_UINT8: kind = 'u'; itemsize = 1; return;
+    case DT_INT8: kind = 'i'; itemsize = 1; return;
+    case DT_INT16: kind = 'i'; itemsize = 2; return;
+    case DT_UINT16: kind = 'u'; itemsize = 2; return;
+    case DT_INT32: kind = 'i'; itemsize = 4; return;
+    case DT_UINT32: kind = 'u'; itemsize = 4; return;
+    case DT_FLOAT32: kind = 'f'; itemsize = 4; return;
+    case DT_FLOAT64: kind = 'f'; itemsize = 8; return;
+    default: throw dsh::error(-1, "volume", path, "unsupported NIfTI datatype " + std::to_string(datatype));
+  }
+}
+
+}  // namespace detail
+
+inline volume_info read_info(const std::string& path) {
+  volume_info v;
+  if (detail::ends_with(path, ".npy")) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw dsh::error(-1, "volume", path, "cannot open for reading");
+    std::string head(4096, '\0');
+    in.read(head.data(), std::streamsize(head.size()));
+    head.resize(std::size_t(in.gcount()));
+    v.shape = detail::parse_npy_header(head, path).shape;
+  } else if (detail::ends_with(path, ".npz")) {
+    v.shape = detail::parse_npy_header(detail::read_npz_member(path), path).shape;
+  } else if (detail::ends_with(path, ".nii") || detail::ends_with(path, ".nii.gz")) {
+    detail::nifti_handle h;
+    h.image = nifti_image_read(path.c_str(), 0);
+    if (!h.image) throw dsh::error(-1, "volume", path, "cannot read as NIfTI");
+    v.shape = {h.image->nz, h.image->ny, h.image->nx};
+    v.spacing = spacing3{std::fabs(double(h.image->dx)), std::fabs(double(h.image->dy)), std::fabs(double(h.image->dz))};
+  } else {
+    throw dsh::error(-1, "volume", path, "unknown format (expected .npy, .npz, .nii or .nii.gz)");
+  }
+  return v;
+}
+
+// Voxels [lo, hi] (inclusive, (z, y, x)) of the volume in path, as float.
+inline block_data read_block(const std::string& path, const std::array<std::int64_t, 3>& lo,
+                             const std::array<std::int64_t, 3>& hi) {
+  if (detail::ends_with(path, ".npy")) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw dsh::error(-1, "volume", path, "cannot open for reading");
+    std::string head(4096, '\0');
+    in.read(head.data(), std::streamsize(head.size()));
+    head.resize(std::size_t(in.gcount()));
+    const detail::npy_header h = detail::parse_npy_header(head, path);
+    const std::int64_t slice = h.shape[1] * h.shape[2] * h.itemsize;
+    std::vector<unsigned char> slab(std::size_t((hi[0] - lo[0] + 1) * slice));
+    in.clear();
+    in.seekg(std::streamoff(h.data_offset + std::size_t(lo[0] * slice)));
+    in.read(reinterpret_cast<char*>(slab.data()), std::streamsize(slab.size()));
+    if (in.gcount() != std::streamsize(slab.size())) throw dsh::error(-1, "volume", path, "truncated data");
+    return detail::crop(slab.data(), h.shape, h.kind, h.itemsize, lo, hi, lo[0]);
+  }
+  if (detail::ends_with(path, ".npz")) {
+    const std::string bytes = detail::read_npz_member(path);
+    const detail::npy_header h = detail::parse_npy_header(bytes, path);
+    if (bytes.size() < h.data_offset + std::size_t(h.shape[0] * h.shape[1] * h.shape[2] * h.itemsize))
+      throw dsh::error(-1, "volume", path, "truncated data");
+    return detail::crop(reinterpret_cast<const unsigned char*>(bytes.data()) + h.data_offset, h.shape, h.kind,
+                        h.itemsize, lo, hi);
+  }
+  detail::nifti_handle h;
+  h.image = nifti_image_read(path.c_str(), 1);
+  if (!h.image || !h.image->data) throw dsh::error(-1, "volume", path, "cannot read as NIfTI");
+  char kind;
+  int itemsize;
+  detail::nifti_kind(h.image->datatype, kind, itemsize, path);
+  block_data b = detail::crop(static_cast<const unsigned char*>(h.image->data), {h.image->nz, h.image->ny, h.image->nx},
+                              kind, itemsize, lo, hi);
+  if (h.image->scl_slope != 0 && (h.image->scl_slope != 1 || h.image->scl_inter != 0))
+    for (float& v : b.values) v = float(double(v) * h.image->scl_slope + h.image->scl_inter);
+  return b;
+}
+
+}  // namespace dsh_render
