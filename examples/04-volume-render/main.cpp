@@ -31,6 +31,7 @@
 
 #include "dsh/mpi/compositor.hpp"
 #include "dsh/order.hpp"
+#include "dsh/svg.hpp"
 #include "raycast.hpp"
 #include "scene.hpp"
 #include "volume_io.hpp"
@@ -140,7 +141,7 @@ double median(std::vector<double> v) {
 
 int run(int argc, char** argv, int me, int n) {
   CLI::App app{"dsh-render: sort-last parallel volume rendering (segmented ray casting + dsh compositing)"};
-  std::string volume_path, scene_path, method = "dsh-rf", tiles = "8x8", wire = "rgba32f", out_dir = "out", grid_text;
+  std::string volume_path, scene_path, method = "dsh-rf", tiles = "8x8", wire = "rgba32f", out_dir = "out", grid_text, svg;
   int orbit = 1, threads = 0;
   double early = 2.0;
   bool no_skip = false, validate = false;
@@ -154,6 +155,7 @@ int run(int argc, char** argv, int me, int n) {
   app.add_option("--orbit", orbit, "views 15 degrees apart about the z axis")->capture_default_str();
   app.add_option("--early-termination", early, "stop ray segments at this opacity (default: off)");
   app.add_flag("--no-skip", no_skip, "disable empty-space skipping");
+  app.add_option("--svg", svg, "write the first view's compositing schedule as an SVG figure");
   app.add_flag("--validate", validate, "validate pixels and schedules (slower)");
   app.add_option("--threads", threads, "OpenMP threads for rendering (default: OMP_NUM_THREADS or all)");
   try {
@@ -272,10 +274,14 @@ int run(int argc, char** argv, int me, int n) {
     MPI_Barrier(MPI_COMM_WORLD);
     const double t0 = MPI_Wtime();
     const dsh::image<dsh::rgba32f> partial = renderer.render(cam, counters);
+    const double t_rendered = MPI_Wtime();
+    my_render_total += t_rendered - t0;
+    // Wait for the slowest renderer here, so that the compositing time is
+    // compositing only (the frame time adds both).
+    MPI_Barrier(MPI_COMM_WORLD);
     const double t1 = MPI_Wtime();
     dsh::mpi::frame f = compositor.composite(partial, position);
     const double t2 = MPI_Wtime();
-    my_render_total += t1 - t0;
     double times[3] = {t1 - t0, t2 - t1, t2 - t0};
     MPI_Allreduce(MPI_IN_PLACE, times, 3, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
     render_s.push_back(times[0]);
@@ -292,6 +298,7 @@ int run(int argc, char** argv, int me, int n) {
           for (int y = t.region.y0; y < t.region.y1; ++y)
             for (int x = t.region.x0; x < t.region.x1; ++x) ++cover[std::size_t(y) * std::size_t(sc.width) + std::size_t(x)];
         max_sends = cover.empty() ? 0 : *std::max_element(cover.begin(), cover.end());
+        if (!svg.empty()) std::ofstream(svg) << dsh::schedule_svg(compositor.last_layout(), compositor.last_schedule());
       }
     }
   }
@@ -330,8 +337,10 @@ int run(int argc, char** argv, int me, int n) {
        << ", \"max_sends_per_pixel\": " << max_sends << ", \"fps\": " << (mean_frame > 0 ? 1.0 / mean_frame : 0.0) << ", \"render_seconds_median\": " << median(render_s)
        << ", \"composite_seconds_median\": " << median(composite_s) << ",\n \"rays\": " << total_counts[0]
        << ", \"samples\": " << total_counts[1] << ", \"skipped_samples\": " << total_counts[2]
-       << ", \"samples_per_second_per_core\": "
+       << ", \"samples_per_second_per_thread\": "
        << (mean_render > 0 ? double(total_counts[1] + total_counts[2]) / double(orbit) / mean_render / double(n * threads_used) : 0.0)
+       << ", \"rays_per_second_per_thread\": "
+       << (mean_render > 0 ? double(total_counts[0]) / double(orbit) / mean_render / double(n * threads_used) : 0.0)
        << ",\n \"render_seconds_per_rank\": [";
     for (int q = 0; q < n; ++q) js << (q ? ", " : "") << per_rank_render[std::size_t(q)];
     js << "],\n \"compositing\": [";

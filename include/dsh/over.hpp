@@ -171,7 +171,8 @@ struct error_bound {
 
 // One over on operands exactly representable in P, result stored in P. Float
 // arithmetic contributes gamma_3 = 3u/(1-3u) relative (three roundings on
-// non-negative terms) plus 2^-149 absolute for underflow; P's decode and
+// non-negative terms) plus 2^-124 absolute for underflow — which also covers
+// the engines' flushing of subnormals to zero (dsh/detail/denormals.hpp); P's decode and
 // encode errors add to it; a decode error of the front alpha enters
 // (1 - alpha) absolutely, hence decode_rel also in abs.
 template <pixel_format P>
@@ -180,7 +181,7 @@ template <pixel_format P>
   constexpr double u = 0x1p-24;
   constexpr double gamma3 = 3 * u / (1 - 3 * u);
   const double rel = gamma3 + 2 * T::decode_rel + T::encode_rel;
-  const double abs = 0x1p-149 + T::decode_rel + T::encode_abs;
+  const double abs = 0x1p-124 + T::decode_rel + T::encode_abs;
   return {rel * 1.01, abs * 1.01};  // 1% margin for products of small terms left out above
 }
 

@@ -191,3 +191,31 @@ def test_orbit_reports_averages(synthetic, tmp_path):
     assert stats["views"] == 3 and len(stats["compositing"]) == 3
     assert stats["fps"] > 0 and len(stats["render_seconds_per_rank"]) == 2
     assert np.abs(img - synthetic["ref"]).max() <= 1e-5  # the first view is the scene's
+
+
+def test_long_faint_accumulation_10k_samples(tmp_path):
+    # A 4 x 4 x 5001 column seen from above: 10001 samples of opacity 1e-5 per ray, over 4 ranks.
+    col = np.full((5001, 4, 4), 0.5, dtype=np.float32)
+    np.save(tmp_path / "col.npy", col)
+    a_voxel = 1 - (1 - 1e-5) ** 2
+    scene = {"image": [8, 8], "camera": {"azimuth": 0, "elevation": 90, "zoom": 400.0},
+             "transfer_function": {"range": [0, 1], "points": [[0, 1, 1, 1, a_voxel], [1, 1, 1, 1, a_voxel]]}, "step": 0.5}
+    json.dump(scene, open(tmp_path / "s.json", "w"))
+    img, stats = rendered(tmp_path / "col.npy", tmp_path / "s.json", tmp_path / "out", 4, extra=["--grid", "1x1x4"])
+    ref = raycast.render(col.astype(np.float64), {"x": 1, "y": 1, "z": 1}, raycast.load_scene(scene))
+    hit = ref[..., 3] > 0
+    assert hit.sum() > 0 and stats["samples"] == 10001 * hit.sum()
+    exact = 1 - (1 - 1e-5) ** 10001
+    assert np.abs(ref[..., 3][hit] - exact).max() < 1e-12
+    assert np.abs(img - ref).max() <= bound(4, stats["max_sends_per_pixel"], "rgba32f")
+
+
+def test_near_opaque_samples(synthetic, tmp_path):
+    # Opacity per sample 1 - 1e-7 ... 0.999: rays saturate within a few samples.
+    for a in (0.999, 1 - 1e-5, 1 - 1e-7):
+        scene = json.load(open(synthetic["scene"]))
+        scene["transfer_function"]["points"] = [[0, 0.2, 0.4, 1.0, a], [1, 1, 0.5, 0.2, a]]
+        json.dump(scene, open(tmp_path / "s.json", "w"))
+        img, stats = rendered(synthetic["volume"], tmp_path / "s.json", tmp_path / "out", 8)
+        ref = raycast.render(synthetic["data"].astype(np.float64), scene["spacing"], raycast.load_scene(scene))
+        assert np.abs(img - ref).max() <= bound(8, stats["max_sends_per_pixel"], "rgba32f"), a

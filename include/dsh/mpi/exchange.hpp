@@ -15,6 +15,7 @@
 #include <climits>
 #include <vector>
 
+#include "dsh/detail/denormals.hpp"
 #include "dsh/detail/execution.hpp"
 #include "dsh/image.hpp"
 #include "dsh/layout.hpp"
@@ -43,6 +44,7 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
   const dsh::detail::execution_plan& plan = precomputed ? *precomputed : own_plan;
   traffic t;
   std::vector<Wire> scratch;
+  const dsh::detail::flush_guard no_subnormals;  // as the in-process engine does
   for (const dsh::detail::stage_plan& st : plan.stages) {
     std::vector<int> sends, receives;
     for (std::size_t m = 0; m < st.messages.size(); ++m) {

@@ -8,6 +8,8 @@
 // optionally active-pixel encoded) and applies the received pieces in the
 // canonical order. So for the same schedule and options the two engines
 // produce bitwise identical images, and every run gives the same bits.
+// Compositing runs with float subnormals flushed to zero (x86 FTZ/DAZ), which
+// keeps the kernels at full speed on faint data (dsh/detail/denormals.hpp).
 #pragma once
 
 #include <cstdint>
@@ -15,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "dsh/detail/denormals.hpp"
 #include "dsh/detail/execution.hpp"
 #include "dsh/error.hpp"
 #include "dsh/image.hpp"
@@ -37,7 +40,8 @@ struct engine_options {
 
 namespace detail {
 
-// Rank q's working buffer: covers hull, holds q's partial inside its rect.
+// Rank q's working buffer: covers hull, holds q's partial inside its rect
+// (float subnormals flushed to zero, see dsh/detail/denormals.hpp).
 template <pixel_format Accum, class In>
 image<Accum> working_buffer(const layout& l, const rect& hull, int q, image_view<const In> partial) {
   const rect& r = l.rects[std::size_t(q)];
@@ -46,6 +50,7 @@ image<Accum> working_buffer(const layout& l, const rect& hull, int q, image_view
                 "does not cover the rank's rect " + to_string(r));
   image<Accum> b(hull);
   if (!r.empty()) copy_pixels(partial.subview(r), b.view());
+  if constexpr (std::is_same_v<Accum, rgba32f>) flush_subnormals(b.pixels());
   return b;
 }
 
@@ -72,6 +77,7 @@ template <pixel_format Accum = rgba32f, pixel_format Wire = Accum, class In>
     buffers.push_back(detail::working_buffer<Accum, In>(l, hull[std::size_t(q)], q, partials[std::size_t(q)]));
   if (per_rank) per_rank->assign(std::size_t(n), traffic{});
   const detail::execution_plan plan = detail::plan_execution(s, l.order);
+  const detail::flush_guard no_subnormals;
   std::vector<Wire> scratch;
   for (const detail::stage_plan& st : plan.stages) {
     // Every message of the stage is built from the buffers as they were at its start.

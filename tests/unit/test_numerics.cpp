@@ -1,0 +1,94 @@
+// The numerically hard compositing cases (reference/NUMERICS.md): each within
+// the documented bound against long-double arithmetic.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <random>
+
+#include "dsh/detail/denormals.hpp"
+#include "dsh/plan.hpp"
+#include "dsh/serial/execute.hpp"
+#include "dsh/serial/front_to_back.hpp"
+
+namespace {
+dsh::layout stack(int n) {
+  dsh::layout l{.width = 2, .height = 1};
+  for (int q = 0; q < n; ++q) {
+    l.order.push_back(q);
+    l.rects.push_back({0, 0, 2, 1});
+  }
+  return l;
+}
+
+std::vector<dsh::image<dsh::rgba32f>> layers(int n, float alpha) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  std::vector<dsh::image<dsh::rgba32f>> v;
+  for (int q = 0; q < n; ++q) {
+    dsh::image<dsh::rgba32f> img(2, 1);
+    img.at(0, 0) = {alpha * u(rng), alpha * u(rng), alpha, alpha};
+    img.at(1, 0) = {0, alpha, alpha * u(rng), alpha};
+    v.push_back(std::move(img));
+  }
+  return v;
+}
+
+// max over the two pixels and colour channels of |err_c| + |err_a|
+double norm_error(const dsh::image<dsh::rgba32f>& got, const std::vector<dsh::image<dsh::rgba32f>>& p) {
+  double worst = 0;
+  for (int x = 0; x < 2; ++x) {
+    long double c[4] = {0, 0, 0, 0};
+    for (int q = int(p.size()) - 1; q >= 0; --q) {
+      const dsh::rgba32f v = p[std::size_t(q)].at(x, 0);
+      const long double t = 1.0L - v.a;
+      c[0] = v.r + t * c[0];
+      c[1] = v.g + t * c[1];
+      c[2] = v.b + t * c[2];
+      c[3] = v.a + t * c[3];
+    }
+    const dsh::rgba32f r = got.at(x, 0);
+    const long double ea = std::fabs(r.a - c[3]);
+    worst = std::max(worst, double(std::max({std::fabs(r.r - c[0]), std::fabs(r.g - c[1]), std::fabs(r.b - c[2])}) + ea));
+  }
+  return worst;
+}
+}  // namespace
+
+TEST_CASE("near-opaque layers stay within the bound", "[numerics]") {
+  for (double a : {0.999, 0.9999, 0.99999, 1 - 1e-6, 1 - 1e-7}) {
+    const auto l = stack(8);
+    const auto p = layers(8, float(a));
+    for (dsh::method m : dsh::all_methods) {
+      const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = 2, .tile_rows = 1});
+      INFO("alpha " << a << " " << dsh::to_string(m));
+      CHECK(norm_error(dsh::serial::composite(l, s, p), p) <= dsh::composite_error_bound<dsh::rgba32f>(8));
+      CHECK(norm_error(dsh::serial::composite<dsh::rgba32f, dsh::rgba16f>(l, s, p), p) <=
+            dsh::composite_error_bound<dsh::rgba32f, dsh::rgba16f>(8, int(s.tasks.size())));
+    }
+  }
+}
+
+TEST_CASE("10^4 layers of alpha 1e-5 accumulate within the bound", "[numerics]") {
+  const auto l = stack(10000);
+  const auto p = layers(10000, 1e-5f);
+  for (dsh::method m : {dsh::method::dsh_rf, dsh::method::bswap, dsh::method::tree}) {
+    const auto img = dsh::serial::composite(l, dsh::make_plan(m, l), p);
+    CHECK(img.at(0, 0).a == Approx(1.0 - std::pow(1.0 - double(1e-5f), 10000.0)).epsilon(1e-6));
+    CHECK(norm_error(img, p) <= dsh::composite_error_bound<dsh::rgba32f>(10000));
+  }
+  CHECK(norm_error(dsh::serial::composite_front_to_back(l, p), p) <= dsh::composite_error_bound<dsh::rgba32f>(10000));
+}
+
+TEST_CASE("subnormal alphas are flushed to zero by the engines, within the bound", "[numerics]") {
+  const auto l = stack(8);
+  const auto p = layers(8, 1e-40f);
+  const auto img = dsh::serial::composite(l, dsh::make_plan(dsh::method::dsh_rf, l, {.tile_columns = 2, .tile_rows = 1}), p);
+  CHECK(img.at(0, 0).a == 0.0f);
+  CHECK(norm_error(img, p) <= dsh::composite_error_bound<dsh::rgba32f>(8));
+  std::vector<dsh::rgba32f> px{{1e-40f, 0x1p-126f, -0.0f, 0.5f}};
+  dsh::detail::flush_subnormals(px);
+  CHECK(px[0].r == 0.0f);
+  CHECK(px[0].g == 0x1p-126f);
+  CHECK(!std::signbit(px[0].b));
+  CHECK(px[0].a == 0.5f);
+}
