@@ -7,7 +7,7 @@ APT_PACKAGES=(cmake ninja-build g++ pkg-config python3 python3-pip libglm-dev ca
               nlohmann-json3-dev libcli11-dev libgmp-dev libopenmpi-dev openmpi-bin libsimgrid-dev
               libzip-dev libnifti2-dev libpng-dev zlib1g-dev)
 # import name:PyPI name
-PY_MODULES=(pytest:pytest numpy:numpy PIL:pillow nibabel:nibabel)
+PY_MODULES=(pytest:pytest numpy:numpy PIL:pillow nibabel:nibabel matplotlib:matplotlib)
 
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi

@@ -24,3 +24,17 @@ target_link_libraries(dsh-bench-numerics PRIVATE dsh::dsh)
 if(TARGET dsh_warnings)
   target_link_libraries(dsh-bench-numerics PRIVATE dsh_warnings)
 endif()
+
+# dsh-bench-frames / dsh-bench-icet (bench_frames.cpp) are defined in
+# ../04-volume-render/CMakeLists.txt: they need what dsh-render needs.
+
+# build/bin/dsh-bench: the one benchmark command (examples/bench/dsh_bench.py).
+if(NOT DSH_SMPI)
+  find_package(Python3 COMPONENTS Interpreter)
+  if(Python3_Interpreter_FOUND)
+    file(CONFIGURE OUTPUT ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/dsh-bench
+         CONTENT "#!/bin/sh\nexec \"${Python3_EXECUTABLE}\" \"${CMAKE_CURRENT_SOURCE_DIR}/dsh_bench.py\" \"$@\"\n")
+    file(CHMOD ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/dsh-bench PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ
+         GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+  endif()
+endif()

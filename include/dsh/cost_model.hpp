@@ -6,11 +6,13 @@
 //         latency * (messages_sent + messages_received)
 //       + seconds_per_byte * max(bytes_sent, bytes_received)     (full duplex)
 //       + seconds_per_pixel * pixels_received                     (compositing)
+//       + seconds_per_piece * (pieces_sent + pieces_received)     (per-region work)
 // with bytes counted raw in the wire format (headers included), i.e. before
 // active-pixel encoding, which can only shrink them. latency and
 // seconds_per_byte come from a ping-pong on the communicator,
-// seconds_per_pixel from timing the over kernel (dsh/mpi/compositor.hpp
-// measures them once per communicator). It ignores contention and the
+// seconds_per_pixel from timing the over kernel and seconds_per_piece from
+// timing messages of many one-pixel pieces (dsh/mpi/compositor.hpp measures
+// them once per communicator). It ignores contention and the
 // overlap of sends with compositing, so it is an estimate, not a bound.
 #pragma once
 
@@ -31,19 +33,21 @@ struct cost_model {
   double latency = 0;            // seconds per message end
   double seconds_per_byte = 0;   // 1 / bandwidth
   double seconds_per_pixel = 0;  // compositing one received pixel
+  double seconds_per_piece = 0;  // packing, parsing and applying one region, beyond its pixels
 };
 
 [[nodiscard]] inline double estimate_seconds(const schedule& s, const layout& l, const cost_model& m,
                                              std::size_t wire_bytes_per_pixel) {
   const detail::execution_plan plan = detail::plan_execution(s, l.order);
   const std::size_t n = std::size_t(s.ranks);
-  std::vector<double> msgs(n), sent(n), received(n), pixels(n);
+  std::vector<double> msgs(n), sent(n), received(n), pixels(n), pieces(n);
   double total = 0;
   for (const detail::stage_plan& st : plan.stages) {
     std::fill(msgs.begin(), msgs.end(), 0.0);
     std::fill(sent.begin(), sent.end(), 0.0);
     std::fill(received.begin(), received.end(), 0.0);
     std::fill(pixels.begin(), pixels.end(), 0.0);
+    std::fill(pieces.begin(), pieces.end(), 0.0);
     for (const detail::message_plan& mp : st.messages) {
       double px = 0;
       for (int t : mp.tasks) px += double(s.tasks[std::size_t(t)].region.area());
@@ -53,11 +57,13 @@ struct cost_model {
       sent[std::size_t(mp.src)] += bytes;
       received[std::size_t(mp.dst)] += bytes;
       pixels[std::size_t(mp.dst)] += px;
+      pieces[std::size_t(mp.src)] += double(mp.tasks.size());
+      pieces[std::size_t(mp.dst)] += double(mp.tasks.size());
     }
     double slowest = 0;
     for (std::size_t r = 0; r < n; ++r)
       slowest = std::max(slowest, m.latency * msgs[r] + m.seconds_per_byte * std::max(sent[r], received[r]) +
-                                      m.seconds_per_pixel * pixels[r]);
+                                      m.seconds_per_pixel * pixels[r] + m.seconds_per_piece * pieces[r]);
     total += slowest;
   }
   return total;
@@ -69,8 +75,7 @@ struct tiles_estimate {
 };
 
 // The square tilings 1x1, 2x2, 4x4, ... up to max_side (and the screen) for
-// method m, each with its estimated time; the best one first is not implied —
-// use best_tiles().
+// method m, each with its estimated time (pick with best_tiles()).
 [[nodiscard]] inline std::vector<tiles_estimate> estimate_tilings(method m, const layout& l, const cost_model& model,
                                                                   std::size_t wire_bytes_per_pixel, int max_side = 32,
                                                                   const std::vector<int>& k = {}) {

@@ -98,6 +98,16 @@ class image {
   }
   image(int width, int height) : image(rect{0, 0, width, height}) {}
 
+  // Moves the image to new bounds, keeping the allocation when it is large
+  // enough (no new pages, no zeroing): the pixel values are unspecified
+  // afterwards and the caller must write every one of them.
+  void reshape(rect bounds) {
+    if (bounds.x1 < bounds.x0 || bounds.y1 < bounds.y0)
+      throw error(-1, "image bounds", to_string(bounds), "inverted rect");
+    bounds_ = bounds.empty() ? rect{} : bounds;
+    pixels_.resize(std::size_t(bounds_.area()));
+  }
+
   [[nodiscard]] const rect& bounds() const noexcept { return bounds_; }
   [[nodiscard]] int width() const noexcept { return bounds_.width(); }
   [[nodiscard]] int height() const noexcept { return bounds_.height(); }

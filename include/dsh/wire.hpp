@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "dsh/detail/byte_buffer.hpp"
 #include "dsh/detail/pieces.hpp"
 #include "dsh/error.hpp"
 #include "dsh/image.hpp"
@@ -48,11 +49,7 @@ struct piece_view {
 
 namespace detail {
 
-inline void put_u32(std::vector<std::byte>& out, std::uint32_t v) {
-  const std::size_t at = out.size();
-  out.resize(at + 4);
-  std::memcpy(out.data() + at, &v, 4);
-}
+inline void put_u32(byte_buffer& out, std::uint32_t v) { out.append(&v, 4); }
 
 inline std::uint32_t get_u32(const std::byte* p) {
   std::uint32_t v;
@@ -84,54 +81,96 @@ template <pixel_format Wire>
 }
 
 // Appends one piece: region of buf converted to Wire (pixels of the region
-// outside buf are transparent), active runs if allowed and smaller.
-// Returns the payload bytes written.
+// outside buf are transparent), as active runs if allowed and smaller than
+// raw. One pass over the region (a second only when runs lose); rows are
+// converted through a one-row scratch. Returns the payload bytes written.
 template <pixel_format Wire, pixel_format Accum>
-std::size_t append_piece(std::vector<std::byte>& out, image_view<const Accum> buf, const rect& region,
+std::size_t append_piece(detail::byte_buffer& out, image_view<const Accum> buf, const rect& region,
                          bool allow_runs, std::vector<Wire>& scratch) {
   const std::size_t n = std::size_t(region.area());
-  scratch.resize(n);
-  detail::pack_region<Wire, Accum>(buf, region, scratch);
   const std::size_t raw_bytes = n * sizeof(Wire);
-  if (allow_runs) {
-    // Size of the run encoding: 8 bytes per run plus the active pixels.
-    std::size_t runs = 0, active = 0;
-    for (std::size_t i = 0; i < n;) {
-      while (i < n && detail::all_zero_bits(scratch[i])) ++i;
-      const std::size_t start = i;
-      while (i < n && !detail::all_zero_bits(scratch[i])) ++i;
-      ++runs;
-      active += i - start;
+  const std::size_t w = std::size_t(region.width());
+  const rect inside = intersect(buf.bounds(), region);
+  scratch.resize(w);
+  // The region's row y in Wire: straight from buf when the formats agree and
+  // the row lies inside it, else through the scratch row.
+  auto row_of = [&](int y) -> const Wire* {
+    if constexpr (std::is_same_v<Wire, Accum>) {
+      if (inside.x0 == region.x0 && inside.x1 == region.x1 && y >= inside.y0 && y < inside.y1)
+        return buf.row(y, region.x0, region.x1).data();
     }
-    const std::size_t run_bytes = runs * 8 + active * sizeof(Wire);
-    if (run_bytes < raw_bytes) {
-      detail::put_u32(out, std::uint32_t(encoding::active_runs));
-      detail::put_u32(out, detail::checked_u32(run_bytes, "a message piece"));
-      for (std::size_t i = 0; i < n;) {
-        const std::size_t skip_from = i;
-        while (i < n && detail::all_zero_bits(scratch[i])) ++i;
-        const std::size_t start = i;
-        while (i < n && !detail::all_zero_bits(scratch[i])) ++i;
-        detail::put_u32(out, std::uint32_t(start - skip_from));
-        detail::put_u32(out, std::uint32_t(i - start));
-        const std::size_t at = out.size();
-        out.resize(at + (i - start) * sizeof(Wire));
-        std::memcpy(out.data() + at, scratch.data() + start, (i - start) * sizeof(Wire));
+    detail::pack_region<Wire, Accum>(buf, rect{region.x0, y, region.x1, y + 1}, std::span<Wire>(scratch.data(), w));
+    return scratch.data();
+  };
+  const std::size_t header = out.size();
+  detail::put_u32(out, std::uint32_t(encoding::active_runs));
+  detail::put_u32(out, 0);  // payload size, patched below
+  const std::size_t payload = out.size();
+  bool runs = allow_runs;
+  if (runs) {
+    std::size_t skip = 0;        // zero pixels since the last run
+    std::size_t run_header = 0;  // where the open run's [skip][count] lives
+    std::size_t count = 0;       // pixels in the open run
+    bool open = false;
+    for (int y = region.y0; y < region.y1 && runs; ++y) {
+      const Wire* row = row_of(y);
+      for (std::size_t x = 0; x < w;) {
+        std::size_t end = x;
+        while (end < w && detail::all_zero_bits(row[end])) ++end;
+        if (end > x) {  // zeros: close the open run, count them
+          if (open) {
+            std::uint32_t c = std::uint32_t(count);
+            std::memcpy(out.data() + run_header + 4, &c, 4);
+            open = false;
+            skip = 0;
+          }
+          skip += end - x;
+          x = end;
+          continue;
+        }
+        while (end < w && !detail::all_zero_bits(row[end])) ++end;
+        if (!open) {
+          run_header = out.size();
+          detail::put_u32(out, std::uint32_t(skip));
+          detail::put_u32(out, 0);
+          count = 0;
+          open = true;
+        }
+        const std::size_t span = end - x;
+        out.append(row + x, span * sizeof(Wire));
+        count += span;
+        x = end;
       }
-      return run_bytes;
+      if (out.size() - payload >= raw_bytes) runs = false;  // runs already lose: write raw
+    }
+    if (runs) {
+      if (open) {
+        std::uint32_t c = std::uint32_t(count);
+        std::memcpy(out.data() + run_header + 4, &c, 4);
+      } else {
+        detail::put_u32(out, std::uint32_t(skip));  // trailing zeros
+        detail::put_u32(out, 0);
+      }
+      runs = out.size() - payload < raw_bytes;
     }
   }
-  detail::put_u32(out, std::uint32_t(encoding::raw));
-  detail::put_u32(out, detail::checked_u32(raw_bytes, "a message piece"));
-  const std::size_t at = out.size();
-  out.resize(at + raw_bytes);
-  std::memcpy(out.data() + at, scratch.data(), raw_bytes);
-  return raw_bytes;
+  if (!runs) {
+    out.resize(payload);
+    out.reserve(payload + raw_bytes);
+    for (int y = region.y0; y < region.y1; ++y) {
+      out.append(row_of(y), w * sizeof(Wire));
+    }
+  }
+  const std::uint32_t kind = std::uint32_t(runs ? encoding::active_runs : encoding::raw);
+  const std::uint32_t bytes = detail::checked_u32(out.size() - payload, "a message piece");
+  std::memcpy(out.data() + header, &kind, 4);
+  std::memcpy(out.data() + header + 4, &bytes, 4);
+  return bytes;
 }
 
 // Builds a whole message for these regions of buf.
 template <pixel_format Wire, pixel_format Accum>
-void build_message(std::vector<std::byte>& out, image_view<const Accum> buf, std::span<const rect> regions,
+void build_message(detail::byte_buffer& out, image_view<const Accum> buf, std::span<const rect> regions,
                    bool allow_runs, std::vector<Wire>& scratch) {
   out.clear();
   out.reserve(max_message_bytes<Wire>(regions));
@@ -200,6 +239,46 @@ void composite_piece(image_view<Accum> buf, const piece_view& p, bool in_front) 
         over_into_back<Wire, Accum>(src, dst);
       else
         over_into_front<Accum, Wire>(dst, src);
+      px += take;
+      pos += take;
+      left -= take;
+    }
+    q += count * sizeof(Wire);
+  }
+}
+
+// Copies a piece into buf (which covers its region): buf's pixels become the
+// piece's, skipped run pixels become transparent. The same as compositing the
+// piece over transparent pixels, without the arithmetic.
+template <pixel_format Accum, pixel_format Wire>
+void copy_piece(image_view<Accum> buf, const piece_view& p) {
+  const rect& r = p.region;
+  const int w = r.width();
+  const Wire* data = reinterpret_cast<const Wire*>(p.payload);
+  if (p.kind == encoding::raw) {
+    for (int y = r.y0; y < r.y1; ++y)
+      convert<Accum, Wire>(std::span<const Wire>(data + std::ptrdiff_t(y - r.y0) * w, std::size_t(w)), buf.row(y, r.x0, r.x1));
+    return;
+  }
+  for (int y = r.y0; y < r.y1; ++y) {
+    const auto row = buf.row(y, r.x0, r.x1);
+    std::fill(row.begin(), row.end(), transparent<Accum>());
+  }
+  const std::size_t n = std::size_t(r.area()), width = std::size_t(w);
+  const std::byte* q = p.payload;
+  const std::byte* end = p.payload + p.bytes;
+  std::size_t pos = 0;
+  while (q < end) {
+    if (q + 8 > end) throw error("corrupt active-pixel run header");
+    const std::size_t skip = detail::get_u32(q), count = detail::get_u32(q + 4);
+    q += 8;
+    pos += skip;
+    if (pos + count > n || q + count * sizeof(Wire) > end) throw error("active-pixel run outside its region");
+    const Wire* px = reinterpret_cast<const Wire*>(q);
+    for (std::size_t left = count; left > 0;) {
+      const std::size_t col = pos % width, take = std::min(left, width - col);
+      const int y = r.y0 + int(pos / width), x = r.x0 + int(col);
+      convert<Accum, Wire>(std::span<const Wire>(px, take), buf.row(y, x, x + int(take)));
       px += take;
       pos += take;
       left -= take;

@@ -81,6 +81,11 @@ struct options {
   bool validate = validate_by_default;       // check pixels (NaN/Inf/range) and the schedule
   int width = 0;                             // screen; 0: taken from the local views' bounds (x1, y1)
   int height = 0;
+  // Work on a duplicate of the communicator (own tags and error handler).
+  // false: use it directly (dsh then uses tags 6001, 6002 and 7000..22999 on
+  // it); for simulators where MPI_Comm_dup is expensive.
+  bool duplicate_communicator = true;
+  int auto_interval = 8;  // tiles = auto: re-estimate every this many frames
 };
 
 struct summary_stats {
@@ -124,7 +129,8 @@ struct frame {
 
 class compositor {
  public:
-  explicit compositor(MPI_Comm comm, options o = {}) : comm_(std::make_unique<detail::owned_comm>(comm)), options_(std::move(o)) {
+  explicit compositor(MPI_Comm comm, options o = {})
+      : comm_(std::make_unique<detail::owned_comm>(comm, o.duplicate_communicator)), options_(std::move(o)) {
     const int n = comm_->size();
     if (options_.result.gather && (options_.result.root < 0 || options_.result.root >= n))
       throw error(-1, "result root", std::to_string(options_.result.root), "outside 0.." + std::to_string(n - 1));
@@ -136,7 +142,7 @@ class compositor {
   // The layout and schedule of the last frame (the same on every rank).
   [[nodiscard]] const layout& last_layout() const noexcept { return layout_; }
   [[nodiscard]] const schedule& last_schedule() const noexcept { return schedule_; }
-  // Estimates of every candidate tiling when tiles are automatic (last frame).
+  // Estimates of every candidate tiling when tiles are automatic (the latest).
   [[nodiscard]] const std::vector<tiles_estimate>& last_tile_estimates() const noexcept { return estimates_; }
 
   // The cost model's parameters, measured on the first call (collective).
@@ -149,6 +155,15 @@ class compositor {
   // any pixel format) and its visibility position (0 = front-most).
   template <class P>
   frame composite(image_view<P> local, int visibility_position) {
+    frame f;
+    composite_into(local, visibility_position, f);
+    return f;
+  }
+
+  // As composite(), reusing f's images (no new allocation when sizes allow):
+  // for renderers that composite frame after frame.
+  template <class P>
+  void composite_into(image_view<P> local, int visibility_position, frame& f) {
     using In = std::remove_const_t<P>;
     const double t0 = MPI_Wtime();
     const int me = rank(), n = size();
@@ -206,13 +221,17 @@ class compositor {
       l.rects.push_back(rect{r[4], r[5], r[6], r[7]}.empty() ? rect{} : rect{r[4], r[5], r[6], r[7]});
     }
     plan_options po{1, 1, options_.k};
-    estimates_.clear();
     if (tiled) {
       if (fixed) {
         po.tile_columns = fixed_tiling.columns();
         po.tile_rows = fixed_tiling.rows();
       } else {
-        estimates_ = estimate_tilings(options_.method, l, model(), bytes_per_pixel(options_.wire), 32, options_.k);
+        // Estimating every candidate tiling means planning each: do it on the
+        // first frame and every auto_interval frames after, not every frame.
+        if (estimates_.empty() || ++frames_since_estimate_ >= options_.auto_interval) {
+          estimates_ = estimate_tilings(options_.method, l, model(), bytes_per_pixel(options_.wire), 32, options_.k);
+          frames_since_estimate_ = 0;
+        }
         const tiles_estimate best = best_tiles(estimates_);
         po.tile_columns = best.columns;
         po.tile_rows = best.rows;
@@ -233,31 +252,38 @@ class compositor {
 
     // (3) Exchange and composite.
     const std::vector<rect> hull = dsh::detail::buffer_hulls(layout_, schedule_);
-    image<rgba32f> buffer = dsh::detail::working_buffer<rgba32f, In>(layout_, hull[std::size_t(me)], me, image_view<const In>(local));
+    image<rgba32f>& buffer = buffer_;  // reused from frame to frame: no page faults, no double fill
+    dsh::detail::fill_working_buffer<rgba32f, In>(buffer, layout_, hull[std::size_t(me)], me, image_view<const In>(local));
     traffic t = visit_format(options_.wire, [&]<class W>() {
-      return exchange<W, rgba32f>(comm_->get(), layout_, schedule_, buffer, exchange_options{options_.active_pixels});
+      return exchange<W, rgba32f>(comm_->get(), layout_, schedule_, buffer, exchange_options{options_.active_pixels}, nullptr,
+                                  &workspace_);
     });
     const double t2 = MPI_Wtime();
 
     // (4) The result.
-    frame f;
-    if (options_.result.gather)
-      f.final_image = gather(buffer, options_.result.root);
-    else
+    f.owned.clear();
+    if (options_.result.gather) {
+      gather(buffer, options_.result.root, f.final_image);
+    } else {
+      f.final_image = image<rgba32f>();
       for (const owner_region& o : schedule_.owners)
         if (o.owner == me) {
           image<rgba32f> piece(o.region);
           copy_pixels(buffer.const_view(), piece.view());
           f.owned.push_back(std::move(piece));
         }
+    }
     const double t3 = MPI_Wtime();
     f.stats = reduce_stats(t, t1 - t0, t2 - t1, t3 - t2, t3 - t0);
-    return f;
   }
 
   template <pixel_format P>
   frame composite(const image<P>& local, int visibility_position) {
     return composite(local.const_view(), visibility_position);
+  }
+  template <pixel_format P>
+  void composite_into(const image<P>& local, int visibility_position, frame& f) {
+    composite_into(local.const_view(), visibility_position, f);
   }
 
  private:
@@ -337,21 +363,26 @@ class compositor {
       }
   }
 
-  // Owners send their regions (float, lossless; active runs if smaller) to the root.
-  image<rgba32f> gather(const image<rgba32f>& buffer, int root) {
+  // Owners send their regions (float, lossless; active runs if smaller) to
+  // the root, which writes every screen pixel exactly once into out.
+  void gather(const image<rgba32f>& buffer, int root, image<rgba32f>& out) {
     const int me = rank(), n = size();
     std::vector<std::vector<rect>> regions(static_cast<std::size_t>(n));
-    for (const owner_region& o : schedule_.owners) regions[std::size_t(o.owner)].push_back(o.region);
-    std::vector<rgba32f> scratch;
-    if (me != root) {
-      if (regions[std::size_t(me)].empty()) return {};
-      std::vector<std::byte> msg;
-      build_message<rgba32f, rgba32f>(msg, buffer.const_view(), regions[std::size_t(me)], options_.active_pixels, scratch);
-      detail::check(MPI_Send(msg.data(), int(msg.size()), MPI_BYTE, root, gather_tag, comm_->get()), "MPI_Send");
-      return {};
+    std::int64_t covered = 0;
+    for (const owner_region& o : schedule_.owners) {
+      regions[std::size_t(o.owner)].push_back(o.region);
+      covered += o.region.area();
     }
-    image<rgba32f> out(layout_.width, layout_.height);
-    std::vector<std::vector<std::byte>> in(static_cast<std::size_t>(n));
+    if (me != root) {
+      out = image<rgba32f>();
+      if (regions[std::size_t(me)].empty()) return;
+      build_message<rgba32f, rgba32f>(gather_msg_, buffer.const_view(), regions[std::size_t(me)], options_.active_pixels,
+                                      gather_scratch_);
+      detail::check(MPI_Send(gather_msg_.data(), int(gather_msg_.size()), MPI_BYTE, root, gather_tag, comm_->get()), "MPI_Send");
+      return;
+    }
+    if (gather_in_.size() < std::size_t(n)) gather_in_.resize(std::size_t(n));
+    std::vector<dsh::detail::byte_buffer>& in = gather_in_;
     std::vector<MPI_Request> req;
     std::vector<int> from;
     for (int q = 0; q < n; ++q) {
@@ -363,22 +394,57 @@ class compositor {
                               comm_->get(), &req.back()),
                     "MPI_Irecv");
     }
+    out.reshape(layout_.screen());
+    // Owner regions are disjoint and each is written below; zero only the
+    // pixels that none of them covers (e.g. DSH's empty tiles).
+    if (covered != layout_.screen().area()) {
+      std::vector<std::vector<std::pair<int, int>>> spans(static_cast<std::size_t>(layout_.height));
+      for (const owner_region& o : schedule_.owners)
+        for (int y = o.region.y0; y < o.region.y1; ++y) spans[std::size_t(y)].emplace_back(o.region.x0, o.region.x1);
+      for (int y = 0; y < layout_.height; ++y) {
+        auto& row_spans = spans[std::size_t(y)];
+        std::sort(row_spans.begin(), row_spans.end());
+        const auto row = out.view().row(y);
+        int x = 0;
+        for (const auto& [a, b] : row_spans) {
+          std::fill(row.begin() + x, row.begin() + a, rgba32f{});
+          x = b;
+        }
+        std::fill(row.begin() + x, row.end(), rgba32f{});
+      }
+    }
     for (const rect& r : regions[std::size_t(root)]) {
       const rect c = intersect(r, buffer.bounds());
-      if (!c.empty()) copy_pixels(buffer.view().subview(c), out.view());
+      for (int y = r.y0; y < r.y1; ++y) {
+        const auto row = out.view().row(y, r.x0, r.x1);
+        if (c.empty() || y < c.y0 || y >= c.y1) {
+          std::fill(row.begin(), row.end(), rgba32f{});
+          continue;
+        }
+        std::fill(row.begin(), row.begin() + (c.x0 - r.x0), rgba32f{});
+        const auto src = buffer.view().row(y, c.x0, c.x1);
+        std::copy(src.begin(), src.end(), row.begin() + (c.x0 - r.x0));
+        std::fill(row.begin() + (c.x1 - r.x0), row.end(), rgba32f{});
+      }
     }
-    for (std::size_t done = 0; done < req.size(); ++done) {
-      int index = MPI_UNDEFINED;
-      MPI_Status status;
-      detail::check(MPI_Waitany(int(req.size()), req.data(), &index, &status), "MPI_Waitany");
-      int count = 0;
-      detail::check(MPI_Get_count(&status, MPI_BYTE, &count), "MPI_Get_count");
-      const int q = from[std::size_t(index)];
-      in[std::size_t(q)].resize(std::size_t(count));
-      for (const piece_view& p : parse_message<rgba32f>(in[std::size_t(q)], regions[std::size_t(q)], q))
-        composite_piece<rgba32f, rgba32f>(out.view(), p, true);  // over transparent = copy
+    // MPI_Waitsome, not Waitany: one call can complete many messages (and
+    // SimGrid's Waitany costs O(pending) per call, O(n^2) for a gather).
+    std::vector<int> indices(req.size());
+    std::vector<MPI_Status> statuses(req.size());
+    for (std::size_t done = 0; done < req.size();) {
+      int completed = 0;
+      detail::check(MPI_Waitsome(int(req.size()), req.data(), &completed, indices.data(), statuses.data()), "MPI_Waitsome");
+      if (completed == MPI_UNDEFINED) break;
+      for (int c = 0; c < completed; ++c) {
+        int count = 0;
+        detail::check(MPI_Get_count(&statuses[std::size_t(c)], MPI_BYTE, &count), "MPI_Get_count");
+        const int q = from[std::size_t(indices[std::size_t(c)])];
+        in[std::size_t(q)].resize(std::size_t(count));
+        for (const piece_view& p : parse_message<rgba32f>(std::span<const std::byte>(in[std::size_t(q)]), regions[std::size_t(q)], q))
+          copy_piece<rgba32f, rgba32f>(out.view(), p);
+      }
+      done += std::size_t(completed);
     }
-    return out;
   }
 
   frame_stats reduce_stats(const traffic& t, double plan_s, double exchange_s, double gather_s, double total_s) {
@@ -415,7 +481,7 @@ class compositor {
   // cost from timing the over kernel on rank 0; broadcast so that every rank
   // uses the same numbers (and so picks the same tiling).
   cost_model calibrate() {
-    std::array<double, 3> m{0, 0, 0};
+    std::array<double, 4> m{0, 0, 0, 0};
     const int me = rank(), n = size();
     if (n >= 2 && me < 2) {
       const int peer = 1 - me;
@@ -453,9 +519,25 @@ class compositor {
         best = std::min(best, MPI_Wtime() - start);
       }
       m[2] = best / 65536.0;
+      // Per-piece overhead: messages of 256 one-pixel pieces, built, parsed, applied.
+      image<rgba32f> src(rect{0, 0, 16, 16}), dst(rect{0, 0, 16, 16});
+      std::vector<rect> regions;
+      for (int y = 0; y < 16; ++y)
+        for (int x = 0; x < 16; ++x) regions.push_back({x, y, x + 1, y + 1});
+      dsh::detail::byte_buffer msg;
+      std::vector<rgba32f> scratch;
+      best = 1e300;
+      for (int rep = 0; rep < 5; ++rep) {
+        const double start = MPI_Wtime();
+        build_message<rgba32f, rgba32f>(msg, src.const_view(), regions, true, scratch);
+        for (const piece_view& p : parse_message<rgba32f>(std::span<const std::byte>(msg), regions))
+          composite_piece<rgba32f, rgba32f>(dst.view(), p, true);
+        best = std::min(best, MPI_Wtime() - start);
+      }
+      m[3] = best / 256.0;
     }
-    detail::check(MPI_Bcast(m.data(), 3, MPI_DOUBLE, 0, comm_->get()), "MPI_Bcast");
-    return cost_model{m[0], m[1], m[2]};
+    detail::check(MPI_Bcast(m.data(), 4, MPI_DOUBLE, 0, comm_->get()), "MPI_Bcast");
+    return cost_model{m[0], m[1], m[2], m[3]};
   }
 
   // MPI user operation on blocks of 20 doubles: max of the first ten, sum of the rest.
@@ -476,7 +558,13 @@ class compositor {
   layout layout_;
   schedule schedule_;
   std::vector<tiles_estimate> estimates_;
+  int frames_since_estimate_ = 0;
   std::optional<cost_model> model_;
+  image<rgba32f> buffer_;  // the working buffer, reused
+  dsh::detail::byte_buffer gather_msg_;
+  std::vector<dsh::detail::byte_buffer> gather_in_;
+  exchange_workspace workspace_;
+  std::vector<rgba32f> gather_scratch_;
 };
 
 }  // namespace mpi

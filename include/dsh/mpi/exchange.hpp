@@ -2,7 +2,7 @@
 //
 // Per stage, each rank builds one message per (me, dst) pair holding all of
 // that pair's regions (dsh/wire.hpp), posts every receive and send
-// non-blocking, and composites each message as it arrives (MPI_Waitany), so
+// non-blocking, and composites messages as they arrive (MPI_Waitsome), so
 // communication and compositing overlap. Pieces that cover the same pixels
 // are applied in the schedule's canonical order whatever the arrival order,
 // which makes the result bitwise identical to the in-process engine's
@@ -31,12 +31,20 @@ struct exchange_options {
   int tag_base = 7000;        // tags tag_base + stage % 16000
 };
 
+// Message buffers kept between calls (so a frame allocates and zeroes nothing).
+struct exchange_workspace {
+  std::vector<dsh::detail::byte_buffer> in, out;
+};
+
 // This rank's part of running s: `buffer` is its working buffer (it must
 // cover detail::buffer_hulls(l, s)[rank]); every rank of comm calls this with
 // the same layout and schedule. Returns this rank's traffic.
 template <pixel_format Wire, pixel_format Accum>
 traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>& buffer,
-                 const exchange_options& o = {}, const dsh::detail::execution_plan* precomputed = nullptr) {
+                 const exchange_options& o = {}, const dsh::detail::execution_plan* precomputed = nullptr,
+                 exchange_workspace* workspace = nullptr) {
+  exchange_workspace own_workspace;
+  exchange_workspace& ws = workspace ? *workspace : own_workspace;
   int me = 0;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
   dsh::detail::execution_plan own_plan;
@@ -55,7 +63,8 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
     const int tag = o.tag_base + st.stage % 16000;
 
     // Receives first, sized for the largest encoding.
-    std::vector<std::vector<std::byte>> in(receives.size());
+    if (ws.in.size() < receives.size()) ws.in.resize(receives.size());
+    std::vector<dsh::detail::byte_buffer>& in = ws.in;
     std::vector<MPI_Request> in_req(receives.size(), MPI_REQUEST_NULL);
     for (std::size_t i = 0; i < receives.size(); ++i) {
       const dsh::detail::message_plan& mp = st.messages[std::size_t(receives[i])];
@@ -66,7 +75,8 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
       detail::check(MPI_Irecv(in[i].data(), int(bytes), MPI_BYTE, mp.src, tag, comm, &in_req[i]), "MPI_Irecv");
     }
     // Sends: built from the buffer as it is at the start of the stage.
-    std::vector<std::vector<std::byte>> out(sends.size());
+    if (ws.out.size() < sends.size()) ws.out.resize(sends.size());
+    std::vector<dsh::detail::byte_buffer>& out = ws.out;
     std::vector<MPI_Request> out_req(sends.size(), MPI_REQUEST_NULL);
     for (std::size_t i = 0; i < sends.size(); ++i) {
       const dsh::detail::message_plan& mp = st.messages[std::size_t(sends[i])];
@@ -115,21 +125,27 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
         }
       }
     };
-    for (std::size_t done = 0; done < receives.size(); ++done) {
-      int index = MPI_UNDEFINED;
-      MPI_Status status;
-      detail::check(MPI_Waitany(int(in_req.size()), in_req.data(), &index, &status), "MPI_Waitany");
-      if (index == MPI_UNDEFINED) break;
-      int count = 0;
-      detail::check(MPI_Get_count(&status, MPI_BYTE, &count), "MPI_Get_count");
-      const dsh::detail::message_plan& mp = st.messages[std::size_t(receives[std::size_t(index)])];
-      const std::vector<rect> regions = dsh::detail::message_regions(s, mp);
-      in[std::size_t(index)].resize(std::size_t(count));
-      parsed[std::size_t(index)] = parse_message<Wire>(in[std::size_t(index)], regions, mp.src);
-      arrived[std::size_t(index)] = 1;
-      for (const rect& r : regions) t.pixels_received += r.area();
-      t.bytes_received += count;
-      ++t.messages_received;
+    std::vector<int> indices(receives.size());
+    std::vector<MPI_Status> statuses(receives.size());
+    for (std::size_t done = 0; done < receives.size();) {
+      int completed = 0;
+      detail::check(MPI_Waitsome(int(in_req.size()), in_req.data(), &completed, indices.data(), statuses.data()),
+                    "MPI_Waitsome");
+      if (completed == MPI_UNDEFINED) break;
+      for (int c = 0; c < completed; ++c) {
+        const std::size_t index = std::size_t(indices[std::size_t(c)]);
+        int count = 0;
+        detail::check(MPI_Get_count(&statuses[std::size_t(c)], MPI_BYTE, &count), "MPI_Get_count");
+        const dsh::detail::message_plan& mp = st.messages[std::size_t(receives[index])];
+        const std::vector<rect> regions = dsh::detail::message_regions(s, mp);
+        in[index].resize(std::size_t(count));
+        parsed[index] = parse_message<Wire>(std::span<const std::byte>(in[index]), regions, mp.src);
+        arrived[index] = 1;
+        for (const rect& r : regions) t.pixels_received += r.area();
+        t.bytes_received += count;
+        ++t.messages_received;
+      }
+      done += std::size_t(completed);
       progress();
     }
     if (remaining_pieces != 0) throw error("internal: pieces left unapplied after all messages arrived");

@@ -40,17 +40,37 @@ struct engine_options {
 
 namespace detail {
 
-// Rank q's working buffer: covers hull, holds q's partial inside its rect
-// (float subnormals flushed to zero, see dsh/detail/denormals.hpp).
+// Fills b as rank q's working buffer: bounds hull, q's partial inside its
+// rect, transparent elsewhere (float subnormals flushed to zero, see
+// dsh/detail/denormals.hpp). Reuses b's allocation; writes every pixel once.
 template <pixel_format Accum, class In>
-image<Accum> working_buffer(const layout& l, const rect& hull, int q, image_view<const In> partial) {
+void fill_working_buffer(image<Accum>& b, const layout& l, const rect& hull, int q, image_view<const In> partial) {
   const rect& r = l.rects[std::size_t(q)];
   if (!partial.bounds().contains(r))
     throw error(q, "partials[" + std::to_string(q) + "].bounds", to_string(partial.bounds()),
                 "does not cover the rank's rect " + to_string(r));
-  image<Accum> b(hull);
-  if (!r.empty()) copy_pixels(partial.subview(r), b.view());
+  b.reshape(hull);
+  if (hull.empty()) return;
+  const image_view<Accum> v = b.view();
+  const rect inside = intersect(r, hull);
+  for (int y = hull.y0; y < hull.y1; ++y) {
+    const std::span<Accum> row = v.row(y);
+    if (inside.empty() || y < inside.y0 || y >= inside.y1) {
+      std::fill(row.begin(), row.end(), transparent<Accum>());
+      continue;
+    }
+    std::fill(row.begin(), row.begin() + (inside.x0 - hull.x0), transparent<Accum>());
+    convert<Accum, std::remove_const_t<In>>(std::span<const std::remove_const_t<In>>(partial.row(y, inside.x0, inside.x1)),
+                                            v.row(y, inside.x0, inside.x1));
+    std::fill(row.begin() + (inside.x1 - hull.x0), row.end(), transparent<Accum>());
+  }
   if constexpr (std::is_same_v<Accum, rgba32f>) flush_subnormals(b.pixels());
+}
+
+template <pixel_format Accum, class In>
+image<Accum> working_buffer(const layout& l, const rect& hull, int q, image_view<const In> partial) {
+  image<Accum> b;
+  fill_working_buffer(b, l, hull, q, partial);
   return b;
 }
 
@@ -81,7 +101,7 @@ template <pixel_format Accum = rgba32f, pixel_format Wire = Accum, class In>
   std::vector<Wire> scratch;
   for (const detail::stage_plan& st : plan.stages) {
     // Every message of the stage is built from the buffers as they were at its start.
-    std::vector<std::vector<std::byte>> bytes(st.messages.size());
+    std::vector<detail::byte_buffer> bytes(st.messages.size());
     std::vector<std::vector<piece_view>> pieces(st.messages.size());
     for (std::size_t m = 0; m < st.messages.size(); ++m) {
       const detail::message_plan& mp = st.messages[m];
