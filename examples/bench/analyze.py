@@ -21,8 +21,12 @@ import sys
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.join(ROOT, "reference"))
 
-PAPER = {"latency": 7e-6, "bandwidth": 2e9 / 8}   # examples/bench/platforms/make_platforms.py
-MODERN = {"latency": 1e-6, "bandwidth": 100e9 / 8}
+# Network: examples/bench/platforms/make_platforms.py. Compositing one pixel: 1.10 ns on
+# this machine (build/bin/dsh-bench-core: over_into_back rgba32f), x 15 on the paper's
+# Pentium III-class nodes as simulated.
+OVER_NS = 1.10e-9
+PAPER = {"latency": 7e-6, "bandwidth": 2e9 / 8, "per_pixel": 15 * OVER_NS}
+MODERN = {"latency": 1e-6, "bandwidth": 100e9 / 8, "per_pixel": OVER_NS}
 
 
 def load(paths):
@@ -107,7 +111,7 @@ def main():
         t3 = ["| n | S_BS | " + " | ".join("D=%d RF | D=%d SF" % (d, d) for d in t3_ds) + " |",
               "|---|---|" + "---|---|" * len(t3_ds)]
         ad = ["| n | auto-D picks | D_m (measured best) | T at auto ms | T at D_m ms | time lost % |", "|---|---|---|---|---|---|"]
-        lb = ["| n | method | T ms | model lower bound ms | ratio |", "|---|---|---|---|---|"]
+        lb = ["| n | method | exchange ms | lower bound ms | ratio |", "|---|---|---|---|---|"]
         fig, ax = plt.subplots(figsize=(7, 4.5))
         pix = {"dsh": [], "bs": []}
         for n in ns:
@@ -141,7 +145,8 @@ def main():
                                                                fmt_ms(T_auto), fmt_ms(T_dsh), 100 * (T_auto - T_dsh) / T_dsh))
             if platform:
                 for name, rs in (("dsh-rf D=%d" % dsh_rows[0]["d"], dsh_rows), ("bswap", bs)):
-                    bound = med(rs, "messages_max") * platform["latency"] + med(rs, "bytes_sent_max") / platform["bandwidth"]
+                    bound = (med(rs, "messages_max") * platform["latency"] + med(rs, "bytes_sent_max") / platform["bandwidth"]
+                             + med(rs, "pixels_received_max") * platform["per_pixel"])
                     lb.append("| %d | %s | %s | %s | %.1f |" % (n, name, fmt_ms(med(rs, "exchange_s")), fmt_ms(bound),
                                                                med(rs, "exchange_s") / bound if bound > 0 else float("nan")))
             # Figure 7: time vs D
@@ -188,8 +193,9 @@ def main():
         out["table3-%s" % origin] = "Table 3 shape (compositing stages, median over views) — %s\n\n" % label + "\n".join(t3)
         out["autod-%s" % origin] = "Auto-D (cost model) against the measured best D — %s\n\n" % label + "\n".join(ad)
         if platform:
-            out["bound-%s" % origin] = ("Exchange time against the model's lower bound for the same bytes and messages "
-                                        "(max messages x latency + max bytes / bandwidth) — %s\n\n" % label + "\n".join(lb))
+            out["bound-%s" % origin] = ("Exchange time against the cost model's lower bound for the same bytes, messages and "
+                                        "pixels (max messages x latency + max bytes / bandwidth + max pixels received x "
+                                        "compositing time per pixel) — %s\n\n" % label + "\n".join(lb))
 
     # --- IceT side by side (real MPI) -----------------------------------------------------
     icet_lines = []
@@ -236,8 +242,10 @@ def main():
         pts = []
         lines = ["| configuration | early termination | bytes sent max/rank | compositing ms | frame ms | max abs error | PSNR dB | 8-bit pixels differing |",
                  "|---|---|---|---|---|---|---|---|"]
-        for r_key, rs in sorted(group(erows).items(), key=lambda kv: str(kv[0])):
-            ert = rs[0]["early_termination"]
+        eg = collections.defaultdict(list)
+        for r in erows:
+            eg[(key_of(r), r["early_termination"])].append(r)
+        for (r_key, ert), rs in sorted(eg.items(), key=lambda kv: str(kv[0])):
             if len(r_key) == 2:
                 name = "%s_%s.f32" % r_key
                 label = "IceT %s %s" % r_key

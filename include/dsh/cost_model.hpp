@@ -7,6 +7,9 @@
 //       + seconds_per_byte * max(bytes_sent, bytes_received)     (full duplex)
 //       + seconds_per_pixel * pixels_received                     (compositing)
 //       + seconds_per_piece * (pieces_sent + pieces_received)     (per-region work)
+//   plus, once per frame, what every rank pays before the exchange: planning
+//   every task (seconds_per_piece each) and receiving everybody's per-tile
+//   rects (20 bytes each, seconds_per_byte).
 // with bytes counted raw in the wire format (headers included), i.e. before
 // active-pixel encoding, which can only shrink them. latency and
 // seconds_per_byte come from a ping-pong on the communicator,
@@ -37,11 +40,11 @@ struct cost_model {
 };
 
 [[nodiscard]] inline double estimate_seconds(const schedule& s, const layout& l, const cost_model& m,
-                                             std::size_t wire_bytes_per_pixel) {
+                                             std::size_t wire_bytes_per_pixel, std::size_t tile_rects = 0) {
   const detail::execution_plan plan = detail::plan_execution(s, l.order);
   const std::size_t n = std::size_t(s.ranks);
   std::vector<double> msgs(n), sent(n), received(n), pixels(n), pieces(n);
-  double total = 0;
+  double total = m.seconds_per_piece * double(s.tasks.size()) + m.seconds_per_byte * 20.0 * double(tile_rects);
   for (const detail::stage_plan& st : plan.stages) {
     std::fill(msgs.begin(), msgs.end(), 0.0);
     std::fill(sent.begin(), sent.end(), 0.0);
@@ -82,7 +85,8 @@ struct tiles_estimate {
   std::vector<tiles_estimate> out;
   for (int side = 1; side <= max_side && side <= l.width && side <= l.height; side *= 2) {
     const schedule s = make_plan(m, l, plan_options{side, side, k});
-    out.push_back({side, side, estimate_seconds(s, l, model, wire_bytes_per_pixel)});
+    const std::size_t rects = is_tiled(m) ? participants(l, tiling(l.width, l.height, side, side)).ranks.size() : 0;
+    out.push_back({side, side, estimate_seconds(s, l, model, wire_bytes_per_pixel, rects)});
     if (!is_tiled(m)) break;
   }
   return out;
