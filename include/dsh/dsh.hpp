@@ -5,6 +5,7 @@
 #include "dsh/bounds.hpp"
 #include "dsh/camera.hpp"
 #include "dsh/cost_model.hpp"
+#include "dsh/deliver.hpp"
 #include "dsh/error.hpp"
 #include "dsh/image.hpp"
 #include "dsh/layout.hpp"

@@ -188,6 +188,55 @@ TEST_CASE("the in-process engine equals the exact composite within the bound", "
   });
 }
 
+TEST_CASE("deliver_to: the root receives its tiles' last transfers; same image, valid schedule", "[property][deliver]") {
+  rc::prop("tiled methods, random root", [] {
+    const dsh::layout l = *gen_layout(24, 33);
+    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const auto partials = random_partials<dsh::rgba32f>(l);
+    const dsh::method m = *rc::gen::elementOf(std::vector<dsh::method>{dsh::method::dsh_rf, dsh::method::dsh_sf, dsh::method::direct});
+    const int root = *rc::gen::inRange(0, l.size());
+    const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
+    const dsh::schedule d = dsh::deliver_to(l, s, root);
+    dsh::validate(l, d);
+    RC_ASSERT(d.tasks.size() <= s.tasks.size());  // reversed, or dropped where the owner adds nothing
+    RC_ASSERT(d.owners.size() == s.owners.size());
+    RC_ASSERT(d.stage_count() <= s.stage_count());
+    std::int64_t root_owned_before = 0, root_owned_after = 0;
+    for (std::size_t i = 0; i < s.owners.size(); ++i) {
+      RC_ASSERT(d.owners[i].region == s.owners[i].region);
+      if (s.owners[i].owner == root) RC_ASSERT(d.owners[i].owner == root);  // never taken away
+      root_owned_before += s.owners[i].owner == root ? s.owners[i].region.area() : 0;
+      root_owned_after += d.owners[i].owner == root ? d.owners[i].region.area() : 0;
+    }
+    RC_ASSERT(root_owned_after >= root_owned_before);
+    // Lossless wire: bit for bit the same image.
+    RC_ASSERT((dsh::serial::composite<dsh::rgba32f, dsh::rgba32f>(l, d, partials)) ==
+              (dsh::serial::composite<dsh::rgba32f, dsh::rgba32f>(l, s, partials)));
+    // Lossy wire: within the bound for the new schedule's sends.
+    engine_matches_exact<dsh::rgba32f, dsh::rgba16f>(l, d, partials);
+    // No tile is left whose last transfer leaves the root for the owner.
+    for (const dsh::owner_region& o : d.owners) {
+      if (o.owner == root) continue;
+      const int tile = dsh::tiling(l.width, l.height, tx, ty).tile_of(o.region.x0, o.region.y0);
+      int last = -1, into = 0, from_root = 0;
+      for (const dsh::task& t : d.tasks)
+        if (t.tile == tile) last = std::max(last, t.stage);
+      for (const dsh::task& t : d.tasks)
+        if (t.tile == tile && t.stage == last && t.dst == o.owner) {
+          ++into;
+          from_root += t.src == root ? 1 : 0;
+        }
+      RC_ASSERT(!(into == 1 && from_root == 1));
+    }
+  });
+  rc::prop("untiled methods are returned unchanged", [] {
+    const dsh::layout l = *gen_layout(16, 33);
+    const dsh::method m = *rc::gen::elementOf(std::vector<dsh::method>{dsh::method::bswap, dsh::method::radixk, dsh::method::tree});
+    const dsh::schedule s = dsh::make_plan(m, l);
+    RC_ASSERT(dsh::deliver_to(l, s, *rc::gen::inRange(0, l.size())) == s);
+  });
+}
+
 TEST_CASE("tight per-tile rects from real images give valid, exact schedules", "[property][bounds]") {
   rc::prop("active_bounds_per_tile -> layout.tight -> dsh / direct", [] {
     dsh::layout l = *gen_layout(16, 40);

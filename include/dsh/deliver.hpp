@@ -1,0 +1,86 @@
+// dsh/deliver.hpp — reshape a tiled schedule for a result gathered to one rank.
+//
+// A schedule ends with each tile owned by some rank; with dsh::result::gather
+// the owners then send their tiles to the root. When a tile's last transfer
+// goes *from* the root to the rank that will own it, the gather sends the
+// merged pixels straight back. deliver_to(l, s, root) reverses exactly those
+// transfers: the would-be owner sends what it holds (its per-tile rect united
+// with every rect it received in the tile) and the root composites it, so the
+// tile is already home. Per reversed tile the root receives one rect instead
+// of sending one and receiving their union; everything else is unchanged.
+//
+// If the owner holds nothing in the tile (direct send may pick such an
+// owner), the transfer is dropped: the root's pixels are already the tile.
+//
+// Only tiled methods (dsh-rf, dsh-sf, direct) are touched, and only tiles
+// whose last stage has a single transfer into the owner: in a direct-send tile
+// with several senders the owner's role cannot move to one of them. The
+// result is a valid schedule for the same layout (validate() checks it like
+// any other) and composites to the same image, bit for bit: the two partial
+// composites meet in the same over() with the same front/back roles.
+#pragma once
+
+#include <vector>
+
+#include "dsh/error.hpp"
+#include "dsh/layout.hpp"
+#include "dsh/schedule.hpp"
+#include "dsh/tiling.hpp"
+
+namespace dsh {
+
+[[nodiscard]] inline schedule deliver_to(const layout& l, schedule s, int root) {
+  if (root < 0 || root >= s.ranks)
+    throw error(-1, "root", std::to_string(root), "outside 0.." + std::to_string(s.ranks - 1));
+  if (!is_tiled(s.kind)) return s;
+  const tiling t(l.width, l.height, s.tile_columns, s.tile_rows);
+  const tile_participants p = participants(l, t);
+  const int D = t.count();
+
+  // Tasks by tile (planners list them tile by tile, but do not rely on it).
+  std::vector<std::vector<std::size_t>> by_tile(static_cast<std::size_t>(D));
+  for (std::size_t i = 0; i < s.tasks.size(); ++i) {
+    const int d = s.tasks[i].tile;
+    if (d < 0 || d >= D)
+      throw schedule_error(-1, "tasks[" + std::to_string(i) + "].tile", std::to_string(d),
+                           "outside 0.." + std::to_string(D - 1));
+    by_tile[std::size_t(d)].push_back(i);
+  }
+  std::vector<char> drop(s.tasks.size(), 0);
+  for (owner_region& o : s.owners) {
+    if (o.owner == root || o.region.empty() || !t.screen().contains(o.region)) continue;
+    const int d = t.tile_of(o.region.x0, o.region.y0);
+    if (t.tile(d) != o.region) continue;  // not a whole tile: leave it alone
+    const std::vector<std::size_t>& mine = by_tile[std::size_t(d)];
+    if (mine.empty()) continue;
+    int last = 0;
+    for (std::size_t i : mine) last = std::max(last, s.tasks[i].stage);
+    std::size_t into_owner = s.tasks.size();
+    int count = 0;
+    for (std::size_t i : mine)
+      if (s.tasks[i].stage == last && s.tasks[i].dst == o.owner) {
+        into_owner = i;
+        ++count;
+      }
+    if (count != 1 || s.tasks[into_owner].src != root) continue;
+    // What the owner holds when the last stage starts.
+    rect held{};
+    for (int j = p.offsets[std::size_t(d)]; j < p.offsets[std::size_t(d) + 1]; ++j)
+      if (p.ranks[std::size_t(j)] == o.owner) held = p.bounds[std::size_t(j)];
+    for (std::size_t i : mine)
+      if (s.tasks[i].stage < last && s.tasks[i].dst == o.owner) held = unite(held, s.tasks[i].region);
+    task& k = s.tasks[into_owner];
+    if (held.empty())
+      drop[into_owner] = 1;  // the owner adds nothing (direct send picks owners without pixels too)
+    else
+      k = task{k.tile, k.stage, o.owner, root, held, !k.src_in_front};
+    o.owner = root;
+  }
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < s.tasks.size(); ++i)
+    if (!drop[i]) s.tasks[kept++] = s.tasks[i];
+  s.tasks.resize(kept);
+  return s;
+}
+
+}  // namespace dsh
