@@ -260,11 +260,18 @@ void copy_piece(image_view<Accum> buf, const piece_view& p) {
       convert<Accum, Wire>(std::span<const Wire>(data + std::ptrdiff_t(y - r.y0) * w, std::size_t(w)), buf.row(y, r.x0, r.x1));
     return;
   }
-  for (int y = r.y0; y < r.y1; ++y) {
-    const auto row = buf.row(y, r.x0, r.x1);
-    std::fill(row.begin(), row.end(), transparent<Accum>());
-  }
   const std::size_t n = std::size_t(r.area()), width = std::size_t(w);
+  // Pixels [from, to) of the region in row-major order become transparent:
+  // the gaps between runs, so every pixel of the region is written once.
+  auto clear = [&](std::size_t from, std::size_t to) {
+    while (from < to) {
+      const std::size_t col = from % width, take = std::min(to - from, width - col);
+      const int y = r.y0 + int(from / width), x = r.x0 + int(col);
+      const auto row = buf.row(y, x, x + int(take));
+      std::fill(row.begin(), row.end(), transparent<Accum>());
+      from += take;
+    }
+  };
   const std::byte* q = p.payload;
   const std::byte* end = p.payload + p.bytes;
   std::size_t pos = 0;
@@ -272,8 +279,10 @@ void copy_piece(image_view<Accum> buf, const piece_view& p) {
     if (q + 8 > end) throw error("corrupt active-pixel run header");
     const std::size_t skip = detail::get_u32(q), count = detail::get_u32(q + 4);
     q += 8;
+    if (skip > n - pos || count > n - pos - skip || q + count * sizeof(Wire) > end)
+      throw error("active-pixel run outside its region");
+    clear(pos, pos + skip);
     pos += skip;
-    if (pos + count > n || q + count * sizeof(Wire) > end) throw error("active-pixel run outside its region");
     const Wire* px = reinterpret_cast<const Wire*>(q);
     for (std::size_t left = count; left > 0;) {
       const std::size_t col = pos % width, take = std::min(left, width - col);
@@ -285,6 +294,7 @@ void copy_piece(image_view<Accum> buf, const piece_view& p) {
     }
     q += count * sizeof(Wire);
   }
+  clear(pos, n);
 }
 
 }  // namespace dsh

@@ -57,24 +57,31 @@ void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string&
         o.active_pixels = runs;
         o.validate = true;
         o.result = dsh::result::gather(n - 1);  // a root other than 0 (when n > 1)
-        dsh::mpi::compositor c(comm, o);
-        const dsh::mpi::frame f = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
-        // Everybody gets the same statistics.
-        check(f.stats.ranks == n && f.stats.stages == c.last_schedule().stage_count(), what + ": stats");
-        dsh::image<dsh::rgba32f> gathered(s.width, s.height);
-        if (me == n - 1) {
-          check(f.final_image.bounds() == (dsh::rect{0, 0, s.width, s.height}), what + ": gathered bounds");
-          gathered = f.final_image;
-          const bool same = dsh::visit_format(wire, [&]<class W>() { return same_as_in_process<W>(c, s, f.final_image, runs); });
-          check(same, what + ": differs from the in-process engine");
-          const double ratio = dsh::visit_format(wire, [&]<class W>() {
-            return dsh_mpi_test::worst_error_ratio<W>(s, c.last_schedule(), f.final_image);
-          });
-          check(ratio <= 1.0, what + ": error " + std::to_string(ratio) + " x the bound");
-        } else {
-          check(f.final_image.empty(), what + ": non-root got an image");
+        // Gathered with the schedule reshaped for the root (the default) and as planned.
+        dsh::image<dsh::rgba32f> gathered(s.width, s.height), delivered;
+        for (const bool deliver : {true, false}) {
+          const std::string how = what + (deliver ? " (deliver_to_root)" : " (as planned)");
+          o.deliver_to_root = deliver;
+          dsh::mpi::compositor c(comm, o);
+          const dsh::mpi::frame f = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+          // Everybody gets the same statistics.
+          check(f.stats.ranks == n && f.stats.stages == c.last_schedule().stage_count(), how + ": stats");
+          if (me == n - 1) {
+            check(f.final_image.bounds() == (dsh::rect{0, 0, s.width, s.height}), how + ": gathered bounds");
+            (deliver ? delivered : gathered) = f.final_image;
+            const bool same = dsh::visit_format(wire, [&]<class W>() { return same_as_in_process<W>(c, s, f.final_image, runs); });
+            check(same, how + ": differs from the in-process engine");
+            const double ratio = dsh::visit_format(wire, [&]<class W>() {
+              return dsh_mpi_test::worst_error_ratio<W>(s, c.last_schedule(), f.final_image);
+            });
+            check(ratio <= 1.0, how + ": error " + std::to_string(ratio) + " x the bound");
+          } else {
+            check(f.final_image.empty(), how + ": non-root got an image");
+          }
         }
-        // Distributed: every rank's owned regions equal the gathered image there.
+        // Lossless on the wire, reversing transfers changes no bit.
+        if (me == n - 1 && wire == dsh::format::rgba32f) check(delivered == gathered, what + ": deliver_to_root changed the image");
+        // Distributed: every rank's owned regions equal the image gathered as planned.
         o.result = dsh::result::distributed();
         dsh::mpi::compositor d(comm, o);
         const dsh::mpi::frame g = d.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);

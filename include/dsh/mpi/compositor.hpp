@@ -11,7 +11,8 @@
 // bounds, count of tile rects) lets every rank detect the same first error
 // and throw the same dsh::error before any pixel moves; an MPI_Allgatherv
 // shares the tight per-tile rects; (3) every rank plans the same schedule
-// (validated in debug builds); (4) the exchange engine runs it; (5) the
+// (validated in debug builds; reshaped by dsh::deliver_to when the result is
+// gathered); (4) the exchange engine runs it; (5) the
 // result is gathered to a root or left distributed. Statistics are reduced
 // over ranks (max and mean) for every frame.
 #pragma once
@@ -30,6 +31,7 @@
 
 #include "dsh/bounds.hpp"
 #include "dsh/cost_model.hpp"
+#include "dsh/deliver.hpp"
 #include "dsh/image.hpp"
 #include "dsh/layout.hpp"
 #include "dsh/mpi/error.hpp"
@@ -86,6 +88,10 @@ struct options {
   // it); for simulators where MPI_Comm_dup is expensive.
   bool duplicate_communicator = true;
   int auto_interval = 8;  // tiles = auto: re-estimate every this many frames
+  // With result::gather, reverse each tile's last transfer when it leaves the
+  // root (dsh::deliver_to), so that tile needs no gather message. Same image
+  // with the rgba32f wire; false: the planner's schedule as is.
+  bool deliver_to_root = true;
 };
 
 struct summary_stats {
@@ -102,7 +108,10 @@ struct frame_stats {
   traffic local;                        // this rank
   double plan_seconds = 0, exchange_seconds = 0, gather_seconds = 0, total_seconds = 0;  // this rank
   summary_stats bytes_sent, bytes_received, pixels_sent, pixels_received, messages_sent, messages_received;
-  summary_stats plan, exchange, gather, total;  // seconds
+  // Seconds, each reduced over ranks on its own (so plan.max + exchange.max
+  // can exceed composite.max): composite = plan + exchange on one rank,
+  // total = composite + gather on one rank.
+  summary_stats plan, exchange, gather, composite, total;
 
   [[nodiscard]] std::string to_json() const {
     auto num = [](double v) {
@@ -117,7 +126,7 @@ struct frame_stats {
            sum(bytes_received) + ",\"pixels_sent\":" + sum(pixels_sent) + ",\"pixels_received\":" +
            sum(pixels_received) + ",\"messages_sent\":" + sum(messages_sent) + ",\"messages_received\":" +
            sum(messages_received) + ",\"seconds\":{\"plan\":" + sum(plan) + ",\"exchange\":" + sum(exchange) +
-           ",\"gather\":" + sum(gather) + ",\"total\":" + sum(total) + "}}";
+           ",\"gather\":" + sum(gather) + ",\"composite\":" + sum(composite) + ",\"total\":" + sum(total) + "}}";
   }
 };
 
@@ -246,6 +255,7 @@ class compositor {
       if (options_.tight_tiles) share_tight_rects(l, records, my_tiles, po);
     }
     schedule_ = make_plan(options_.method, l, po);
+    if (options_.result.gather && options_.deliver_to_root) schedule_ = deliver_to(l, std::move(schedule_), options_.result.root);
     layout_ = std::move(l);
     if (options_.validate) validate(layout_, schedule_);
     const double t1 = MPI_Wtime();
@@ -253,7 +263,11 @@ class compositor {
     // (3) Exchange and composite.
     const std::vector<rect> hull = dsh::detail::buffer_hulls(layout_, schedule_);
     image<rgba32f>& buffer = buffer_;  // reused from frame to frame: no page faults, no double fill
-    dsh::detail::fill_working_buffer<rgba32f, In>(buffer, layout_, hull[std::size_t(me)], me, image_view<const In>(local));
+    // A gathering root works in a whole-screen buffer that becomes the final
+    // image, so its own tiles are never copied.
+    const bool root_gathers = options_.result.gather && me == options_.result.root;
+    dsh::detail::fill_working_buffer<rgba32f, In>(buffer, layout_, root_gathers ? layout_.screen() : hull[std::size_t(me)], me,
+                                                  image_view<const In>(local));
     traffic t = visit_format(options_.wire, [&]<class W>() {
       return exchange<W, rgba32f>(comm_->get(), layout_, schedule_, buffer, exchange_options{options_.active_pixels}, nullptr,
                                   &workspace_);
@@ -364,8 +378,11 @@ class compositor {
   }
 
   // Owners send their regions (float, lossless; active runs if smaller) to
-  // the root, which writes every screen pixel exactly once into out.
-  void gather(const image<rgba32f>& buffer, int root, image<rgba32f>& out) {
+  // the root. The root's buffer covers the screen and already holds its own
+  // regions: it receives the others' into it, zeroes what no owner covers,
+  // and hands the buffer over as out (out's old pixels become the next
+  // frame's buffer, so composite_into() with the same frame allocates once).
+  void gather(image<rgba32f>& buffer, int root, image<rgba32f>& out) {
     const int me = rank(), n = size();
     std::vector<std::vector<rect>> regions(static_cast<std::size_t>(n));
     std::int64_t covered = 0;
@@ -394,9 +411,9 @@ class compositor {
                               comm_->get(), &req.back()),
                     "MPI_Irecv");
     }
-    out.reshape(layout_.screen());
-    // Owner regions are disjoint and each is written below; zero only the
-    // pixels that none of them covers (e.g. DSH's empty tiles).
+    // Owner regions are disjoint; zero only the pixels that none of them
+    // covers (e.g. DSH's empty tiles).
+    image_view<rgba32f> screen = buffer.view();
     if (covered != layout_.screen().area()) {
       std::vector<std::vector<std::pair<int, int>>> spans(static_cast<std::size_t>(layout_.height));
       for (const owner_region& o : schedule_.owners)
@@ -404,27 +421,13 @@ class compositor {
       for (int y = 0; y < layout_.height; ++y) {
         auto& row_spans = spans[std::size_t(y)];
         std::sort(row_spans.begin(), row_spans.end());
-        const auto row = out.view().row(y);
+        const auto row = screen.row(y);
         int x = 0;
         for (const auto& [a, b] : row_spans) {
           std::fill(row.begin() + x, row.begin() + a, rgba32f{});
           x = b;
         }
         std::fill(row.begin() + x, row.end(), rgba32f{});
-      }
-    }
-    for (const rect& r : regions[std::size_t(root)]) {
-      const rect c = intersect(r, buffer.bounds());
-      for (int y = r.y0; y < r.y1; ++y) {
-        const auto row = out.view().row(y, r.x0, r.x1);
-        if (c.empty() || y < c.y0 || y >= c.y1) {
-          std::fill(row.begin(), row.end(), rgba32f{});
-          continue;
-        }
-        std::fill(row.begin(), row.begin() + (c.x0 - r.x0), rgba32f{});
-        const auto src = buffer.view().row(y, c.x0, c.x1);
-        std::copy(src.begin(), src.end(), row.begin() + (c.x0 - r.x0));
-        std::fill(row.begin() + (c.x1 - r.x0), row.end(), rgba32f{});
       }
     }
     // MPI_Waitsome, not Waitany: one call can complete many messages (and
@@ -441,10 +444,11 @@ class compositor {
         const int q = from[std::size_t(indices[std::size_t(c)])];
         in[std::size_t(q)].resize(std::size_t(count));
         for (const piece_view& p : parse_message<rgba32f>(std::span<const std::byte>(in[std::size_t(q)]), regions[std::size_t(q)], q))
-          copy_piece<rgba32f, rgba32f>(out.view(), p);
+          copy_piece<rgba32f, rgba32f>(screen, p);
       }
       done += std::size_t(completed);
     }
+    std::swap(buffer, out);
   }
 
   frame_stats reduce_stats(const traffic& t, double plan_s, double exchange_s, double gather_s, double total_s) {
@@ -460,20 +464,22 @@ class compositor {
     st.exchange_seconds = exchange_s;
     st.gather_seconds = gather_s;
     st.total_seconds = total_s;
-    // One reduction: the first ten entries by max, the next ten by sum.
-    std::array<double, 20> v{double(t.bytes_sent), double(t.bytes_received), double(t.pixels_sent),
-                             double(t.pixels_received), double(t.messages_sent), double(t.messages_received),
-                             plan_s, exchange_s, gather_s, total_s};
-    for (int i = 0; i < 10; ++i) v[std::size_t(10 + i)] = v[std::size_t(i)];
-    std::array<double, 20> r{};
+    // One reduction: the first eleven entries by max, the next eleven by sum.
+    constexpr int fields = stat_fields;
+    std::array<double, 2 * fields> v{double(t.bytes_sent), double(t.bytes_received), double(t.pixels_sent),
+                                     double(t.pixels_received), double(t.messages_sent), double(t.messages_received),
+                                     plan_s, exchange_s, gather_s, plan_s + exchange_s, total_s};
+    for (int i = 0; i < fields; ++i) v[std::size_t(fields + i)] = v[std::size_t(i)];
+    std::array<double, 2 * fields> r{};
     MPI_Op op = MPI_OP_NULL;
     detail::check(MPI_Op_create(&max_then_sum, 1, &op), "MPI_Op_create");
-    const int rc = MPI_Allreduce(v.data(), r.data(), 20, MPI_DOUBLE, op, comm_->get());
+    const int rc = MPI_Allreduce(v.data(), r.data(), 2 * fields, MPI_DOUBLE, op, comm_->get());
     MPI_Op_free(&op);
     detail::check(rc, "MPI_Allreduce");
-    summary_stats* out[10] = {&st.bytes_sent, &st.bytes_received, &st.pixels_sent, &st.pixels_received,
-                              &st.messages_sent, &st.messages_received, &st.plan, &st.exchange, &st.gather, &st.total};
-    for (int i = 0; i < 10; ++i) *out[i] = {r[std::size_t(i)], r[std::size_t(10 + i)] / double(size())};
+    summary_stats* out[fields] = {&st.bytes_sent, &st.bytes_received, &st.pixels_sent, &st.pixels_received,
+                                  &st.messages_sent, &st.messages_received, &st.plan, &st.exchange, &st.gather,
+                                  &st.composite, &st.total};
+    for (int i = 0; i < fields; ++i) *out[i] = {r[std::size_t(i)], r[std::size_t(fields + i)] / double(size())};
     return st;
   }
 
@@ -544,11 +550,12 @@ class compositor {
   static void max_then_sum(void* in, void* inout, int* len, MPI_Datatype*) {
     const double* a = static_cast<const double*>(in);
     double* b = static_cast<double*>(inout);
-    for (int block = 0; block + 20 <= *len; block += 20) {
-      for (int i = 0; i < 10; ++i) b[block + i] = std::max(a[block + i], b[block + i]);
-      for (int i = 10; i < 20; ++i) b[block + i] += a[block + i];
+    for (int block = 0; block + 2 * stat_fields <= *len; block += 2 * stat_fields) {
+      for (int i = 0; i < stat_fields; ++i) b[block + i] = std::max(a[block + i], b[block + i]);
+      for (int i = stat_fields; i < 2 * stat_fields; ++i) b[block + i] += a[block + i];
     }
   }
+  static constexpr int stat_fields = 11;  // reduced by max, then the same by sum
 
   static constexpr int gather_tag = 6001;
   static constexpr int calibrate_tag = 6002;

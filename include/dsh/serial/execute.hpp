@@ -60,11 +60,11 @@ void fill_working_buffer(image<Accum>& b, const layout& l, const rect& hull, int
       continue;
     }
     std::fill(row.begin(), row.begin() + (inside.x0 - hull.x0), transparent<Accum>());
-    convert<Accum, std::remove_const_t<In>>(std::span<const std::remove_const_t<In>>(partial.row(y, inside.x0, inside.x1)),
-                                            v.row(y, inside.x0, inside.x1));
+    const std::span<Accum> in = v.row(y, inside.x0, inside.x1);
+    convert<Accum, std::remove_const_t<In>>(std::span<const std::remove_const_t<In>>(partial.row(y, inside.x0, inside.x1)), in);
+    if constexpr (std::is_same_v<Accum, rgba32f>) flush_subnormals(in);  // while the row is in cache
     std::fill(row.begin() + (inside.x1 - hull.x0), row.end(), transparent<Accum>());
   }
-  if constexpr (std::is_same_v<Accum, rgba32f>) flush_subnormals(b.pixels());
 }
 
 template <pixel_format Accum, class In>
