@@ -37,14 +37,13 @@ def load(paths):
         origin = os.path.basename(p).split("-")[0]  # real, paper, modern, error
         for r in csv.DictReader(open(p)):
             r["origin"] = origin
-            for k in ("render_s", "plan_s", "exchange_s", "gather_s", "composite_s", "bytes_sent_max", "bytes_sent_mean",
+            for k in ("render_s", "plan_s", "exchange_s", "gather_s", "composite_s", "total_s", "bytes_sent_max", "bytes_sent_mean",
                       "pixels_sent_max", "pixels_sent_mean", "pixels_received_max", "messages_max"):
                 r[k] = float(r[k])
             r["ranks"] = int(r["ranks"])
             r["stages"] = int(r["stages"])
-            r["total_s"] = r["plan_s"] + r["exchange_s"] + r["gather_s"]
-            if r["library"] == "icet":
-                r["composite_s"] = r["total_s"] = r["exchange_s"]
+            # composite_s (plan + exchange) and total_s (+ gather) are each the max over
+            # ranks of that rank's own sum, as IceT's time is the max over ranks of its call.
             r["d"] = eval(r["tiles"].replace("x", "*")) if r["tiles"] else 1
             rows.append(r)
     return rows

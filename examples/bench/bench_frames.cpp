@@ -82,7 +82,7 @@ struct row_writer {
   std::FILE* f = nullptr;
   void header() {
     std::fprintf(f, "library,ranks,grid,view,rep,config,method,tiles_requested,tiles,wire,encoding,early_termination,"
-                    "render_s,plan_s,exchange_s,gather_s,composite_s,bytes_sent_max,bytes_sent_mean,pixels_sent_max,"
+                    "render_s,plan_s,exchange_s,gather_s,composite_s,total_s,bytes_sent_max,bytes_sent_mean,pixels_sent_max,"
                     "pixels_sent_mean,pixels_received_max,messages_max,stages\n");
   }
 };
@@ -274,11 +274,11 @@ int main(int argc, char** argv) {
                            std::chrono::duration<double>(std::chrono::steady_clock::now() - real1).count());
             const auto& s = f.stats;
             if (me == 0) {
-              std::fprintf(out.f, "dsh,%d,%s,%d,%d,%zu,%s,%s,%dx%d,%s,%s,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%.0f,%d\n",
+              std::fprintf(out.f, "dsh,%d,%s,%d,%d,%zu,%s,%s,%dx%d,%s,%s,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%.0f,%d\n",
                            n, grid_text.c_str(), v, rep, c, std::string(dsh::to_string(configs[c].method)).c_str(),
                            configs[c].tiles.c_str(), s.tile_columns, s.tile_rows, std::string(dsh::to_string(configs[c].wire)).c_str(),
                            configs[c].runs ? "runs" : "raw", early_text.c_str(), render_s, s.plan.max, s.exchange.max,
-                           s.gather.max, s.plan.max + s.exchange.max, s.bytes_sent.max, s.bytes_sent.mean, s.pixels_sent.max,
+                           s.gather.max, s.composite.max, s.total.max, s.bytes_sent.max, s.bytes_sent.mean, s.pixels_sent.max,
                            s.pixels_sent.mean, s.pixels_received.max, std::max(s.messages_sent.max, s.messages_received.max),
                            s.stages);
               if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0) {
@@ -316,9 +316,9 @@ int main(int argc, char** argv) {
             MPI_Allreduce(&bytes_sent, &bytes_sum, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
             const std::string wire = ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "float" : "ubyte";
             if (me == 0) {
-              std::fprintf(out.f, "icet,%d,%s,%d,%d,-1,%s,-,1x1,%s,active-pixels,%s,%.9g,0,%.9g,0,%.9g,%.0f,%.1f,0,0,0,0,0\n", n,
+              std::fprintf(out.f, "icet,%d,%s,%d,%d,-1,%s,-,1x1,%s,active-pixels,%s,%.9g,0,%.9g,0,%.9g,%.9g,%.0f,%.1f,0,0,0,0,0\n", n,
                            grid_text.c_str(), v, rep, ic.name.c_str(), wire.c_str(), early_text.c_str(), render_s, seconds,
-                           seconds, bytes_max, bytes_sum / n);
+                           seconds, seconds, bytes_max, bytes_sum / n);
               if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0) {
                 std::ofstream img(save_dir + "/" + ic.name + "_" + wire + ".f32", std::ios::binary);
                 const IceTSizeType w = icetImageGetWidth(image), h = icetImageGetHeight(image);

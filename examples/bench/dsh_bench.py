@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""dsh-bench: the paper's experiments reproduced, IceT side by side, 8-1024 ranks by
-SimGrid simulation, speed against error. One command; figures, never pass/fail.
+"""dsh-bench: the paper's experiments reproduced, IceT side by side, SimGrid to 1024 ranks, speed against error.
+
+One command; figures, never pass/fail.
 
     build/bin/dsh-bench [--quick] [--results DIR] [--ct FILE] [--no-icet] [--no-smpi]
 
