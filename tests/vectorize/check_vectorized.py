@@ -1,9 +1,9 @@
 """Checks that dsh's span kernels vectorize, at -O2 and at -O3, with GCC.
 
 How: each kernel in kernels.cpp is compiled alone with -fopt-info-vec-optimized.
- * Conversion loops (dsh/detail/blocks.hpp, marked "// dsh-vectorize: decode"
-   and "encode"): the report must say "loop vectorized" for each marked loop
-   the kernel uses.
+ * Marked loops (dsh/detail/blocks.hpp "// dsh-vectorize: decode" and
+   "encode", dsh/detail/denormals.hpp "flush"): the report must say "loop
+   vectorized" for each marked loop the kernel uses.
  * The over step is written with GCC/Clang vector types (one pixel per 128-bit
    vector), so there is no loop report for it; instead the kernel's assembly
    must contain packed float multiplies and adds (mulps/addps, or vmulps/vaddps)
@@ -18,14 +18,15 @@ import sys
 import tempfile
 
 cxx, include, source = sys.argv[1:4]
-blocks = os.path.join(include, "dsh", "detail", "blocks.hpp")
-marked = {}
-for number, line in enumerate(open(blocks), 1):
-    m = re.search(r"// dsh-vectorize: (decode|encode)$", line.rstrip())
-    if m:
-        marked[m.group(1)] = number
-if sorted(marked) != ["decode", "encode"]:
-    sys.exit("expected a decode and an encode loop marked in %s, found %s" % (blocks, marked))
+# Marked loops: "// dsh-vectorize: <name>" at the end of a line of these headers.
+marked = {}  # name -> (file name, line)
+for header in ("blocks.hpp", "denormals.hpp"):
+    for number, line in enumerate(open(os.path.join(include, "dsh", "detail", header)), 1):
+        m = re.search(r"// dsh-vectorize: (\w+)$", line.rstrip())
+        if m:
+            marked[m.group(1)] = (header, number)
+if sorted(marked) != ["decode", "encode", "flush"]:
+    sys.exit("expected decode and encode loops marked in blocks.hpp and a flush loop in denormals.hpp, found %s" % marked)
 
 # kernel id -> (name, conversion loops it must run vectorized, has an over step)
 kernels = {
@@ -37,6 +38,7 @@ kernels = {
     6: ("over_into_back rgba8 -> rgba8", ["decode", "encode"], True),
     7: ("convert rgba32f -> rgba16f", ["encode"], False),
     8: ("convert rgba32f -> rgba8", ["encode"], False),
+    9: ("copy flushing subnormals rgba32f", ["flush"], False),
 }
 
 failed = False
@@ -51,7 +53,8 @@ for level in ("-O2", "-O3"):
                 sys.exit("compile failed: %s\n%s" % (" ".join(cmd), r.stderr))
             notes = []
             for loop in loops:
-                pattern = r"blocks\.hpp:%d:\d+: optimized: loop vectorized using (\d+) byte vectors" % marked[loop]
+                pattern = r"%s:%d:\d+: optimized: loop vectorized using (\d+) byte vectors" % (re.escape(marked[loop][0]),
+                                                                                         marked[loop][1])
                 sizes = sorted(set(re.findall(pattern, r.stderr)))
                 notes.append("%s loop %s" % (loop, ("vectorized (%s-byte)" % "/".join(sizes)) if sizes else "NOT VECTORIZED"))
                 failed |= not sizes

@@ -2,6 +2,7 @@
 // compiles each alone with GCC's vectorizer report and reads the assembly.
 #include <span>
 
+#include "dsh/detail/denormals.hpp"
 #include "dsh/over.hpp"
 
 #if DSH_KERNEL == 1
@@ -20,4 +21,6 @@ void kernel(std::span<const dsh::rgba8> f, std::span<dsh::rgba8> b) noexcept { d
 void kernel(std::span<const dsh::rgba32f> s, std::span<dsh::rgba16f> d) noexcept { dsh::convert<dsh::rgba16f, dsh::rgba32f>(s, d); }
 #elif DSH_KERNEL == 8
 void kernel(std::span<const dsh::rgba32f> s, std::span<dsh::rgba8> d) noexcept { dsh::convert<dsh::rgba8, dsh::rgba32f>(s, d); }
+#elif DSH_KERNEL == 9
+void kernel(std::span<const dsh::rgba32f> s, std::span<dsh::rgba32f> d) noexcept { dsh::detail::copy_flushing_subnormals(s, d); }
 #endif

@@ -13,6 +13,7 @@
 
 #include <bit>
 #include <cstdint>
+#include <cstring>
 #include <span>
 
 #if defined(__SSE__) || defined(_M_X64)
@@ -20,6 +21,7 @@
 #define DSH_HAVE_MXCSR 1
 #endif
 
+#include "dsh/detail/blocks.hpp"
 #include "dsh/pixel.hpp"
 
 namespace dsh::detail {
@@ -42,16 +44,35 @@ class flush_guard {
 #endif
 };
 
-// Channels with |x| < 2^-126 (subnormals, and -0) become +0; branch-free.
-inline void flush_subnormals(std::span<rgba32f> pixels) noexcept {
-  for (rgba32f& p : pixels) {
-    float* c[4] = {&p.r, &p.g, &p.b, &p.a};
-    for (float* x : c) {
-      const std::uint32_t bits = std::bit_cast<std::uint32_t>(*x);
-      const std::uint32_t keep = 0u - std::uint32_t((bits & 0x7fffffffu) >= 0x00800000u);
-      *x = std::bit_cast<float>(bits & keep);
-    }
+// One channel: |x| < 2^-126 (a subnormal, or -0) becomes +0; branch-free.
+[[nodiscard]] inline std::uint32_t flushed_bits(std::uint32_t bits) noexcept {
+  return bits & (0u - std::uint32_t((bits & 0x7fffffffu) >= 0x00800000u));
+}
+
+// dst = src with subnormal channels (and -0) flushed to +0; dst may be src.
+// Works on the channels as 32-bit words in fixed blocks of block_pixels
+// pixels, so the loop has a compile-time trip count and GCC vectorizes it at
+// -O2 (ctest "vectorize" checks); a copy that flushes costs about a memcpy.
+inline void copy_flushing_subnormals(std::span<const rgba32f> src, std::span<rgba32f> dst) noexcept {
+  constexpr std::size_t words = 4 * block_pixels;
+  const std::size_t n = src.size() * 4;
+  std::size_t i = 0;
+  for (; i + words <= n; i += words) {
+    std::uint32_t in[words], out[words];
+    std::memcpy(in, reinterpret_cast<const std::byte*>(src.data()) + 4 * i, sizeof in);
+    for (std::size_t k = 0; k < words; ++k) out[k] = flushed_bits(in[k]);  // dsh-vectorize: flush
+    std::memcpy(reinterpret_cast<std::byte*>(dst.data()) + 4 * i, out, sizeof out);
   }
+  for (; i < n; ++i) {
+    std::uint32_t w;
+    std::memcpy(&w, reinterpret_cast<const std::byte*>(src.data()) + 4 * i, 4);
+    w = flushed_bits(w);
+    std::memcpy(reinterpret_cast<std::byte*>(dst.data()) + 4 * i, &w, 4);
+  }
+}
+
+inline void flush_subnormals(std::span<rgba32f> pixels) noexcept {
+  copy_flushing_subnormals(std::span<const rgba32f>(pixels), pixels);
 }
 
 }  // namespace dsh::detail
