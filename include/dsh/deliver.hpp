@@ -7,10 +7,18 @@
 // transfers: the would-be owner sends what it holds (its per-tile rect united
 // with every rect it received in the tile) and the root composites it, so the
 // tile is already home. Per reversed tile the root receives one rect instead
-// of sending one and receiving their union; everything else is unchanged.
+// of sending one and receiving their union.
 //
 // If the owner holds nothing in the tile (direct send may pick such an
 // owner), the transfer is dropped: the root's pixels are already the tile.
+//
+// A tile the root has no pixels in: if its owner has none either (direct
+// send), the root simply takes the owner's place in the tile's transfers;
+// otherwise the tile gets one more transfer, after its last stage (stage 0
+// if it has none), from the owner to the root, carrying everything the owner
+// holds. So a tile leaves its owner in the exchange,
+// batched with that stage's other pieces for the root, instead of in a
+// separate gather message.
 //
 // Only tiled methods (dsh-rf, dsh-sf, direct) are touched, and only tiles
 // whose last stage has a single transfer into the owner: in a direct-send tile
@@ -47,11 +55,41 @@ namespace dsh {
     by_tile[std::size_t(d)].push_back(i);
   }
   std::vector<char> drop(s.tasks.size(), 0);
+  std::vector<task> added;
   for (owner_region& o : s.owners) {
     if (o.owner == root || o.region.empty() || !t.screen().contains(o.region)) continue;
     const int d = t.tile_of(o.region.x0, o.region.y0);
     if (t.tile(d) != o.region) continue;  // not a whole tile: leave it alone
     const std::vector<std::size_t>& mine = by_tile[std::size_t(d)];
+    bool root_here = false;
+    rect own{};
+    for (int j = p.offsets[std::size_t(d)]; j < p.offsets[std::size_t(d) + 1]; ++j) {
+      root_here = root_here || p.ranks[std::size_t(j)] == root;
+      if (p.ranks[std::size_t(j)] == o.owner) own = p.bounds[std::size_t(j)];
+    }
+    if (!root_here && own.empty()) {
+      // Neither has pixels here (a direct-send owner): the root takes the
+      // owner's place in every transfer of the tile.
+      for (std::size_t i : mine) {
+        if (s.tasks[i].src == o.owner) s.tasks[i].src = root;
+        if (s.tasks[i].dst == o.owner) s.tasks[i].dst = root;
+      }
+      o.owner = root;
+      continue;
+    }
+    if (!root_here) {
+      // The root has nothing here: the owner sends what it holds at the end
+      // as one more transfer (the gather's message, now inside the schedule).
+      rect held = own;
+      int after = 0;
+      for (std::size_t i : mine) {
+        after = std::max(after, s.tasks[i].stage + 1);
+        if (s.tasks[i].dst == o.owner) held = unite(held, s.tasks[i].region);
+      }
+      if (!held.empty()) added.push_back(task{d, after, o.owner, root, held, true});
+      o.owner = root;
+      continue;
+    }
     if (mine.empty()) continue;
     int last = 0;
     for (std::size_t i : mine) last = std::max(last, s.tasks[i].stage);
@@ -80,6 +118,7 @@ namespace dsh {
   for (std::size_t i = 0; i < s.tasks.size(); ++i)
     if (!drop[i]) s.tasks[kept++] = s.tasks[i];
   s.tasks.resize(kept);
+  s.tasks.insert(s.tasks.end(), added.begin(), added.end());
   return s;
 }
 

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "dsh/detail/byte_buffer.hpp"
+#include "dsh/detail/denormals.hpp"
 #include "dsh/detail/pieces.hpp"
 #include "dsh/error.hpp"
 #include "dsh/image.hpp"
@@ -84,9 +85,12 @@ template <pixel_format Wire>
 // outside buf are transparent), as active runs if allowed and smaller than
 // raw. One pass over the region (a second only when runs lose); rows are
 // converted through a one-row scratch. Returns the payload bytes written.
+// With flush_source (buf is a caller's float image, not an engine buffer),
+// float subnormals are flushed to zero on the way, as the engines do when
+// they load a partial into their buffer (dsh/detail/denormals.hpp).
 template <pixel_format Wire, pixel_format Accum>
 std::size_t append_piece(detail::byte_buffer& out, image_view<const Accum> buf, const rect& region,
-                         bool allow_runs, std::vector<Wire>& scratch) {
+                         bool allow_runs, std::vector<Wire>& scratch, bool flush_source = false) {
   const std::size_t n = std::size_t(region.area());
   const std::size_t raw_bytes = n * sizeof(Wire);
   const std::size_t w = std::size_t(region.width());
@@ -94,12 +98,21 @@ std::size_t append_piece(detail::byte_buffer& out, image_view<const Accum> buf, 
   scratch.resize(w);
   // The region's row y in Wire: straight from buf when the formats agree and
   // the row lies inside it, else through the scratch row.
+  constexpr bool float_wire = std::is_same_v<Wire, rgba32f>;  // narrower wires encode subnormals as 0
   auto row_of = [&](int y) -> const Wire* {
     if constexpr (std::is_same_v<Wire, Accum>) {
-      if (inside.x0 == region.x0 && inside.x1 == region.x1 && y >= inside.y0 && y < inside.y1)
-        return buf.row(y, region.x0, region.x1).data();
+      if (inside.x0 == region.x0 && inside.x1 == region.x1 && y >= inside.y0 && y < inside.y1) {
+        const std::span<const Accum> row = buf.row(y, region.x0, region.x1);
+        if (!(float_wire && flush_source)) return row.data();
+        if constexpr (float_wire) {
+          detail::copy_flushing_subnormals(row, std::span<Wire>(scratch.data(), w));
+          return scratch.data();
+        }
+      }
     }
     detail::pack_region<Wire, Accum>(buf, rect{region.x0, y, region.x1, y + 1}, std::span<Wire>(scratch.data(), w));
+    if constexpr (float_wire)
+      if (flush_source) detail::flush_subnormals(std::span<Wire>(scratch.data(), w));
     return scratch.data();
   };
   const std::size_t header = out.size();
@@ -176,6 +189,21 @@ void build_message(detail::byte_buffer& out, image_view<const Accum> buf, std::s
   out.reserve(max_message_bytes<Wire>(regions));
   detail::put_u32(out, detail::checked_u32(regions.size(), "the piece count"));
   for (const rect& r : regions) append_piece<Wire, Accum>(out, buf, r, allow_runs, scratch);
+}
+
+// The same message, but region i is read from `partial` (a rank's own float
+// image, subnormals flushed on the way) where from_partial[i], else from buf.
+template <pixel_format Wire, pixel_format Accum>
+void build_message(detail::byte_buffer& out, image_view<const Accum> buf, image_view<const Accum> partial,
+                   std::span<const rect> regions, std::span<const char> from_partial, bool allow_runs,
+                   std::vector<Wire>& scratch) {
+  out.clear();
+  out.reserve(max_message_bytes<Wire>(regions));
+  detail::put_u32(out, detail::checked_u32(regions.size(), "the piece count"));
+  for (std::size_t i = 0; i < regions.size(); ++i) {
+    const bool direct = i < from_partial.size() && from_partial[i];
+    append_piece<Wire, Accum>(out, direct ? partial : buf, regions[i], allow_runs, scratch, direct);
+  }
 }
 
 // Splits a received message into its pieces; the receiver knows the regions

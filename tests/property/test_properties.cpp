@@ -6,6 +6,7 @@
 #include <rapidcheck/catch.h>
 
 #include <cmath>
+#include <limits>
 
 #include "dsh/dsh.hpp"
 #include "support/exact.hpp"
@@ -198,9 +199,19 @@ TEST_CASE("deliver_to: the root receives its tiles' last transfers; same image, 
     const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
     const dsh::schedule d = dsh::deliver_to(l, s, root);
     dsh::validate(l, d);
-    RC_ASSERT(d.tasks.size() <= s.tasks.size());  // reversed, or dropped where the owner adds nothing
+    // Reversed, dropped where the owner adds nothing, or one added per tile the root has no pixels in.
+    const dsh::tiling tl(l.width, l.height, tx, ty);
+    const dsh::tile_participants parts = dsh::participants(l, tl);
+    auto root_in = [&](int tile) {
+      for (int j = parts.offsets[std::size_t(tile)]; j < parts.offsets[std::size_t(tile) + 1]; ++j)
+        if (parts.ranks[std::size_t(j)] == root) return true;
+      return false;
+    };
+    std::size_t rootless = 0;
+    for (const dsh::owner_region& o : s.owners) rootless += root_in(tl.tile_of(o.region.x0, o.region.y0)) ? 0 : 1;
+    RC_ASSERT(d.tasks.size() <= s.tasks.size() + rootless);
     RC_ASSERT(d.owners.size() == s.owners.size());
-    RC_ASSERT(d.stage_count() <= s.stage_count());
+    RC_ASSERT(d.stage_count() <= s.stage_count() + 1);
     std::int64_t root_owned_before = 0, root_owned_after = 0;
     for (std::size_t i = 0; i < s.owners.size(); ++i) {
       RC_ASSERT(d.owners[i].region == s.owners[i].region);
@@ -209,6 +220,8 @@ TEST_CASE("deliver_to: the root receives its tiles' last transfers; same image, 
       root_owned_after += d.owners[i].owner == root ? d.owners[i].region.area() : 0;
     }
     RC_ASSERT(root_owned_after >= root_owned_before);
+    for (const dsh::owner_region& o : d.owners)  // every tile without root pixels ends at the root
+      if (!root_in(tl.tile_of(o.region.x0, o.region.y0))) RC_ASSERT(o.owner == root);
     // Lossless wire: bit for bit the same image.
     RC_ASSERT((dsh::serial::composite<dsh::rgba32f, dsh::rgba32f>(l, d, partials)) ==
               (dsh::serial::composite<dsh::rgba32f, dsh::rgba32f>(l, s, partials)));
@@ -217,7 +230,7 @@ TEST_CASE("deliver_to: the root receives its tiles' last transfers; same image, 
     // No tile is left whose last transfer leaves the root for the owner.
     for (const dsh::owner_region& o : d.owners) {
       if (o.owner == root) continue;
-      const int tile = dsh::tiling(l.width, l.height, tx, ty).tile_of(o.region.x0, o.region.y0);
+      const int tile = tl.tile_of(o.region.x0, o.region.y0);
       int last = -1, into = 0, from_root = 0;
       for (const dsh::task& t : d.tasks)
         if (t.tile == tile) last = std::max(last, t.stage);
@@ -234,6 +247,48 @@ TEST_CASE("deliver_to: the root receives its tiles' last transfers; same image, 
     const dsh::method m = *rc::gen::elementOf(std::vector<dsh::method>{dsh::method::bswap, dsh::method::radixk, dsh::method::tree});
     const dsh::schedule s = dsh::make_plan(m, l);
     RC_ASSERT(dsh::deliver_to(l, s, *rc::gen::inRange(0, l.size())) == s);
+  });
+}
+
+TEST_CASE("partial fill: buffers hold only plan_fill's regions, sends read the partials; same image and traffic",
+          "[property][fill]") {
+  rc::prop("every method, every wire, raw and runs, with deliver_to", [] {
+    const dsh::layout l = *gen_layout(24, 33);
+    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const dsh::method m = *rc::gen::elementOf(std::vector<dsh::method>(std::begin(dsh::all_methods), std::end(dsh::all_methods)));
+    dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
+    if (*rc::gen::arbitrary<bool>()) s = dsh::deliver_to(l, std::move(s), *rc::gen::inRange(0, l.size()));
+    // Whole-screen partials: NaN outside the rank's rect (never to be read),
+    // random inside, some pixels subnormal (to be flushed on every path).
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    std::vector<dsh::image<dsh::rgba32f>> partials;
+    for (const dsh::image<dsh::rgba32f>& inside : random_partials<dsh::rgba32f>(l)) {
+      dsh::image<dsh::rgba32f> img(l.width, l.height);
+      std::fill(img.pixels().begin(), img.pixels().end(), dsh::rgba32f{nan, nan, nan, nan});
+      dsh::copy_pixels(inside.const_view(), img.view());
+      const dsh::rect r = inside.bounds();
+      for (int k = 0, count = r.empty() ? 0 : *rc::gen::inRange(0, 4); k < count; ++k)
+        img.view().at(*rc::gen::inRange(r.x0, r.x1), *rc::gen::inRange(r.y0, r.y1)) = dsh::rgba32f{1e-40f, 0, 0, 1e-39f};
+      partials.push_back(std::move(img));
+    }
+    std::vector<dsh::image_view<const dsh::rgba32f>> views;
+    for (const auto& p : partials) views.push_back(p.const_view());
+    const bool runs = *rc::gen::arbitrary<bool>();
+    auto check = [&]<class W>() {
+      std::vector<dsh::traffic> full_traffic, part_traffic;
+      const auto full = dsh::serial::run<dsh::rgba32f, W, const dsh::rgba32f>(
+          l, s, views, dsh::engine_options{.active_pixels = runs}, &full_traffic);
+      const auto part = dsh::serial::run<dsh::rgba32f, W, const dsh::rgba32f>(
+          l, s, views, dsh::engine_options{.active_pixels = runs, .partial_fill = true}, &part_traffic);
+      RC_ASSERT(dsh::serial::assemble(s, full) == dsh::serial::assemble(s, part));
+      for (std::size_t q = 0; q < full_traffic.size(); ++q) {
+        RC_ASSERT(full_traffic[q].bytes_sent == part_traffic[q].bytes_sent);
+        RC_ASSERT(full_traffic[q].pixels_received == part_traffic[q].pixels_received);
+      }
+    };
+    check.template operator()<dsh::rgba32f>();
+    check.template operator()<dsh::rgba16f>();
+    check.template operator()<dsh::rgba8>();
   });
 }
 

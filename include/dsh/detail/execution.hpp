@@ -8,6 +8,7 @@
 
 #include "dsh/layout.hpp"
 #include "dsh/schedule.hpp"
+#include "dsh/tiling.hpp"
 
 namespace dsh::detail {
 
@@ -107,6 +108,75 @@ struct execution_plan {
     hull[std::size_t(t.src)] = unite(hull[std::size_t(t.src)], t.region);
   }
   return hull;
+}
+
+// Which of rank q's pixels its working buffer must hold before stage 0, for
+// engines that read the rest straight from q's partial image. The buffer's
+// content differs from the partial only where q receives, and only what q
+// owns is read at the end; so `regions` is every region q receives into or
+// owns, plus every region q sends that overlaps one of those (such a send may
+// carry pixels composited earlier). Every other send reads pixels that are
+// still q's own: from_partial[t] = 1 for those tasks t (src == q). The buffer
+// is read nowhere else, so outside `regions` it may hold anything.
+struct fill_plan {
+  std::vector<rect> regions;
+  std::vector<char> from_partial;  // per task of the schedule
+};
+
+[[nodiscard]] inline fill_plan plan_fill(const layout& l, const schedule& s, int q) {
+  fill_plan f;
+  f.from_partial.assign(s.tasks.size(), 0);
+  // Pixels q's buffer must hold, bucketed by tile (untiled schedules: one
+  // bucket); owner regions not inside one tile go in `wide`, checked against
+  // every send.
+  const bool tiled = is_tiled(s.kind) && s.tile_columns * s.tile_rows > 1;
+  const int buckets = tiled ? s.tile_columns * s.tile_rows : 1;
+  std::vector<std::vector<rect>> need(static_cast<std::size_t>(buckets));
+  std::vector<rect> wide;
+  auto bucket_of_task = [&](const task& t) { return tiled && t.tile >= 0 && t.tile < buckets ? t.tile : 0; };
+  for (const task& t : s.tasks)
+    if (t.dst == q && !t.region.empty()) need[std::size_t(bucket_of_task(t))].push_back(t.region);
+  if (tiled) {
+    const tiling tl(l.width, l.height, s.tile_columns, s.tile_rows);
+    for (const owner_region& o : s.owners) {
+      if (o.owner != q || o.region.empty()) continue;
+      const int d = l.screen().contains(o.region) ? tl.tile_of(o.region.x0, o.region.y0) : -1;
+      if (d >= 0 && tl.tile(d).contains(o.region))
+        need[std::size_t(d)].push_back(o.region);
+      else
+        wide.push_back(o.region);
+    }
+  } else {
+    for (const owner_region& o : s.owners)
+      if (o.owner == q && !o.region.empty()) need[0].push_back(o.region);
+  }
+  auto overlaps_any = [](const rect& r, const std::vector<rect>& v) {
+    return std::any_of(v.begin(), v.end(), [&](const rect& x) { return overlaps(r, x); });
+  };
+  std::vector<std::vector<rect>> sends(static_cast<std::size_t>(buckets));
+  for (std::size_t i = 0; i < s.tasks.size(); ++i) {
+    const task& t = s.tasks[i];
+    if (t.src != q || t.region.empty()) continue;
+    const std::size_t b = std::size_t(bucket_of_task(t));
+    if (overlaps_any(t.region, need[b]) || (tiled && overlaps_any(t.region, wide)))
+      sends[b].push_back(t.region);
+    else
+      f.from_partial[i] = 1;
+  }
+  // The union of the bucket's rects, minus rects another one contains (DSH's
+  // receive regions grow inside the tile a rank owns).
+  for (std::size_t b = 0; b < need.size(); ++b) {
+    std::vector<rect>& v = need[b];
+    v.insert(v.end(), sends[b].begin(), sends[b].end());
+    std::sort(v.begin(), v.end(), [](const rect& a, const rect& c) { return a.area() > c.area(); });
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      bool inside = false;
+      for (std::size_t j = 0; j < i && !inside; ++j) inside = v[j].contains(v[i]);
+      if (!inside) f.regions.push_back(v[i]);
+    }
+  }
+  f.regions.insert(f.regions.end(), wide.begin(), wide.end());
+  return f;
 }
 
 }  // namespace dsh::detail

@@ -266,26 +266,45 @@ class compositor {
     // A gathering root works in a whole-screen buffer that becomes the final
     // image, so its own tiles are never copied.
     const bool root_gathers = options_.result.gather && me == options_.result.root;
-    dsh::detail::fill_working_buffer<rgba32f, In>(buffer, layout_, root_gathers ? layout_.screen() : hull[std::size_t(me)], me,
-                                                  image_view<const In>(local));
+    const rect buffer_rect = root_gathers ? layout_.screen() : hull[std::size_t(me)];
+    // Float partials: only the pixels this rank receives into or owns are
+    // copied into the buffer; what it only sends goes out straight from the
+    // partial (dsh::detail::plan_fill). Other formats: the whole buffer.
+    std::optional<own_pixels<rgba32f>> own;
+    if constexpr (std::is_same_v<std::remove_const_t<In>, rgba32f>) {
+      fill_ = dsh::detail::plan_fill(layout_, schedule_, me);
+      dsh::detail::fill_working_buffer<rgba32f, In>(buffer, layout_, buffer_rect, me, image_view<const In>(local),
+                                                    std::span<const rect>(fill_.regions));
+      const rect my_rect = intersect(layout_.rects[std::size_t(me)], local.bounds());
+      own = own_pixels<rgba32f>{image_view<const rgba32f>(local).subview(my_rect), &fill_.from_partial};
+    } else {
+      dsh::detail::fill_working_buffer<rgba32f, In>(buffer, layout_, buffer_rect, me, image_view<const In>(local));
+    }
     traffic t = visit_format(options_.wire, [&]<class W>() {
       return exchange<W, rgba32f>(comm_->get(), layout_, schedule_, buffer, exchange_options{options_.active_pixels}, nullptr,
-                                  &workspace_);
+                                  &workspace_, own ? &*own : nullptr);
     });
     const double t2 = MPI_Wtime();
 
     // (4) The result.
-    f.owned.clear();
     if (options_.result.gather) {
+      f.owned.clear();
       gather(buffer, options_.result.root, f.final_image);
     } else {
       f.final_image = image<rgba32f>();
+      // Reuses f.owned's images (composite_into with the same frame allocates
+      // only when this rank owns more regions than before).
+      std::size_t count = 0;
       for (const owner_region& o : schedule_.owners)
         if (o.owner == me) {
-          image<rgba32f> piece(o.region);
+          if (count == f.owned.size()) f.owned.emplace_back();
+          image<rgba32f>& piece = f.owned[count++];
+          piece.reshape(o.region);
+          const rect inside = intersect(o.region, buffer.bounds());
+          if (inside != o.region) std::fill(piece.pixels().begin(), piece.pixels().end(), rgba32f{});
           copy_pixels(buffer.const_view(), piece.view());
-          f.owned.push_back(std::move(piece));
         }
+      f.owned.resize(count);
     }
     const double t3 = MPI_Wtime();
     f.stats = reduce_stats(t, t1 - t0, t2 - t1, t3 - t2, t3 - t0);
@@ -571,6 +590,7 @@ class compositor {
   dsh::detail::byte_buffer gather_msg_;
   std::vector<dsh::detail::byte_buffer> gather_in_;
   exchange_workspace workspace_;
+  dsh::detail::fill_plan fill_;  // this frame's, kept for its allocations
   std::vector<rgba32f> gather_scratch_;
 };
 

@@ -36,13 +36,23 @@ struct exchange_workspace {
   std::vector<dsh::detail::byte_buffer> in, out;
 };
 
+// Where a rank's outgoing pieces come from when its buffer is only partly
+// filled (dsh::detail::plan_fill): the tasks marked in from_partial are read
+// from `partial`, the rank's own float image restricted to its layout rect.
+template <pixel_format Accum>
+struct own_pixels {
+  image_view<const Accum> partial;
+  const std::vector<char>* from_partial = nullptr;  // per task of the schedule
+};
+
 // This rank's part of running s: `buffer` is its working buffer (it must
-// cover detail::buffer_hulls(l, s)[rank]); every rank of comm calls this with
-// the same layout and schedule. Returns this rank's traffic.
+// cover detail::buffer_hulls(l, s)[rank]; with `own`, only the regions of
+// detail::plan_fill need be filled); every rank of comm calls this with the
+// same layout and schedule. Returns this rank's traffic.
 template <pixel_format Wire, pixel_format Accum>
 traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>& buffer,
                  const exchange_options& o = {}, const dsh::detail::execution_plan* precomputed = nullptr,
-                 exchange_workspace* workspace = nullptr) {
+                 exchange_workspace* workspace = nullptr, const own_pixels<Accum>* own = nullptr) {
   exchange_workspace own_workspace;
   exchange_workspace& ws = workspace ? *workspace : own_workspace;
   int me = 0;
@@ -81,7 +91,13 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
     for (std::size_t i = 0; i < sends.size(); ++i) {
       const dsh::detail::message_plan& mp = st.messages[std::size_t(sends[i])];
       const std::vector<rect> regions = dsh::detail::message_regions(s, mp);
-      build_message<Wire, Accum>(out[i], buffer.const_view(), regions, o.active_pixels, scratch);
+      if (own != nullptr && own->from_partial != nullptr) {
+        std::vector<char> direct(mp.tasks.size());
+        for (std::size_t k = 0; k < mp.tasks.size(); ++k) direct[k] = (*own->from_partial)[std::size_t(mp.tasks[k])];
+        build_message<Wire, Accum>(out[i], buffer.const_view(), own->partial, regions, direct, o.active_pixels, scratch);
+      } else {
+        build_message<Wire, Accum>(out[i], buffer.const_view(), regions, o.active_pixels, scratch);
+      }
       if (out[i].size() > std::size_t(INT_MAX)) throw error(mp.dst, "message", std::to_string(out[i].size()) + " bytes", "larger than MPI's int count");
       for (const rect& r : regions) t.pixels_sent += r.area();
       t.bytes_sent += std::int64_t(out[i].size());

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
 #include <vector>
@@ -36,34 +37,72 @@ struct traffic {
 
 struct engine_options {
   bool active_pixels = false;  // active-pixel (run) encoding where it is smaller
+  // Run as the MPI compositor does with float partials: each buffer holds
+  // only detail::plan_fill's regions and send-only pieces are read from the
+  // partials. The other buffer pixels are set to NaN first, so reading one
+  // shows in the result. Same image and traffic as the full fill. Needs
+  // Accum = In = rgba32f (ignored otherwise).
+  bool partial_fill = false;
 };
 
 namespace detail {
 
-// Fills b as rank q's working buffer: bounds hull, q's partial inside its
-// rect, transparent elsewhere (float subnormals flushed to zero, see
-// dsh/detail/denormals.hpp). Reuses b's allocation; writes every pixel once.
+// Writes area (inside b) of rank q's working buffer: q's partial inside its
+// layout rect, transparent elsewhere; float subnormals flushed to zero (see
+// dsh/detail/denormals.hpp).
 template <pixel_format Accum, class In>
-void fill_working_buffer(image<Accum>& b, const layout& l, const rect& hull, int q, image_view<const In> partial) {
-  const rect& r = l.rects[std::size_t(q)];
-  if (!partial.bounds().contains(r))
-    throw error(q, "partials[" + std::to_string(q) + "].bounds", to_string(partial.bounds()),
-                "does not cover the rank's rect " + to_string(r));
-  b.reshape(hull);
-  if (hull.empty()) return;
-  const image_view<Accum> v = b.view();
-  const rect inside = intersect(r, hull);
-  for (int y = hull.y0; y < hull.y1; ++y) {
-    const std::span<Accum> row = v.row(y);
+void fill_buffer_area(image_view<Accum> v, const rect& r, const rect& area, image_view<const In> partial) {
+  using P = std::remove_const_t<In>;
+  const rect inside = intersect(r, area);
+  for (int y = area.y0; y < area.y1; ++y) {
+    const std::span<Accum> row = v.row(y, area.x0, area.x1);
     if (inside.empty() || y < inside.y0 || y >= inside.y1) {
       std::fill(row.begin(), row.end(), transparent<Accum>());
       continue;
     }
-    std::fill(row.begin(), row.begin() + (inside.x0 - hull.x0), transparent<Accum>());
-    const std::span<Accum> in = v.row(y, inside.x0, inside.x1);
-    convert<Accum, std::remove_const_t<In>>(std::span<const std::remove_const_t<In>>(partial.row(y, inside.x0, inside.x1)), in);
-    if constexpr (std::is_same_v<Accum, rgba32f>) flush_subnormals(in);  // while the row is in cache
-    std::fill(row.begin() + (inside.x1 - hull.x0), row.end(), transparent<Accum>());
+    std::fill(row.begin(), row.begin() + (inside.x0 - area.x0), transparent<Accum>());
+    const std::span<const P> src(partial.row(y, inside.x0, inside.x1));
+    // Float partials are copied flushing subnormals, in one pass; decoded
+    // binary16 and 8-bit values are normal or zero and need no flush.
+    const std::span<Accum> dst = v.row(y, inside.x0, inside.x1);
+    if constexpr (std::is_same_v<Accum, rgba32f> && std::is_same_v<P, rgba32f>) {
+      copy_flushing_subnormals(src, dst);
+    } else {
+      convert<Accum, P>(src, dst);
+      if constexpr (std::is_same_v<Accum, rgba32f> && !std::is_same_v<P, rgba16f> && !std::is_same_v<P, rgba8>)
+        flush_subnormals(dst);  // a user-defined format
+    }
+    std::fill(row.begin() + (inside.x1 - area.x0), row.end(), transparent<Accum>());
+  }
+}
+
+template <class In>
+void check_partial_covers(const layout& l, int q, image_view<const In> partial) {
+  const rect& r = l.rects[std::size_t(q)];
+  if (!partial.bounds().contains(r))
+    throw error(q, "partials[" + std::to_string(q) + "].bounds", to_string(partial.bounds()),
+                "does not cover the rank's rect " + to_string(r));
+}
+
+// Fills b as rank q's working buffer: bounds hull, q's partial inside its
+// rect, transparent elsewhere. Reuses b's allocation; writes every pixel once.
+template <pixel_format Accum, class In>
+void fill_working_buffer(image<Accum>& b, const layout& l, const rect& hull, int q, image_view<const In> partial) {
+  check_partial_covers(l, q, partial);
+  b.reshape(hull);
+  if (!hull.empty()) fill_buffer_area<Accum, In>(b.view(), l.rects[std::size_t(q)], hull, partial);
+}
+
+// The same buffer shape, but only `areas` (plan_fill(l, s, q).regions) are
+// written; the rest keeps whatever b held, for engines that never read it.
+template <pixel_format Accum, class In>
+void fill_working_buffer(image<Accum>& b, const layout& l, const rect& hull, int q, image_view<const In> partial,
+                         std::span<const rect> areas) {
+  check_partial_covers(l, q, partial);
+  b.reshape(hull);
+  for (const rect& a : areas) {
+    const rect c = intersect(a, hull);
+    if (!c.empty()) fill_buffer_area<Accum, In>(b.view(), l.rects[std::size_t(q)], c, partial);
   }
 }
 
@@ -91,10 +130,26 @@ template <pixel_format Accum = rgba32f, pixel_format Wire = Accum, class In>
                 "expected one partial image per rank (" + std::to_string(n) + ")");
   if (s.ranks != n) throw error(-1, "schedule.ranks", std::to_string(s.ranks), "the layout has " + std::to_string(n) + " ranks");
   const std::vector<rect> hull = detail::buffer_hulls(l, s);
+  constexpr bool float_partials = std::is_same_v<Accum, rgba32f> && std::is_same_v<std::remove_const_t<In>, rgba32f>;
+  const bool partial_fill = float_partials && options.partial_fill;
   std::vector<image<Accum>> buffers;
+  std::vector<detail::fill_plan> fills(partial_fill ? std::size_t(n) : 0);
   buffers.reserve(std::size_t(n));
-  for (int q = 0; q < n; ++q)
+  for (int q = 0; q < n; ++q) {
+    if constexpr (float_partials) {
+      if (partial_fill) {
+        fills[std::size_t(q)] = detail::plan_fill(l, s, q);
+        image<Accum> b(hull[std::size_t(q)]);
+        const float nan = std::numeric_limits<float>::quiet_NaN();
+        std::fill(b.pixels().begin(), b.pixels().end(), rgba32f{nan, nan, nan, nan});
+        detail::fill_working_buffer<Accum, In>(b, l, hull[std::size_t(q)], q, partials[std::size_t(q)],
+                                               std::span<const rect>(fills[std::size_t(q)].regions));
+        buffers.push_back(std::move(b));
+        continue;
+      }
+    }
     buffers.push_back(detail::working_buffer<Accum, In>(l, hull[std::size_t(q)], q, partials[std::size_t(q)]));
+  }
   if (per_rank) per_rank->assign(std::size_t(n), traffic{});
   const detail::execution_plan plan = detail::plan_execution(s, l.order);
   const detail::flush_guard no_subnormals;
@@ -106,8 +161,20 @@ template <pixel_format Accum = rgba32f, pixel_format Wire = Accum, class In>
     for (std::size_t m = 0; m < st.messages.size(); ++m) {
       const detail::message_plan& mp = st.messages[m];
       const std::vector<rect> regions = detail::message_regions(s, mp);
-      build_message<Wire, Accum>(bytes[m], buffers[std::size_t(mp.src)].const_view(), regions, options.active_pixels,
-                                 scratch);
+      if constexpr (float_partials) {
+        if (partial_fill) {
+          const image_view<const In>& p = partials[std::size_t(mp.src)];
+          const image_view<const Accum> own = p.subview(intersect(l.rects[std::size_t(mp.src)], p.bounds()));
+          std::vector<char> direct(mp.tasks.size());
+          for (std::size_t k = 0; k < mp.tasks.size(); ++k)
+            direct[k] = fills[std::size_t(mp.src)].from_partial[std::size_t(mp.tasks[k])];
+          build_message<Wire, Accum>(bytes[m], buffers[std::size_t(mp.src)].const_view(), own, regions, direct,
+                                     options.active_pixels, scratch);
+        }
+      }
+      if (!partial_fill)
+        build_message<Wire, Accum>(bytes[m], buffers[std::size_t(mp.src)].const_view(), regions, options.active_pixels,
+                                   scratch);
       pieces[m] = parse_message<Wire>(bytes[m], regions, mp.src);
       if (per_rank) {
         std::int64_t px = 0;
