@@ -2,10 +2,13 @@
 """Tables and plots from dsh-bench's frame CSVs (run by dsh_bench.py).
 
 Definitions used throughout:
-  compositing time = plan + exchange (every rank holds its final regions; as in the paper,
-                     whose DSH and binary swap both end with the image distributed),
-  total            = compositing + gather of the whole image to rank 0 (what IceT's
-                     icetCompositeImage does for one tile, so IceT is compared on this),
+  compositing time = plan + exchange, with the result left distributed (every rank holds
+                     its final regions; as in the paper, whose DSH and binary swap both end
+                     with the image distributed): the D sweeps, Tables 2-3, auto-D, bounds,
+  total            = plan + exchange + gather, with the result gathered to rank 0 (what
+                     IceT's icetCompositeImage does for one tile, so IceT is compared on
+                     this; for tiled methods dsh::deliver_to moves tiles to rank 0 inside
+                     the exchange): the IceT side by side and the error table,
   frame time       = render (max over ranks) + compositing; fps = 1 / frame time.
 Times are medians over views and repetitions (and block grids), with min-max ranges
 where they matter; every figure is the max over ranks of that frame.
@@ -41,6 +44,7 @@ def load(paths):
                       "pixels_sent_max", "pixels_sent_mean", "pixels_received_max", "messages_max"):
                 r[k] = float(r[k])
             r["ranks"] = int(r["ranks"])
+            r["result"] = r.get("result") or "gather"
             r["stages"] = int(r["stages"])
             # composite_s (plan + exchange) and total_s (+ gather) are each the max over
             # ranks of that rank's own sum, as IceT's time is the max over ranks of its call.
@@ -59,6 +63,14 @@ def key_of(r):
         return (r["method"], r["wire"])
     tiles = "auto" if r["tiles_requested"] == "auto" else (r["tiles"] if r["method"] in ("dsh-rf", "dsh-sf", "direct") else "-")
     return (r["method"], tiles, r["wire"], r["encoding"])
+
+
+def distributed(rows):
+    return [r for r in rows if r["library"] == "dsh" and r["result"] == "distributed"]
+
+
+def gathered(rows):
+    return [r for r in rows if r["result"] == "gather"]
 
 
 def group(rows):
@@ -106,7 +118,8 @@ def main():
             continue
         t2 = ["| n | r_BS % | r_DSH % | f_BS fps | f_DSH fps | speed-up % | DSH D_m | T_BS ms | T_DSH ms (range) | T_radixk ms | T_direct ms |",
               "|---|---|---|---|---|---|---|---|---|---|---|"]
-        t3_ds = sorted({r["d"] for r in rows if r["origin"] == origin and r["method"] in ("dsh-rf", "dsh-sf") and r["tiles_requested"] != "auto"})
+        t3_ds = sorted({r["d"] for r in distributed(rows) if r["origin"] == origin and r["method"] in ("dsh-rf", "dsh-sf")
+                        and r["tiles_requested"] != "auto"})
         t3 = ["| n | S_BS | " + " | ".join("D=%d RF | D=%d SF" % (d, d) for d in t3_ds) + " |",
               "|---|---|" + "---|---|" * len(t3_ds)]
         ad = ["| n | auto-D picks | D_m (measured best) | T at auto ms | T at D_m ms | time lost % |", "|---|---|---|---|---|---|"]
@@ -114,7 +127,7 @@ def main():
         fig, ax = plt.subplots(figsize=(7, 4.5))
         pix = {"dsh": [], "bs": []}
         for n in ns:
-            g = group(by_origin_n[(origin, n)])
+            g = group(distributed(by_origin_n[(origin, n)]))
             bs = g.get(("bswap", "-", "rgba32f", "runs"), [])
             best_t, best_k = dsh_best(g)
             if not bs or best_k is None:
@@ -199,7 +212,7 @@ def main():
     # --- IceT side by side (real MPI) -----------------------------------------------------
     icet_lines = []
     for n in sorted(n for (o, n) in by_origin_n if o == "real"):
-        g = group(by_origin_n[("real", n)])
+        g = group(gathered(by_origin_n[("real", n)]))
         ic = {k: v for k, v in g.items() if len(k) == 2}
         if not ic:
             continue
@@ -237,9 +250,9 @@ def main():
 
         oracle = np.load(a.oracle)
         h, w = oracle.shape[:2]
-        erows = load(a.error_csv)
+        erows = gathered(load(a.error_csv))
         pts = []
-        lines = ["| configuration | early termination | bytes sent max/rank | compositing ms | frame ms | max abs error | PSNR dB | 8-bit pixels differing |",
+        lines = ["| configuration | early termination | bytes sent max/rank | total ms (to rank 0) | frame ms | max abs error | PSNR dB | 8-bit pixels differing |",
                  "|---|---|---|---|---|---|---|---|"]
         eg = collections.defaultdict(list)
         for r in erows:
@@ -256,7 +269,8 @@ def main():
                 continue
             img = np.fromfile(path, dtype=np.float32).reshape(h, w, 4)
             c = compare.compare(img, oracle)
-            comp, frame = med(rs, "total_s" if len(r_key) == 2 else "composite_s"), med(rs, "render_s") + med(rs, "composite_s")
+            comp = med(rs, "total_s")
+            frame = med(rs, "render_s") + comp
             lines.append("| %s | %s | %.0f | %s | %s | %.2e | %.1f | %d |" % (label, ert, med(rs, "bytes_sent_max"), fmt_ms(comp), fmt_ms(frame),
                                                                     c["max_abs_error"], c["psnr_db"], c["pixels_8bit_differ"]))
             pts.append((label + ("" if ert == "off" else " ERT " + ert), comp, c["max_abs_error"], med(rs, "bytes_sent_max")))
@@ -277,7 +291,7 @@ def main():
             ax.plot(*zip(*pareto), "k--", lw=0.8, label="Pareto front")
             ax.set_xscale("log")
             ax.set_xlabel("max abs error vs oracle")
-            ax.set_ylabel("compositing time, ms (marker: bytes)")
+            ax.set_ylabel("total time to rank 0, ms (marker: bytes)")
             ax.set_title("Speed against error (n = 4, view 0)", fontsize=9)
             ax.legend(fontsize=7)
             fig.tight_layout()

@@ -5,7 +5,7 @@
 // identical partial images with IceT, alternating with dsh frame by frame.
 //
 //   mpiexec -n N dsh-bench-frames --volume CT.npy --scene scene.json --views 24 --reps 1
-//        --configs "dsh-rf,8x8,rgba32f,runs;bswap,-,rgba32f,runs;..." --csv out.csv
+//        --configs "dsh-rf,8x8,rgba32f,runs;bswap,-,rgba32f,runs,distributed;..." --csv out.csv
 //        [--grids all|BXxBYxBZ] [--early-termination T] [--save-view0 DIR] [--icet]
 //
 // Per view: every rank renders its block (timed; a barrier follows), then
@@ -76,6 +76,7 @@ struct config {
   std::string tiles;  // "TXxTY", "auto" or "-"
   dsh::format wire;
   bool runs;
+  bool gather = true;  // result::gather(0) (dsh::deliver_to reshapes tiled schedules), or result::distributed()
 };
 
 struct row_writer {
@@ -83,7 +84,7 @@ struct row_writer {
   void header() {
     std::fprintf(f, "library,ranks,grid,view,rep,config,method,tiles_requested,tiles,wire,encoding,early_termination,"
                     "render_s,plan_s,exchange_s,gather_s,composite_s,total_s,bytes_sent_max,bytes_sent_mean,pixels_sent_max,"
-                    "pixels_sent_mean,pixels_received_max,messages_max,stages\n");
+                    "pixels_sent_mean,pixels_received_max,messages_max,stages,result\n");
   }
 };
 
@@ -141,8 +142,12 @@ int main(int argc, char** argv) {
     std::vector<config> configs;
     for (const std::string& c : split(configs_text, ';')) {
       const auto f = split(c, ',');
-      if (f.size() != 4) throw dsh::error(-1, "--configs", c, "expected method,tiles,wire,runs|raw");
-      configs.push_back({c, dsh::parse_method(f[0], "--configs"), f[1], dsh::parse_format(f[2], "--configs"), f[3] == "runs"});
+      if (f.size() != 4 && f.size() != 5) throw dsh::error(-1, "--configs", c, "expected method,tiles,wire,runs|raw[,gather|distributed]");
+      if (f[3] != "runs" && f[3] != "raw") throw dsh::error(-1, "--configs", c, "encoding must be runs or raw");
+      if (f.size() == 5 && f[4] != "gather" && f[4] != "distributed")
+        throw dsh::error(-1, "--configs", c, "result must be gather or distributed");
+      configs.push_back({c, dsh::parse_method(f[0], "--configs"), f[1], dsh::parse_format(f[2], "--configs"), f[3] == "runs",
+                         f.size() == 4 || f[4] == "gather"});
     }
     std::vector<std::unique_ptr<dsh::mpi::compositor>> comps;
     std::vector<dsh::mpi::frame> frames(configs.size());  // reused: as a renderer compositing frame after frame
@@ -151,6 +156,7 @@ int main(int argc, char** argv) {
       o.method = c.method;
       o.wire = c.wire;
       o.active_pixels = c.runs;
+      o.result = c.gather ? dsh::result::gather(0) : dsh::result::distributed();
       o.validate = false;
       o.width = sc.width;
       o.height = sc.height;
@@ -274,14 +280,14 @@ int main(int argc, char** argv) {
                            std::chrono::duration<double>(std::chrono::steady_clock::now() - real1).count());
             const auto& s = f.stats;
             if (me == 0) {
-              std::fprintf(out.f, "dsh,%d,%s,%d,%d,%zu,%s,%s,%dx%d,%s,%s,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%.0f,%d\n",
+              std::fprintf(out.f, "dsh,%d,%s,%d,%d,%zu,%s,%s,%dx%d,%s,%s,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%.0f,%d,%s\n",
                            n, grid_text.c_str(), v, rep, c, std::string(dsh::to_string(configs[c].method)).c_str(),
                            configs[c].tiles.c_str(), s.tile_columns, s.tile_rows, std::string(dsh::to_string(configs[c].wire)).c_str(),
                            configs[c].runs ? "runs" : "raw", early_text.c_str(), render_s, s.plan.max, s.exchange.max,
                            s.gather.max, s.composite.max, s.total.max, s.bytes_sent.max, s.bytes_sent.mean, s.pixels_sent.max,
                            s.pixels_sent.mean, s.pixels_received.max, std::max(s.messages_sent.max, s.messages_received.max),
-                           s.stages);
-              if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0) {
+                           s.stages, configs[c].gather ? "gather" : "distributed");
+              if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0 && configs[c].gather) {
                 std::string name = configs[c].text;
                 std::replace(name.begin(), name.end(), ',', '_');
                 std::ofstream img(save_dir + "/" + name + ".f32", std::ios::binary);
@@ -316,7 +322,7 @@ int main(int argc, char** argv) {
             MPI_Allreduce(&bytes_sent, &bytes_sum, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
             const std::string wire = ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "float" : "ubyte";
             if (me == 0) {
-              std::fprintf(out.f, "icet,%d,%s,%d,%d,-1,%s,-,1x1,%s,active-pixels,%s,%.9g,0,%.9g,0,%.9g,%.9g,%.0f,%.1f,0,0,0,0,0\n", n,
+              std::fprintf(out.f, "icet,%d,%s,%d,%d,-1,%s,-,1x1,%s,active-pixels,%s,%.9g,0,%.9g,0,%.9g,%.9g,%.0f,%.1f,0,0,0,0,0,gather\n", n,
                            grid_text.c_str(), v, rep, ic.name.c_str(), wire.c_str(), early_text.c_str(), render_s, seconds,
                            seconds, seconds, bytes_max, bytes_sum / n);
               if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0) {

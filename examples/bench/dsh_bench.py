@@ -20,6 +20,9 @@ Runs (each a subprocess, progress printed):
   modern SimGrid, 100 Gb/s, 1 us, compute as measured, n = 64, 256, 1024.
   error  view 0 of every wire format / encoding and early-termination threshold against
          the NumPy oracle.
+The D sweeps and the SimGrid runs leave the image distributed (compositing time, as in the
+paper); the IceT side by side and the error runs gather it to rank 0 (total time, as IceT's
+icetCompositeImage does), with dsh's gather reshaping (dsh::deliver_to).
 Compute under SimGrid is measured (smpi/simulate-computation) and communication simulated.
 Writes RESULTS/*.csv (raw frames), RESULTS/*.md (tables) and RESULTS/*.png (plots),
 and RESULTS/README.md with the headline figures.
@@ -67,12 +70,24 @@ def run(cmd, env=None, cwd=None, log=None):
     return r
 
 
-def configs(methods_d, wires=(("rgba32f", "runs"),), extra=()):
+def configs(methods_d, wires=(("rgba32f", "runs"),), extra=(), result="distributed"):
+    """Config strings for dsh-bench-frames. result: "distributed" (the image ends spread over
+    the ranks, as in the paper: compositing time) or "gather" (to rank 0, as IceT: total time)."""
     out = []
     for m, tiles in methods_d:
         for w, enc in wires:
-            out.append("%s,%s,%s,%s" % (m, tiles, w, enc))
+            out.append("%s,%s,%s,%s,%s" % (m, tiles, w, enc, result))
     return ";".join(out + list(extra))
+
+
+def icet_rivals(quick):
+    """dsh configurations gathered to rank 0, for the side-by-side with IceT (which gathers)."""
+    items = [("dsh-rf", "1x1"), ("dsh-rf", "2x2"), ("dsh-rf", "8x8"), ("dsh-sf", "2x2"), ("bswap", "-"), ("radixk", "-"),
+             ("tree", "-"), ("direct", "8x8")]
+    if quick:
+        items = [("dsh-rf", "2x2"), ("dsh-rf", "8x8"), ("bswap", "-")]
+    narrow = [("rgba16f", "runs"), ("rgba8", "runs")]
+    return configs(items, result="gather") + ";" + configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8")], narrow, result="gather")
 
 
 def d_sweep(ds, n):
@@ -183,15 +198,17 @@ def main():
         out = os.path.join(res, "real-n%d.csv" % n)
         say("real MPI n = %d%s: %d views x %d reps, IceT %s" % (n, " (oversubscribed: 4 ranks on 2 cores)" if n > 2 else "",
                                                             views_real, reps_real, "alternating" if have_icet else "not available"))
+        rivals = (";" + icet_rivals(q)) if have_icet else ""
         frames_real(n, real_bin, ["--volume", ct_npy, "--scene", scene_path, "--views", str(views_real), "--reps", str(reps_real),
-                                  "--configs", sweep + ";" + formats, "--csv", out] + (["--icet"] if have_icet else []), log)
+                                  "--configs", sweep + ";" + formats + rivals, "--csv", out] + (["--icet"] if have_icet else []), log)
         csvs.append(out)
     if have_icet and not q:
         n = 8
         out = os.path.join(res, "real-n8-icet.csv")
         say("real MPI n = 8 (oversubscribed: 8 ranks on 2 cores), dsh best candidates and IceT")
         frames_real(n, real_bin, ["--volume", ct_npy, "--scene", scene_path, "--views", str(views_real), "--reps", str(reps_real),
-                                  "--configs", configs([("dsh-rf", "8x8"), ("dsh-rf", "16x16"), ("radixk", "-"), ("bswap", "-"), ("tree", "-")]),
+                                  "--configs", configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8"), ("dsh-rf", "16x16"), ("radixk", "-"),
+                                                        ("bswap", "-"), ("tree", "-")], result="gather"),
                                   "--csv", out, "--icet", "--grids", "2x2x2"], log)
         csvs.append(out)
 
@@ -227,13 +244,14 @@ def main():
     say("speed against error: view 0 of every wire format, encoding and early-termination threshold, n = 4")
     err_dir = os.path.join(res, "view0")
     shutil.rmtree(err_dir, ignore_errors=True)
-    err_configs = configs([("dsh-rf", "8x8")], wires)
+    err_configs = configs([("dsh-rf", "8x8")], wires, result="gather")  # the image on rank 0, against the oracle
     err_csvs = []
     for t in ["off", "0.999", "0.99", "0.9"]:
         d = os.path.join(err_dir, "ert-" + t)
         out = os.path.join(res, "error-ert-%s.csv" % t)
         args = ["--volume", ct_npy, "--scene", scene_path, "--views", "1", "--reps", "3", "--grids", "2x1x2",
-                "--configs", err_configs if t == "off" else configs([("dsh-rf", "8x8")]), "--csv", out, "--save-view0", d]
+                "--configs", err_configs if t == "off" else configs([("dsh-rf", "8x8")], result="gather"), "--csv", out,
+                "--save-view0", d]
         if t != "off":
             args += ["--early-termination", t]
         if t == "off" and have_icet:
