@@ -122,7 +122,8 @@ def main():
                         and r["tiles_requested"] != "auto"})
         t3 = ["| n | S_BS | " + " | ".join("D=%d RF | D=%d SF" % (d, d) for d in t3_ds) + " |",
               "|---|---|" + "---|---|" * len(t3_ds)]
-        ad = ["| n | auto-D picks | D_m (measured best) | T at auto ms | T at D_m ms | time lost % |", "|---|---|---|---|---|---|"]
+        ad = ["| n | auto-D picks | D_m (measured best) | T at auto ms | T at D_m ms | time lost % | first frame ms (calibration) |",
+              "|---|---|---|---|---|---|---|"]
         lb = ["| n | method | exchange ms | lower bound ms | ratio |", "|---|---|---|---|---|"]
         fig, ax = plt.subplots(figsize=(7, 4.5))
         pix = {"dsh": [], "bs": []}
@@ -152,9 +153,14 @@ def main():
             auto = g.get(("dsh-rf", "auto", "rgba32f", "runs"), [])
             if auto:
                 picks = collections.Counter(r["d"] for r in auto).most_common()
-                T_auto = med(auto, "composite_s")
-                ad.append("| %d | %s | %d | %s | %s | %.1f |" % (n, ", ".join("D=%d (%d views)" % pk for pk in picks), dsh_rows[0]["d"],
-                                                               fmt_ms(T_auto), fmt_ms(T_dsh), 100 * (T_auto - T_dsh) / T_dsh))
+                # The first frame of each run calibrates the cost model (ping-pong, over
+                # kernel timing) once per communicator: reported apart, not in the median.
+                first = [r for r in auto if int(r["view"]) == 0 and int(r["rep"]) == 0]
+                steady = [r for r in auto if not (int(r["view"]) == 0 and int(r["rep"]) == 0)] or auto
+                T_auto = med(steady, "composite_s")
+                ad.append("| %d | %s | %d | %s | %s | %.1f | %s |" % (
+                    n, ", ".join("D=%d (%d views)" % pk for pk in picks), dsh_rows[0]["d"], fmt_ms(T_auto), fmt_ms(T_dsh),
+                    100 * (T_auto - T_dsh) / T_dsh, fmt_ms(med(first, "composite_s")) if first else "-"))
             if platform:
                 for name, rs in (("dsh-rf D=%d" % dsh_rows[0]["d"], dsh_rows), ("bswap", bs)):
                     bound = (med(rs, "messages_max") * platform["latency"] + med(rs, "bytes_sent_max") / platform["bandwidth"]
