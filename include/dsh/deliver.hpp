@@ -37,7 +37,10 @@
 
 namespace dsh {
 
-[[nodiscard]] inline schedule deliver_to(const layout& l, schedule s, int root) {
+// add_transfers = false leaves tiles the root has no pixels in to the gather
+// (for a lossy wire: an added transfer would quantize those pixels once more,
+// the gather sends them in float).
+[[nodiscard]] inline schedule deliver_to(const layout& l, schedule s, int root, bool add_transfers = true) {
   if (root < 0 || root >= s.ranks)
     throw error(-1, "root", std::to_string(root), "outside 0.." + std::to_string(s.ranks - 1));
   if (!is_tiled(s.kind)) return s;
@@ -78,6 +81,7 @@ namespace dsh {
       continue;
     }
     if (!root_here) {
+      if (!add_transfers) continue;
       // The root has nothing here: the owner sends what it holds at the end
       // as one more transfer (the gather's message, now inside the schedule).
       rect held = own;

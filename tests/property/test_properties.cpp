@@ -199,6 +199,12 @@ TEST_CASE("deliver_to: the root receives its tiles' last transfers; same image, 
     const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
     const dsh::schedule d = dsh::deliver_to(l, s, root);
     dsh::validate(l, d);
+    const dsh::schedule reversed_only = dsh::deliver_to(l, s, root, false);  // as for lossy wires
+    dsh::validate(l, reversed_only);
+    RC_ASSERT(reversed_only.tasks.size() <= s.tasks.size());
+    RC_ASSERT(reversed_only.stage_count() <= s.stage_count());
+    RC_ASSERT((dsh::serial::composite<dsh::rgba32f, dsh::rgba32f>(l, reversed_only, partials)) ==
+              (dsh::serial::composite<dsh::rgba32f, dsh::rgba32f>(l, s, partials)));
     // Reversed, dropped where the owner adds nothing, or one added per tile the root has no pixels in.
     const dsh::tiling tl(l.width, l.height, tx, ty);
     const dsh::tile_participants parts = dsh::participants(l, tl);

@@ -48,6 +48,8 @@ TEST_CASE("deliver_to ends a tile the root has no pixels in with a transfer to t
   CHECK(to0.tasks == std::vector<task>{{0, 0, 2, 1, {0, 0, 2, 2}, false}, {0, 1, 1, 0, {0, 0, 6, 6}, true}});
   CHECK(to0.owners[0].owner == 0);
   CHECK_NOTHROW(dsh::validate(l, to0));
+  // Without added transfers (lossy wires) the tile stays with its owner for the gather.
+  CHECK(dsh::deliver_to(l, s, 0, false) == s);
   // A tile with a single participant and no transfers gets one at stage 0.
   const dsh::layout one{.width = 8, .height = 8, .order = {0, 1}, .rects = {{}, {1, 1, 3, 3}}};
   const dsh::schedule s1 = dsh::make_plan(dsh::method::dsh_sf, one);

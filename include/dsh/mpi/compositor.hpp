@@ -88,9 +88,11 @@ struct options {
   // it); for simulators where MPI_Comm_dup is expensive.
   bool duplicate_communicator = true;
   int auto_interval = 8;  // tiles = auto: re-estimate every this many frames
-  // With result::gather, reverse each tile's last transfer when it leaves the
-  // root (dsh::deliver_to), so that tile needs no gather message. Same image
-  // with the rgba32f wire; false: the planner's schedule as is.
+  // With result::gather, reshape tiled schedules with dsh::deliver_to: a
+  // tile's last transfer out of the root is reversed, and (rgba32f wire only,
+  // so narrow wires add no quantization) tiles the root has no pixels in are
+  // sent to it inside the exchange; either way such tiles need no gather
+  // message. Same image with the rgba32f wire; false: the planner's schedule.
   bool deliver_to_root = true;
 };
 
@@ -255,7 +257,8 @@ class compositor {
       if (options_.tight_tiles) share_tight_rects(l, records, my_tiles, po);
     }
     schedule_ = make_plan(options_.method, l, po);
-    if (options_.result.gather && options_.deliver_to_root) schedule_ = deliver_to(l, std::move(schedule_), options_.result.root);
+    if (options_.result.gather && options_.deliver_to_root)
+      schedule_ = deliver_to(l, std::move(schedule_), options_.result.root, options_.wire == format::rgba32f);
     layout_ = std::move(l);
     if (options_.validate) validate(layout_, schedule_);
     const double t1 = MPI_Wtime();
