@@ -268,7 +268,8 @@ def main():
                 name = "%s_%s.f32" % r_key
                 label = "IceT %s %s" % r_key
             else:
-                name = "%s_%s_%s_%s.f32" % (r_key[0], r_key[1].replace("-", "-"), r_key[2], r_key[3])
+                # dsh-bench-frames names the file after the config string, commas as underscores
+                name = "%s_%s_%s_%s_%s.f32" % (r_key[0], r_key[1], r_key[2], r_key[3], rs[0]["result"])
                 label = "%s %s %s %s" % r_key
             path = os.path.join(res, "view0", "ert-" + ert, name)
             if not os.path.exists(path):
