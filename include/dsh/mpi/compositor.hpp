@@ -88,11 +88,12 @@ struct options {
   // it); for simulators where MPI_Comm_dup is expensive.
   bool duplicate_communicator = true;
   int auto_interval = 8;  // tiles = auto: re-estimate every this many frames
-  // With result::gather, reshape tiled schedules with dsh::deliver_to: a
-  // tile's last transfer out of the root is reversed, and (rgba32f wire only,
-  // so narrow wires add no quantization) tiles the root has no pixels in are
-  // sent to it inside the exchange; either way such tiles need no gather
-  // message. Same image with the rgba32f wire; false: the planner's schedule.
+  // With result::gather and the rgba32f wire, reshape tiled schedules with
+  // dsh::deliver_to: a tile's last transfer out of the root is reversed, and
+  // tiles the root has no pixels in are sent to it inside the exchange, so
+  // such tiles need no gather message; same image. Narrower wires keep the
+  // planner's schedule (a reversed transfer would quantize pixels the owner
+  // received once more; the gather is float). false: never reshape.
   bool deliver_to_root = true;
 };
 
@@ -257,8 +258,8 @@ class compositor {
       if (options_.tight_tiles) share_tight_rects(l, records, my_tiles, po);
     }
     schedule_ = make_plan(options_.method, l, po);
-    if (options_.result.gather && options_.deliver_to_root)
-      schedule_ = deliver_to(l, std::move(schedule_), options_.result.root, options_.wire == format::rgba32f);
+    if (options_.result.gather && options_.deliver_to_root && options_.wire == format::rgba32f)
+      schedule_ = deliver_to(l, std::move(schedule_), options_.result.root);
     layout_ = std::move(l);
     if (options_.validate) validate(layout_, schedule_);
     const double t1 = MPI_Wtime();
