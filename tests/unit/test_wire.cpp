@@ -1,6 +1,9 @@
 // Messages on the wire (dsh/wire.hpp): raw and active-pixel pieces.
 #include <catch2/catch.hpp>
 
+#include <cstring>
+#include <memory>
+
 #include "dsh/wire.hpp"
 
 namespace {
@@ -67,4 +70,36 @@ TEST_CASE("messages that do not match the schedule are errors", "[wire]") {
   CHECK_THROWS_WITH(dsh::parse_message<dsh::rgba16f>(msg, two), Catch::Contains("piece count"));
   msg.resize(msg.size() - 1);
   CHECK_THROWS_WITH(dsh::parse_message<dsh::rgba16f>(msg, regions), Catch::Contains("truncated"));
+}
+
+TEST_CASE("copy_piece writes every pixel of the region; corrupt runs are errors in both readers", "[wire]") {
+  const auto img = sparse_image();
+  const std::vector<dsh::rect> regions{{0, 0, 10, 6}};
+  std::vector<dsh::rgba32f> scratch;
+  dsh::detail::byte_buffer msg;
+  dsh::build_message<dsh::rgba32f, dsh::rgba32f>(msg, img.const_view(), regions, true, scratch);
+  const auto pieces = dsh::parse_message<dsh::rgba32f>(msg, regions);
+  REQUIRE(pieces[0].kind == dsh::encoding::active_runs);
+  dsh::image<dsh::rgba32f> out(dsh::rect{0, 0, 10, 6});
+  for (auto& p : out.pixels()) p = {0.3f, 0.3f, 0.3f, 0.9f};  // stale pixels: all must be overwritten
+  dsh::copy_piece<dsh::rgba32f, dsh::rgba32f>(out.view(), pieces[0]);
+  CHECK(out == img);
+
+  // Hand-made payloads: [skip][count] headers then count pixels.
+  auto piece_of = [](std::vector<std::uint32_t> words, std::size_t pixels) {
+    auto bytes = std::make_shared<std::vector<std::byte>>(words.size() * 4 + pixels * sizeof(dsh::rgba32f));
+    std::memcpy(bytes->data(), words.data(), words.size() * 4);
+    return std::make_pair(bytes, dsh::piece_view{dsh::rect{0, 0, 10, 6}, dsh::encoding::active_runs, bytes->data(), bytes->size()});
+  };
+  dsh::image<dsh::rgba32f> buf(dsh::rect{0, 0, 10, 6});
+  const auto past_end = piece_of({58, 3}, 3);        // 3 pixels from 58 of 60
+  const auto truncated = piece_of({0, 4}, 2);        // 4 pixels announced, 2 present
+  const auto huge = piece_of({0, 0xffffffffu}, 1);   // a count that would overflow pointer arithmetic
+  const auto cut_header = piece_of({5}, 0);          // 4 bytes of an 8-byte header
+  for (const auto* c : {&past_end, &truncated, &huge}) {
+    CHECK_THROWS_WITH((dsh::composite_piece<dsh::rgba32f, dsh::rgba32f>(buf.view(), c->second, true)), Catch::Contains("outside its region"));
+    CHECK_THROWS_WITH((dsh::copy_piece<dsh::rgba32f, dsh::rgba32f>(buf.view(), c->second)), Catch::Contains("outside its region"));
+  }
+  CHECK_THROWS_WITH((dsh::composite_piece<dsh::rgba32f, dsh::rgba32f>(buf.view(), cut_header.second, false)), Catch::Contains("corrupt"));
+  CHECK_THROWS_WITH((dsh::copy_piece<dsh::rgba32f, dsh::rgba32f>(buf.view(), cut_header.second)), Catch::Contains("corrupt"));
 }

@@ -98,6 +98,15 @@ struct execution_plan {
   return r;
 }
 
+// Per task of a message, in message order: the task's entry of a per-task flag
+// vector (plan_fill's from_partial).
+[[nodiscard]] inline std::vector<char> message_flags(const message_plan& m, const std::vector<char>& per_task) {
+  std::vector<char> f;
+  f.reserve(m.tasks.size());
+  for (int t : m.tasks) f.push_back(per_task[std::size_t(t)]);
+  return f;
+}
+
 // The rect each rank's working buffer must cover: its own rect and every
 // region it sends or receives.
 [[nodiscard]] inline std::vector<rect> buffer_hulls(const layout& l, const schedule& s) {

@@ -92,9 +92,8 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
       const dsh::detail::message_plan& mp = st.messages[std::size_t(sends[i])];
       const std::vector<rect> regions = dsh::detail::message_regions(s, mp);
       if (own != nullptr && own->from_partial != nullptr) {
-        std::vector<char> direct(mp.tasks.size());
-        for (std::size_t k = 0; k < mp.tasks.size(); ++k) direct[k] = (*own->from_partial)[std::size_t(mp.tasks[k])];
-        build_message<Wire, Accum>(out[i], buffer.const_view(), own->partial, regions, direct, o.active_pixels, scratch);
+        build_message<Wire, Accum>(out[i], buffer.const_view(), own->partial, regions,
+                                   dsh::detail::message_flags(mp, *own->from_partial), o.active_pixels, scratch);
       } else {
         build_message<Wire, Accum>(out[i], buffer.const_view(), regions, o.active_pixels, scratch);
       }

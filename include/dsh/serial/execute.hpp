@@ -165,10 +165,8 @@ template <pixel_format Accum = rgba32f, pixel_format Wire = Accum, class In>
         if (partial_fill) {
           const image_view<const In>& p = partials[std::size_t(mp.src)];
           const image_view<const Accum> own = p.subview(intersect(l.rects[std::size_t(mp.src)], p.bounds()));
-          std::vector<char> direct(mp.tasks.size());
-          for (std::size_t k = 0; k < mp.tasks.size(); ++k)
-            direct[k] = fills[std::size_t(mp.src)].from_partial[std::size_t(mp.tasks[k])];
-          build_message<Wire, Accum>(bytes[m], buffers[std::size_t(mp.src)].const_view(), own, regions, direct,
+          build_message<Wire, Accum>(bytes[m], buffers[std::size_t(mp.src)].const_view(), own, regions,
+                                     detail::message_flags(mp, fills[std::size_t(mp.src)].from_partial),
                                      options.active_pixels, scratch);
         }
       }
