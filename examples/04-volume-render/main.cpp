@@ -193,25 +193,13 @@ int run(int argc, char** argv, int me, int n) {
   }();
   if (b[0] * b[1] * b[2] != n)
     throw dsh::error(-1, "--grid", grid_text, "needs exactly one block per rank (" + std::to_string(n) + ")");
-  // Block edges in voxel coordinates: floor(i (n - 1) / b).
-  std::array<std::vector<std::int64_t>, 3> edges;
-  std::array<std::vector<double>, 3> world_edges;
-  for (int a = 0; a < 3; ++a) {
+  for (int a = 0; a < 3; ++a)
     if (b[std::size_t(a)] > g.n[std::size_t(a)] - 1)
       throw dsh::error(-1, "--grid", std::to_string(b[0]) + "x" + std::to_string(b[1]) + "x" + std::to_string(b[2]),
                        "more blocks than voxel intervals on an axis");
-    for (int i = 0; i <= b[std::size_t(a)]; ++i) {
-      edges[std::size_t(a)].push_back(std::int64_t(i) * (g.n[std::size_t(a)] - 1) / b[std::size_t(a)]);
-      world_edges[std::size_t(a)].push_back(double(edges[std::size_t(a)].back()) * g.s[std::size_t(a)]);
-    }
-  }
-  const dsh::block_grid blocks(world_edges);
-  const auto cell = blocks.cell(me);
-  block_extent e;
-  for (int a = 0; a < 3; ++a) {
-    e.lo[std::size_t(a)] = edges[std::size_t(a)][std::size_t(cell[std::size_t(a)])];
-    e.hi[std::size_t(a)] = edges[std::size_t(a)][std::size_t(cell[std::size_t(a)]) + 1];
-  }
+  const block_decomposition decomposition(g, b);
+  const dsh::block_grid& blocks = decomposition.grid;
+  const block_extent e = decomposition.block(me);
 
   // Read this block (+ ghost). Read failures and non-finite voxels are agreed
   // on by all ranks, so every rank throws the same error and nobody waits.

@@ -47,6 +47,45 @@ struct block_extent {
   std::array<std::int64_t, 3> lo{0, 0, 0}, hi{0, 0, 0};  // (x, y, z), voxel coordinates
 };
 
+// A bx x by x bz block decomposition of the volume: block edges in voxel
+// coordinates floor(i (n - 1) / b) per axis (neighbouring blocks share their
+// boundary voxel plane), the world-space grid for visibility order, and a
+// rank's block. dsh-render and the benchmarks decompose the same way.
+struct block_decomposition {
+  std::array<std::vector<std::int64_t>, 3> edges;  // voxel coordinates, per axis (x, y, z)
+  dsh::block_grid grid;
+
+  block_decomposition(const volume_geometry& g, const std::array<int, 3>& b) : edges(voxel_edges(g, b)), grid(world(g, edges)) {}
+
+  [[nodiscard]] block_extent block(int rank) const {
+    const auto cell = grid.cell(rank);
+    block_extent e;
+    for (std::size_t a = 0; a < 3; ++a) {
+      e.lo[a] = edges[a][std::size_t(cell[a])];
+      e.hi[a] = edges[a][std::size_t(cell[a]) + 1];
+    }
+    return e;
+  }
+
+ private:
+  static std::array<std::vector<std::int64_t>, 3> voxel_edges(const volume_geometry& g, const std::array<int, 3>& b) {
+    std::array<std::vector<std::int64_t>, 3> e;
+    for (std::size_t a = 0; a < 3; ++a) {
+      if (b[a] < 1 || b[a] > g.n[a] - 1)
+        throw dsh::error(-1, "grid", std::to_string(b[0]) + "x" + std::to_string(b[1]) + "x" + std::to_string(b[2]),
+                         "needs 1 to (voxels - 1) blocks on every axis");
+      for (int i = 0; i <= b[a]; ++i) e[a].push_back(std::int64_t(i) * (g.n[a] - 1) / b[a]);
+    }
+    return e;
+  }
+  static std::array<std::vector<double>, 3> world(const volume_geometry& g, const std::array<std::vector<std::int64_t>, 3>& e) {
+    std::array<std::vector<double>, 3> w;
+    for (std::size_t a = 0; a < 3; ++a)
+      for (std::int64_t v : e[a]) w[a].push_back(double(v) * g.s[a]);
+    return w;
+  }
+};
+
 struct render_options {
   bool skip_empty = true;
   double early_termination = 2.0;  // > 1: off

@@ -209,20 +209,9 @@ int main(int argc, char** argv) {
     for (std::size_t gi = 0; gi < grids.size(); ++gi) {
       const std::array<int, 3>& b = grids[gi];
       const std::string grid_text = std::to_string(b[0]) + "x" + std::to_string(b[1]) + "x" + std::to_string(b[2]);
-      std::array<std::vector<std::int64_t>, 3> edges;
-      std::array<std::vector<double>, 3> world_edges;
-      for (int a = 0; a < 3; ++a)
-        for (int i = 0; i <= b[std::size_t(a)]; ++i) {
-          edges[std::size_t(a)].push_back(std::int64_t(i) * (g.n[std::size_t(a)] - 1) / b[std::size_t(a)]);
-          world_edges[std::size_t(a)].push_back(double(edges[std::size_t(a)].back()) * g.s[std::size_t(a)]);
-        }
-      const dsh::block_grid blocks(world_edges);
-      const auto cell = blocks.cell(me);
-      block_extent e;
-      for (int a = 0; a < 3; ++a) {
-        e.lo[std::size_t(a)] = edges[std::size_t(a)][std::size_t(cell[std::size_t(a)])];
-        e.hi[std::size_t(a)] = edges[std::size_t(a)][std::size_t(cell[std::size_t(a)]) + 1];
-      }
+      const block_decomposition decomposition(g, b);
+      const dsh::block_grid& blocks = decomposition.grid;
+      const block_extent e = decomposition.block(me);
       const block_data data = read_block(volume_path, {e.lo[2], e.lo[1], e.lo[0]}, {e.hi[2], e.hi[1], e.hi[0]});
       render_options ro;
       ro.early_termination = early;
