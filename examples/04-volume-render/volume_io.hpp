@@ -167,17 +167,22 @@ inline void nifti_kind(int datatype, char& kind, int& itemsize, const std::strin
   }
 }
 
+// The first 4 KiB of a .npy file (its header is at most that long here).
+inline std::string read_npy_head(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw dsh::error(-1, "volume", path, "cannot open for reading");
+  std::string head(4096, '\0');
+  in.read(head.data(), std::streamsize(head.size()));
+  head.resize(std::size_t(in.gcount()));
+  return head;
+}
+
 }  // namespace detail
 
 inline volume_info read_info(const std::string& path) {
   volume_info v;
   if (detail::ends_with(path, ".npy")) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw dsh::error(-1, "volume", path, "cannot open for reading");
-    std::string head(4096, '\0');
-    in.read(head.data(), std::streamsize(head.size()));
-    head.resize(std::size_t(in.gcount()));
-    v.shape = detail::parse_npy_header(head, path).shape;
+    v.shape = detail::parse_npy_header(detail::read_npy_head(path), path).shape;
   } else if (detail::ends_with(path, ".npz")) {
     v.shape = detail::parse_npy_header(detail::read_npz_member(path), path).shape;
   } else if (detail::ends_with(path, ".nii") || detail::ends_with(path, ".nii.gz")) {
@@ -196,15 +201,11 @@ inline volume_info read_info(const std::string& path) {
 inline block_data read_block(const std::string& path, const std::array<std::int64_t, 3>& lo,
                              const std::array<std::int64_t, 3>& hi) {
   if (detail::ends_with(path, ".npy")) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw dsh::error(-1, "volume", path, "cannot open for reading");
-    std::string head(4096, '\0');
-    in.read(head.data(), std::streamsize(head.size()));
-    head.resize(std::size_t(in.gcount()));
-    const detail::npy_header h = detail::parse_npy_header(head, path);
+    const detail::npy_header h = detail::parse_npy_header(detail::read_npy_head(path), path);
     const std::int64_t slice = h.shape[1] * h.shape[2] * h.itemsize;
     std::vector<unsigned char> slab(std::size_t((hi[0] - lo[0] + 1) * slice));
-    in.clear();
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw dsh::error(-1, "volume", path, "cannot open for reading");
     in.seekg(std::streamoff(h.data_offset + std::size_t(lo[0] * slice)));
     in.read(reinterpret_cast<char*>(slab.data()), std::streamsize(slab.size()));
     if (in.gcount() != std::streamsize(slab.size())) throw dsh::error(-1, "volume", path, "truncated data");

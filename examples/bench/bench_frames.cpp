@@ -36,19 +36,13 @@
 #include "../04-volume-render/volume_io.hpp"
 #include "dsh/mpi/compositor.hpp"
 #include "dsh/order.hpp"
+#include "split.hpp"
 
 namespace {
 
 using namespace dsh_render;
 
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  std::string part;
-  while (std::getline(in, part, sep))
-    if (!part.empty()) out.push_back(part);
-  return out;
-}
+using dsh_bench::split;
 
 // Every assignment of n's factors to (x, y, z) with at most a factor 2
 // between axes (the paper's protocol), or the one given.

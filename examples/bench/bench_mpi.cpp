@@ -29,6 +29,7 @@
 
 #include "dsh/mpi/compositor.hpp"
 #include "dsh/order.hpp"
+#include "split.hpp"
 
 namespace {
 
@@ -72,14 +73,7 @@ dsh::image<dsh::rgba32f> render_block(const dsh::camera& cam, const dsh::box& b,
   return img;
 }
 
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  std::string part;
-  while (std::getline(in, part, sep))
-    if (!part.empty()) out.push_back(part);
-  return out;
-}
+using dsh_bench::split;
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
