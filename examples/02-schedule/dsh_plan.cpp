@@ -124,26 +124,23 @@ int run(int argc, char** argv) {
     o.fov_deg = fov;
     l = dsh::block_layout(dsh::uniform_grid(b, g[0], g[1], g[2]), dsh::orbit_camera(b.lo, b.hi, s[0], s[1], o));
   }
-  const dsh::method m = dsh::parse_method(method_name, "--method");
+  const dsh::strategy& m = dsh::find_strategy(method_name, "--method");
   const auto t = parse_ints(tiles, "--tiles", 2);
   dsh::plan_options po;
   po.tile_columns = t[0];
   po.tile_rows = t[1];
   if (!k_text.empty())
     po.k = parse_ints(k_text, "--k", 0, ',');
-  if (!dsh::is_tiled(m)) po.tile_columns = po.tile_rows = 1;
+  if (!m.tiled) po.tile_columns = po.tile_rows = 1;
 
   const dsh::schedule s = dsh::make_plan(m, l, po);
   dsh::validate(l, s);  // a planner bug would stop here, never print a wrong schedule
   const dsh::schedule_stats st = dsh::compute_stats(s);
 
   std::ostringstream o;
-  o << "dsh-plan: " << dsh::to_string(m) << ", " << l.size() << " ranks, " << l.width << "x" << l.height << " screen, "
+  o << "dsh-plan: " << m.name << ", " << l.size() << " ranks, " << l.width << "x" << l.height << " screen, "
     << s.tile_columns << "x" << s.tile_rows << " tiles";
-  if (m == dsh::method::radixk) {
-    o << ", k =";
-    for (int f : s.k) o << ' ' << f;
-  }
+  if (!s.parameters.empty()) o << ", " << s.parameters;
   o << "\nschedule valid: every pixel's owner holds all contributions, in visibility order, each once\n";
   o << "  stages                 " << st.stages << " (most in one tile: " << st.max_tile_stages << ")\n";
   o << "  tasks                  " << st.tasks << "\n";

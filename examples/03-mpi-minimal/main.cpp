@@ -1,9 +1,11 @@
 // The smallest complete sort-last program: every rank makes a partial image
 // (a translucent square of its own colour, rank 0 in front) and one call
-// composites them; rank 0 writes composite.ppm and prints the statistics.
+// composites them over a white background into an 8-bit image (rounded
+// once, to nearest); rank 0 writes composite.ppm and prints the statistics.
 // Run: mpiexec -n 4 build/bin/dsh-mpi-minimal
 #include <mpi.h>
 
+#include <cstdint>
 #include <cstdio>
 
 #include "dsh/mpi/compositor.hpp"
@@ -23,17 +25,17 @@ int main(int argc, char** argv) {
       for (int x = x0; x < x0 + 100; ++x) partial.at(x, y) = {alpha * red, alpha * green, alpha * blue, alpha};
 
     dsh::mpi::compositor compositor(MPI_COMM_WORLD, {.method = dsh::method::dsh_rf, .tiles = {8, 8},
-                                                     .wire = dsh::wire::rgba16f, .result = dsh::result::gather(0)});
+                                                     .wire = dsh::wire::rgba16f, .result = dsh::mpi::result::gather(0),
+                                                     .width = width, .height = height,
+                                                     .final_format = dsh::format::rgba8, .background = {1, 1, 1, 1}});
     const int visibility_position = rank;  // rank 0 is in front
     const dsh::mpi::frame frame = compositor.composite(partial, visibility_position);
 
     if (rank == 0) {
       std::FILE* f = std::fopen("composite.ppm", "wb");
       std::fprintf(f, "P6 %d %d 255\n", width, height);
-      for (const dsh::rgba32f& p : frame.final_image.pixels()) {  // over a white background
-        const float c[3] = {p.r + (1 - p.a), p.g + (1 - p.a), p.b + (1 - p.a)};
-        for (float v : c) std::fputc(int(v * 255.0f + 0.5f), f);
-      }
+      for (const dsh::rgba8& p : frame.final_image.as<dsh::rgba8>().pixels())  // opaque: the background is
+        for (std::uint8_t c : {p.r, p.g, p.b}) std::fputc(c, f);
       std::fclose(f);
       std::printf("wrote composite.ppm; %s\n", frame.stats.to_json().c_str());
     }

@@ -234,10 +234,10 @@ int run(int argc, char** argv, int me, int n) {
   const block_renderer renderer(g, e, data, sc, ro);
 
   dsh::mpi::options co;
-  co.method = dsh::parse_method(method, "--method");
+  co.method = dsh::find_strategy(method, "--method");
   co.wire = dsh::parse_format(wire, "--wire");
   if (tiles == "auto") {
-    co.tiles = dsh::auto_tiles;
+    co.tiles = dsh::mpi::auto_tiles;
   } else {
     const auto t = parse_ints(tiles, "--tiles", 2);
     co.tiles = {t[0], t[1]};
@@ -245,7 +245,7 @@ int run(int argc, char** argv, int me, int n) {
   co.validate = validate;
   co.width = sc.width;
   co.height = sc.height;
-  co.result = dsh::result::gather(0);
+  co.result = dsh::mpi::result::gather(0);
   dsh::mpi::compositor compositor(MPI_COMM_WORLD, co);
 
   std::vector<double> render_s, composite_s, frame_s;
@@ -277,7 +277,7 @@ int run(int argc, char** argv, int me, int n) {
     frame_s.push_back(times[2]);
     stats.push_back(f.stats);
     if (view == 0) {
-      first_image = std::move(f.final_image);
+      if (me == 0) first_image = std::move(f.final_image.as<dsh::rgba32f>());
       // How often one pixel can be sent (and so quantized to the wire format):
       // the most task regions covering one pixel (enters the error bound).
       if (me == 0) {

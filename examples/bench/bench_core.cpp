@@ -62,7 +62,7 @@ void bench_planning(bool quick) {
         const dsh::layout l = dsh::block_layout(grid, dsh::orbit_camera(grid.bounds().lo, grid.bounds().hi, 512, 512, o));
         const dsh::plan_options po{tiles_per_side, tiles_per_side, {}};
         int mi = 0;
-        for (dsh::method m : dsh::all_methods) {
+        for (const dsh::strategy& m : dsh::strategies) {
           std::vector<double> reps;
           for (int r = 0; r < (quick ? 2 : 5); ++r) {
             std::size_t tasks = 0;

@@ -66,7 +66,7 @@ std::vector<std::array<int, 3>> grids_for(int n, const std::string& spec) {
 
 struct config {
   std::string text;
-  dsh::method method;
+  dsh::strategy method;
   std::string tiles;  // "TXxTY", "auto" or "-"
   dsh::format wire;
   bool runs;
@@ -140,7 +140,7 @@ int main(int argc, char** argv) {
       if (f[3] != "runs" && f[3] != "raw") throw dsh::error(-1, "--configs", c, "encoding must be runs or raw");
       if (f.size() == 5 && f[4] != "gather" && f[4] != "distributed")
         throw dsh::error(-1, "--configs", c, "result must be gather or distributed");
-      configs.push_back({c, dsh::parse_method(f[0], "--configs"), f[1], dsh::parse_format(f[2], "--configs"), f[3] == "runs",
+      configs.push_back({c, dsh::find_strategy(f[0], "--configs"), f[1], dsh::parse_format(f[2], "--configs"), f[3] == "runs",
                          f.size() == 4 || f[4] == "gather"});
     }
     std::vector<std::unique_ptr<dsh::mpi::compositor>> comps;
@@ -149,14 +149,14 @@ int main(int argc, char** argv) {
       dsh::mpi::options o;
       o.method = c.method;
       o.wire = c.wire;
-      o.active_pixels = c.runs;
-      o.result = c.gather ? dsh::result::gather(0) : dsh::result::distributed();
+      o.encoding = c.runs ? dsh::encoding::active_runs : dsh::encoding::raw;
+      o.result = c.gather ? dsh::mpi::result::gather(0) : dsh::mpi::result::distributed();
       o.validate = false;
       o.width = sc.width;
       o.height = sc.height;
       o.duplicate_communicator = duplicate;
       if (c.tiles == "auto") {
-        o.tiles = dsh::auto_tiles;
+        o.tiles = dsh::mpi::auto_tiles;
       } else if (c.tiles != "-") {
         const auto t = split(c.tiles, 'x');
         o.tiles = {std::stoi(t.at(0)), std::stoi(t.at(1))};
@@ -264,7 +264,7 @@ int main(int argc, char** argv) {
             const auto& s = f.stats;
             if (me == 0) {
               std::fprintf(out.f, "dsh,%d,%s,%d,%d,%zu,%s,%s,%dx%d,%s,%s,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%.0f,%d,%s\n",
-                           n, grid_text.c_str(), v, rep, c, std::string(dsh::to_string(configs[c].method)).c_str(),
+                           n, grid_text.c_str(), v, rep, c, std::string(configs[c].method.name).c_str(),
                            configs[c].tiles.c_str(), s.tile_columns, s.tile_rows, std::string(dsh::to_string(configs[c].wire)).c_str(),
                            configs[c].runs ? "runs" : "raw", early_text.c_str(), render_s, s.plan.max, s.exchange.max,
                            s.gather.max, s.composite.max, s.total.max, s.bytes_sent.max, s.bytes_sent.mean, s.pixels_sent.max,
@@ -274,8 +274,9 @@ int main(int argc, char** argv) {
                 std::string name = configs[c].text;
                 std::replace(name.begin(), name.end(), ',', '_');
                 std::ofstream img(save_dir + "/" + name + ".f32", std::ios::binary);
-                img.write(reinterpret_cast<const char*>(f.final_image.pixels().data()),
-                          std::streamsize(f.final_image.pixels().size_bytes()));
+                const auto& final_image = f.final_image.as<dsh::rgba32f>();
+                img.write(reinterpret_cast<const char*>(final_image.pixels().data()),
+                          std::streamsize(final_image.pixels().size_bytes()));
               }
             }
           }

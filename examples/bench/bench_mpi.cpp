@@ -133,7 +133,7 @@ int main(int argc, char** argv) {
     const float density = 0.004f + 0.004f * float((me * 7) % 5) / 4.0f;
 
     struct config {
-      dsh::method m;
+      dsh::strategy m;
       dsh::format w;
       bool runs;
     };
@@ -142,19 +142,19 @@ int main(int argc, char** argv) {
       for (const std::string& w : split(wires, ','))
         for (bool runs : {true, false}) {
           if (!runs && !encodings_both) continue;
-          configs.push_back({dsh::parse_method(m, "--methods"), dsh::parse_format(w, "--wires"), runs});
+          configs.push_back({dsh::find_strategy(m, "--methods"), dsh::parse_format(w, "--wires"), runs});
         }
     std::vector<std::unique_ptr<dsh::mpi::compositor>> comps;
     for (const config& c : configs) {
       dsh::mpi::options o;
       o.method = c.m;
       o.wire = c.w;
-      o.active_pixels = c.runs;
+      o.encoding = c.runs ? dsh::encoding::active_runs : dsh::encoding::raw;
       o.validate = false;
       o.width = screen;
       o.height = screen;
       if (tiles == "auto") {
-        o.tiles = dsh::auto_tiles;
+        o.tiles = dsh::mpi::auto_tiles;
       } else {
         const auto t = split(tiles, 'x');
         o.tiles = {std::stoi(t.at(0)), std::stoi(t.at(1))};
@@ -211,14 +211,14 @@ int main(int argc, char** argv) {
       for (std::size_t c = 0; c < configs.size(); ++c) {
         const series& s = results[c];
         const char* enc = configs[c].runs ? "active runs" : "raw";
-        const std::string t = dsh::is_tiled(configs[c].m) ? std::to_string(s.tiles_c) + "x" + std::to_string(s.tiles_r) : "-";
+        const std::string t = configs[c].m.tiled ? std::to_string(s.tiles_c) + "x" + std::to_string(s.tiles_r) : "-";
         std::printf("| %s | %s | %s | %s | %.3f | %.3f | %.3f | %.0f | %.0f | %.0f | %.0f | %.0f |\n",
-                    std::string(dsh::to_string(configs[c].m)).c_str(), std::string(dsh::to_string(configs[c].w)).c_str(),
+                    std::string(configs[c].m.name).c_str(), std::string(dsh::to_string(configs[c].w)).c_str(),
                     enc, t.c_str(), median(s.plan) * 1e3, median(s.exchange) * 1e3, median(s.gather) * 1e3, median(s.bytes_max),
                     median(s.bytes_mean), median(s.pixels_max), median(s.messages_max), median(s.stages));
         if (out)
           std::fprintf(out, "%d,%s,%s,%s,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.0f,%.1f,%.0f,%.0f,%.0f\n", n,
-                       std::string(dsh::to_string(configs[c].m)).c_str(), std::string(dsh::to_string(configs[c].w)).c_str(),
+                       std::string(configs[c].m.name).c_str(), std::string(dsh::to_string(configs[c].w)).c_str(),
                        enc, t.c_str(), median(s.plan) * 1e3, median(s.exchange) * 1e3,
                        *std::min_element(s.exchange.begin(), s.exchange.end()) * 1e3,
                        *std::max_element(s.exchange.begin(), s.exchange.end()) * 1e3, median(s.gather) * 1e3,

@@ -1,4 +1,5 @@
-// dsh/bounds.hpp — tight bounds of the active (alpha > 0) pixels of a view.
+// dsh/bounds.hpp — tight bounds of the active pixels of a view (the blend
+// policy's is_active: alpha > 0 for over_blend).
 //
 // A renderer calls these on its partial image to fill a layout: the global
 // bounding rect, and optionally one tight rect per tile (the DSH paper's
@@ -9,6 +10,7 @@
 #include <climits>
 #include <vector>
 
+#include "dsh/blend.hpp"
 #include "dsh/image.hpp"
 #include "dsh/pixel.hpp"
 #include "dsh/rect.hpp"
@@ -16,8 +18,8 @@
 
 namespace dsh {
 
-// The smallest rect holding every pixel of v with alpha > 0 (empty if none).
-template <class P>
+// The smallest rect holding every active pixel of v (empty if none).
+template <blend_policy Blend = over_blend, class P>
 [[nodiscard]] rect active_bounds(image_view<P> v) {
   using Q = std::remove_const_t<P>;
   const rect b = v.bounds();
@@ -26,13 +28,13 @@ template <class P>
     const auto row = v.row(y);
     int first = -1, last = -1;
     for (int i = 0; i < int(row.size()); ++i)
-      if (is_active<Q>(row[std::size_t(i)])) {
+      if (Blend::template is_active<Q>(row[std::size_t(i)])) {
         first = i;
         break;
       }
     if (first < 0) continue;
     for (int i = int(row.size()) - 1; i >= first; --i)
-      if (is_active<Q>(row[std::size_t(i)])) {
+      if (Blend::template is_active<Q>(row[std::size_t(i)])) {
         last = i;
         break;
       }
@@ -47,7 +49,7 @@ template <class P>
 // Tight active bounds of v within each tile of t that it touches, as
 // (tile, rect) pairs in ascending tile order, non-empty ones only — the form
 // layout::tight takes. v's bounds must lie on t's screen.
-template <class P>
+template <blend_policy Blend = over_blend, class P>
 [[nodiscard]] std::vector<tile_rect> active_bounds_per_tile(image_view<P> v, const tiling& t) {
   using Q = std::remove_const_t<P>;
   const rect b = intersect(v.bounds(), t.screen());
@@ -65,10 +67,10 @@ template <class P>
       const auto seg = v.row(y, x0, x1);
       int first = 0;
       const int count = int(seg.size());
-      while (first < count && !is_active<Q>(seg[std::size_t(first)])) ++first;
+      while (first < count && !Blend::template is_active<Q>(seg[std::size_t(first)])) ++first;
       if (first == count) continue;
       int last = count - 1;
-      while (!is_active<Q>(seg[std::size_t(last)])) --last;
+      while (!Blend::template is_active<Q>(seg[std::size_t(last)])) --last;
       rect& r = acc[std::size_t(j * columns + i)];
       const rect hit{x0 + first, y, x0 + last + 1, y + 1};
       r = unite(r, hit);

@@ -27,8 +27,9 @@
 
 #include "dsh/detail/execution.hpp"
 #include "dsh/layout.hpp"
-#include "dsh/plan.hpp"
 #include "dsh/schedule.hpp"
+#include "dsh/strategy.hpp"
+#include "dsh/wire.hpp"
 
 namespace dsh {
 
@@ -54,7 +55,8 @@ struct cost_model {
     for (const detail::message_plan& mp : st.messages) {
       double px = 0;
       for (int t : mp.tasks) px += double(s.tasks[std::size_t(t)].region.area());
-      const double bytes = 4.0 + 8.0 * double(mp.tasks.size()) + px * double(wire_bytes_per_pixel);
+      const double bytes = double(raw_message_bytes(std::int64_t(mp.tasks.size()), std::int64_t(px),
+                                                    std::int64_t(wire_bytes_per_pixel)));
       msgs[std::size_t(mp.src)] += 1;
       msgs[std::size_t(mp.dst)] += 1;
       sent[std::size_t(mp.src)] += bytes;
@@ -78,16 +80,21 @@ struct tiles_estimate {
 };
 
 // The square tilings 1x1, 2x2, 4x4, ... up to max_side (and the screen) for
-// method m, each with its estimated time (pick with best_tiles()).
-[[nodiscard]] inline std::vector<tiles_estimate> estimate_tilings(method m, const layout& l, const cost_model& model,
+// strategy m, each with its estimated time (pick with best_tiles()); one
+// candidate for a strategy that does not tile. The per-tile rects counted are
+// the schedule's participants (what a tight-rect exchange would move).
+[[nodiscard]] inline std::vector<tiles_estimate> estimate_tilings(const strategy& m, const layout& l,
+                                                                  const cost_model& model,
                                                                   std::size_t wire_bytes_per_pixel, int max_side = 32,
                                                                   const std::vector<int>& k = {}) {
   std::vector<tiles_estimate> out;
   for (int side = 1; side <= max_side && side <= l.width && side <= l.height; side *= 2) {
     const schedule s = make_plan(m, l, plan_options{side, side, k});
-    const std::size_t rects = is_tiled(m) ? participants(l, tiling(l.width, l.height, side, side)).ranks.size() : 0;
+    const bool tiles = s.tile_columns * s.tile_rows > 1;
+    const std::size_t rects =
+        tiles ? participants(l, tiling(l.width, l.height, s.tile_columns, s.tile_rows)).ranks.size() : 0;
     out.push_back({side, side, estimate_seconds(s, l, model, wire_bytes_per_pixel, rects)});
-    if (!is_tiled(m)) break;
+    if (!m.tiled) break;
   }
   return out;
 }

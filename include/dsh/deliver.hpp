@@ -12,16 +12,17 @@
 // If the owner holds nothing in the tile (direct send may pick such an
 // owner), the transfer is dropped: the root's pixels are already the tile.
 //
-// A tile the root has no pixels in: if its owner has none either (direct
-// send), the root simply takes the owner's place in the tile's transfers;
+// A tile the root has no pixels in and no transfer of: if its owner has none
+// either (direct send), the root takes the owner's place in the tile's transfers;
 // otherwise the tile gets one more transfer, after its last stage (stage 0
 // if it has none), from the owner to the root, carrying everything the owner
 // holds. So a tile leaves its owner in the exchange,
 // batched with that stage's other pieces for the root, instead of in a
 // separate gather message.
 //
-// Only tiled methods (dsh-rf, dsh-sf, direct) are touched, and only tiles
-// whose last stage has a single transfer into the owner: in a direct-send tile
+// Only owner regions that are whole tiles of the schedule's tiling are
+// touched (all of a tiled method's; a binary tree's one whole-screen owner),
+// and only tiles whose last stage has a single transfer into the owner: in a direct-send tile
 // with several senders the owner's role cannot move to one of them. The
 // result is a valid schedule for the same layout (validate() checks it like
 // any other) and composites to the same image, bit for bit: the two partial
@@ -43,9 +44,16 @@ namespace dsh {
 [[nodiscard]] inline schedule deliver_to(const layout& l, schedule s, int root, bool add_transfers = true) {
   if (root < 0 || root >= s.ranks)
     throw error(-1, "root", std::to_string(root), "outside 0.." + std::to_string(s.ranks - 1));
-  if (!is_tiled(s.kind)) return s;
   const tiling t(l.width, l.height, s.tile_columns, s.tile_rows);
-  const tile_participants p = participants(l, t);
+  // Tight rects measured on another tiling than the schedule's say nothing
+  // per tile of it: then each rank's rect within the tile is what it holds.
+  const bool tight_fits = !l.has_tight() || (l.tight_columns == t.columns() && l.tight_rows == t.rows());
+  layout untight;
+  if (!tight_fits) {
+    untight = l;
+    untight.tight.clear();
+  }
+  const tile_participants p = participants(tight_fits ? l : untight, t);
   const int D = t.count();
 
   // Tasks by tile (planners list them tile by tile, but do not rely on it).
@@ -70,6 +78,9 @@ namespace dsh {
       root_here = root_here || p.ranks[std::size_t(j)] == root;
       if (p.ranks[std::size_t(j)] == o.owner) own = p.bounds[std::size_t(j)];
     }
+    // A root without pixels can still take part (a binary tree passes
+    // pixels through ranks that have none): then it is handled as one that has.
+    for (std::size_t i : mine) root_here = root_here || s.tasks[i].src == root || s.tasks[i].dst == root;
     if (!root_here && own.empty()) {
       // Neither has pixels here (a direct-send owner): the root takes the
       // owner's place in every transfer of the tile.

@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "dsh/error.hpp"
-#include "dsh/over.hpp"
+#include "dsh/convert.hpp"
 #include "dsh/pixel.hpp"
 #include "dsh/rect.hpp"
 

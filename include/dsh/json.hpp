@@ -4,7 +4,7 @@
 // Layout:   {"screen":[W,H],"ranks":[{"rect":[x0,y0,x1,y1] | null,"order":k}, ...]}
 //           rank id = array index, rect half-open, null = empty. Optional tight
 //           rects: "tight_tiles":[tx,ty] and per rank "tile_rects":[{"tile":d,"rect":[...]}, ...].
-// Schedule: {"method":..., "ranks":n, "screen":[W,H], "tiles":[tx,ty], "k":[...],
+// Schedule: {"method":..., "parameters":"k=8,8", "ranks":n, "screen":[W,H], "tiles":[tx,ty],
 //           "tasks":[{"tile":d,"stage":s,"src":i,"dst":j,"rect":[...],"src_in_front":b}, ...],
 //           "owners":[{"rect":[...],"owner":j}, ...], "stats":{...}}
 // Malformed input throws dsh::parse_error naming the field and the value.
@@ -173,11 +173,11 @@ inline nlohmann::json rect_json(const rect& r) {
 // The schedule with its statistics.
 [[nodiscard]] inline nlohmann::json to_json(const schedule& s) {
   nlohmann::json j;
-  j["method"] = std::string(to_string(s.kind));
+  j["method"] = s.method;
+  j["parameters"] = s.parameters;
   j["ranks"] = s.ranks;
   j["screen"] = {s.width, s.height};
   j["tiles"] = {s.tile_columns, s.tile_rows};
-  if (s.kind == method::radixk) j["k"] = s.k;
   j["tasks"] = nlohmann::json::array();
   for (const task& t : s.tasks)
     j["tasks"].push_back({{"tile", t.tile},
@@ -197,14 +197,15 @@ inline nlohmann::json rect_json(const rect& r) {
   schedule s;
   const nlohmann::json& m = detail::member(j, "method", "schedule");
   if (!m.is_string()) throw parse_error(-1, "method", detail::shown(m), "expected a string");
-  s.kind = parse_method(m.get<std::string>());
+  s.method = m.get<std::string>();  // informational: any name, nothing depends on it
+  if (j.contains("parameters")) {
+    const nlohmann::json& p = j["parameters"];
+    if (!p.is_string()) throw parse_error(-1, "parameters", detail::shown(p), "expected a string");
+    s.parameters = p.get<std::string>();
+  }
   s.ranks = detail::integer(detail::member(j, "ranks", "schedule"), "ranks");
   std::tie(s.width, s.height) = detail::pair_from(detail::member(j, "screen", "schedule"), "screen");
   std::tie(s.tile_columns, s.tile_rows) = detail::pair_from(detail::member(j, "tiles", "schedule"), "tiles");
-  if (j.contains("k")) {
-    if (!j["k"].is_array()) throw parse_error(-1, "k", detail::shown(j["k"]), "expected an array");
-    for (std::size_t i = 0; i < j["k"].size(); ++i) s.k.push_back(detail::integer(j["k"][i], "k[" + std::to_string(i) + "]"));
-  }
   const nlohmann::json& tasks = detail::member(j, "tasks", "schedule");
   if (!tasks.is_array()) throw parse_error(-1, "tasks", detail::shown(tasks), "expected an array");
   for (std::size_t i = 0; i < tasks.size(); ++i) {

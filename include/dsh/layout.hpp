@@ -9,7 +9,7 @@
 #pragma once
 
 #include <algorithm>
-#include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -43,6 +43,26 @@ struct layout {
   return ranks;
 }
 
+// Throws dsh::error for the first rank q (in rank order) whose visibility
+// position order[q] is outside 0..n-1 or the same as an earlier rank's;
+// field_of(q) names the field ("ranks[3].order", "visibility_position").
+template <class FieldOf>
+void check_permutation(std::span<const int> order, FieldOf&& field_of) {
+  const int n = int(order.size());
+  std::vector<int> seen(order.size(), -1);
+  for (int q = 0; q < n; ++q) {
+    const int k = order[std::size_t(q)];
+    if (k < 0 || k >= n)
+      throw error(q, field_of(q), std::to_string(k),
+                  "visibility position outside 0.." + std::to_string(n - 1) + " (positions must be a permutation)");
+    if (seen[std::size_t(k)] >= 0)
+      throw error(q, field_of(q), std::to_string(k),
+                  "same visibility position as rank " + std::to_string(seen[std::size_t(k)]) +
+                      "'s (positions must be a permutation)");
+    seen[std::size_t(k)] = q;
+  }
+}
+
 // Throws dsh::error naming the rank, the field and the value of the first
 // problem found: screen smaller than 1x1, no ranks, order not a permutation,
 // a rect inverted or outside the screen, malformed tight rects.
@@ -55,18 +75,9 @@ inline void validate(const layout& l) {
   if (l.order.size() != l.rects.size())
     throw error(-1, "order", std::to_string(l.order.size()) + " entries",
                 "expected one visibility position per rank (" + std::to_string(n) + ")");
-  std::vector<int> seen(static_cast<std::size_t>(n), -1);
+  check_permutation(l.order, [](int q) { return "ranks[" + std::to_string(q) + "].order"; });
   for (int q = 0; q < n; ++q) {
     const std::string field = "ranks[" + std::to_string(q) + "]";
-    const int k = l.order[std::size_t(q)];
-    if (k < 0 || k >= n)
-      throw error(q, field + ".order", std::to_string(k),
-                  "visibility position outside 0.." + std::to_string(n - 1) + " (order must be a permutation)");
-    if (seen[std::size_t(k)] >= 0)
-      throw error(q, field + ".order", std::to_string(k),
-                  "same visibility position as rank " + std::to_string(seen[std::size_t(k)]) +
-                      " (order must be a permutation)");
-    seen[std::size_t(k)] = q;
     const rect& r = l.rects[std::size_t(q)];
     if (r.x1 < r.x0 || r.y1 < r.y0) throw error(q, field + ".rect", to_string(r), "inverted rect (x1 < x0 or y1 < y0)");
     if (!r.empty() && !l.screen().contains(r))

@@ -27,6 +27,7 @@
 #include <type_traits>
 
 #include "dsh/detail/blocks.hpp"
+#include "dsh/convert.hpp"
 #include "dsh/pixel.hpp"
 
 namespace dsh {
@@ -137,27 +138,6 @@ void over(std::span<const P> front, std::span<const P> back, std::span<P> out) n
   assert(front.size() == back.size() && back.size() == out.size());
   std::memcpy(out.data(), back.data(), back.size_bytes());
   over_into_back<P, P>(front, out);
-}
-
-// dst[i] = convert<To>(src[i]) (round to nearest); spans must not overlap.
-template <pixel_format To, pixel_format From>
-void convert(std::span<const From> src, std::span<To> dst) noexcept {
-  assert(src.size() == dst.size());
-  if constexpr (std::is_same_v<To, From>) {
-    std::memcpy(dst.data(), src.data(), src.size_bytes());
-  } else {
-    detail::for_each_block(src.data(), dst.data(), src.size(), [](const From* s, To* d) {
-      alignas(64) rgba32f tmp[detail::block_pixels];
-      if constexpr (std::is_same_v<From, rgba32f>) {
-        detail::encode_block(s, d);
-      } else if constexpr (std::is_same_v<To, rgba32f>) {
-        detail::decode_block(s, d);
-      } else {
-        detail::decode_block(s, tmp);
-        detail::encode_block(tmp, d);
-      }
-    });
-  }
 }
 
 // ---------------------------------------------------------------------------

@@ -150,13 +150,6 @@ template <pixel_format P>
   return P{};
 }
 
-// Alpha > 0: the pixel contributes. Valid premultiplied pixels with alpha 0
-// are all-zero, so this is the activity test used for bounding rectangles.
-template <pixel_format P>
-[[nodiscard]] constexpr bool is_active(const P& p) noexcept {
-  return pixel_traits<P>::decode(p.a) > 0.0f;
-}
-
 // Runtime tag for a pixel format (for wire-format options and file headers).
 enum class format { rgba32f, rgba16f, rgba8 };
 

@@ -21,41 +21,11 @@
 
 #include <algorithm>
 #include <string>
-#include <string_view>
 #include <vector>
 
-#include "dsh/error.hpp"
 #include "dsh/rect.hpp"
 
 namespace dsh {
-
-enum class method { dsh_rf, dsh_sf, bswap, radixk, direct, tree };
-
-inline constexpr method all_methods[] = {method::dsh_rf, method::dsh_sf, method::bswap,
-                                          method::radixk, method::direct, method::tree};
-
-[[nodiscard]] constexpr std::string_view to_string(method m) noexcept {
-  switch (m) {
-    case method::dsh_rf: return "dsh-rf";
-    case method::dsh_sf: return "dsh-sf";
-    case method::bswap: return "bswap";
-    case method::radixk: return "radixk";
-    case method::direct: return "direct";
-    case method::tree: return "tree";
-  }
-  return "?";
-}
-
-[[nodiscard]] inline method parse_method(std::string_view text, const std::string& field = "method") {
-  for (method m : all_methods)
-    if (text == to_string(m)) return m;
-  throw error(-1, field, std::string(text), "unknown method (expected dsh-rf, dsh-sf, bswap, radixk, direct or tree)");
-}
-
-// Methods that split the screen into tiles (the others treat it as one region).
-[[nodiscard]] constexpr bool is_tiled(method m) noexcept {
-  return m == method::dsh_rf || m == method::dsh_sf || m == method::direct;
-}
 
 struct task {
   int tile = 0;       // tile (region) the task belongs to; 0 for untiled methods
@@ -74,13 +44,14 @@ struct owner_region {
 };
 
 struct schedule {
-  method kind = method::dsh_rf;
+  std::string method;     // name of the strategy that planned it (informational:
+                          // engines read only the data below, never the method)
+  std::string parameters; // its parameters as planned, e.g. "k=8,8" (informational)
   int ranks = 0;          // n
   int width = 0;          // screen
   int height = 0;
-  int tile_columns = 1;   // tx, ty (1 x 1 for untiled methods)
-  int tile_rows = 1;
-  std::vector<int> k;     // radix-k factors (empty for other methods)
+  int tile_columns = 1;   // the tiling task.tile refers to: tx x ty tiles
+  int tile_rows = 1;      // (1 x 1: the whole screen is tile 0)
   std::vector<task> tasks;
   std::vector<owner_region> owners;
 

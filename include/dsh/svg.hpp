@@ -61,7 +61,7 @@ inline std::string colour(int position, int n) {
          "markerHeight=\"6\" orient=\"auto-start-reverse\"><path d=\"M0,0 L10,5 L0,10 z\" fill=\"#222\"/></marker></defs>\n";
   out += "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
   out += "<text x=\"" + detail::fmt(gap) + "\" y=\"22\" font-size=\"15\" font-weight=\"bold\">" +
-         std::string(to_string(s.kind)) + ": n = " + std::to_string(n) + ", " + std::to_string(l.width) + "x" +
+         s.method + ": n = " + std::to_string(n) + ", " + std::to_string(l.width) + "x" +
          std::to_string(l.height) + " screen, " + std::to_string(s.tile_columns) + "x" + std::to_string(s.tile_rows) +
          " tiles, " + std::to_string(stages) + " stages, " + std::to_string(st.messages) + " messages, " +
          std::to_string(st.total_pixels) + " pixels sent</text>\n";

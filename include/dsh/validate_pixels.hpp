@@ -8,6 +8,7 @@
 #include <cmath>
 #include <string>
 
+#include "dsh/blend.hpp"
 #include "dsh/error.hpp"
 #include "dsh/image.hpp"
 #include "dsh/layout.hpp"
@@ -45,7 +46,7 @@ void validate_pixels(image_view<P> v, int rank = -1) {
 // Checks rank q's partial image against the layout: the view covers the
 // rank's rect, its pixels are valid, and it has no active pixel outside the
 // rect (or outside its tight per-tile rects) — pixels a plan would ignore.
-template <class P>
+template <blend_policy Blend = over_blend, class P>
 void validate_partial(const layout& l, int q, image_view<P> v) {
   using Q = std::remove_const_t<P>;
   const rect& r = l.rects[std::size_t(q)];
@@ -56,7 +57,7 @@ void validate_partial(const layout& l, int q, image_view<P> v) {
   const rect b = v.bounds();
   for (int y = b.y0; y < b.y1; ++y)
     for (int x = b.x0; x < b.x1; ++x) {
-      if (!is_active<Q>(v.at(x, y))) continue;
+      if (!Blend::template is_active<Q>(v.at(x, y))) continue;
       bool declared = r.contains(x, y);
       if (declared && l.has_tight()) {
         declared = false;

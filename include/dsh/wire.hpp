@@ -1,17 +1,16 @@
 // dsh/wire.hpp — what goes on the wire: messages of pieces, in a wire pixel
-// format, optionally with active-pixel (run-length) encoding.
+// format, each piece raw or as active-pixel runs (dsh/encoding.hpp).
 //
 // One message carries all of a (src, dst, stage)'s task regions, in task-list
 // order. Layout, all fields uint32 (so pixel data stays 4-byte aligned):
 //   [piece count] then per piece: [encoding] [payload bytes] [payload]
 //   raw payload:         the region's pixels, row-major, in the wire format
 //   active-runs payload: repeated [skip] [count] [count pixels]: skip pixels
-//                        that are all-zero bits, then count stored pixels
-// Runs are used for a piece only when they are smaller than raw (IceT's
-// active-pixel encoding does the same for whole images). Skipping an
-// all-zero pixel is exactly what compositing it would do (over with a
-// transparent operand returns the other operand; only a -0.0 channel would
-// become +0.0), so both encodings give the same image.
+//                        that are the blend policy's identity (all-zero bits
+//                        for over), then count stored pixels
+// Runs are used for a piece only when they are smaller than raw. Skipping an
+// identity pixel is exactly what compositing it would do (dsh/blend.hpp), so
+// both encodings give the same image.
 #pragma once
 
 #include <algorithm>
@@ -22,9 +21,11 @@
 #include <string>
 #include <vector>
 
-#include "dsh/detail/byte_buffer.hpp"
+#include "dsh/blend.hpp"
+#include "dsh/byte_buffer.hpp"
 #include "dsh/detail/denormals.hpp"
 #include "dsh/detail/pieces.hpp"
+#include "dsh/encoding.hpp"
 #include "dsh/error.hpp"
 #include "dsh/image.hpp"
 #include "dsh/pixel.hpp"
@@ -38,8 +39,6 @@ inline constexpr format rgba32f = format::rgba32f;
 inline constexpr format rgba16f = format::rgba16f;
 inline constexpr format rgba8 = format::rgba8;
 }  // namespace wire
-
-enum class encoding : std::uint32_t { raw = 0, active_runs = 1 };
 
 // A parsed piece of a received message.
 struct piece_view {
@@ -59,12 +58,6 @@ inline std::uint32_t get_u32(const std::byte* p) {
   return v;
 }
 
-template <pixel_format W>
-inline bool all_zero_bits(const W& p) noexcept {
-  static constexpr W zero{};
-  return std::memcmp(&p, &zero, sizeof(W)) == 0;
-}
-
 template <class T>
 inline std::uint32_t checked_u32(T v, const char* what) {
   if (v > T(0xffffffffu)) throw error(std::string(what) + " does not fit in a 32-bit message field");
@@ -73,25 +66,31 @@ inline std::uint32_t checked_u32(T v, const char* what) {
 
 }  // namespace detail
 
-// Upper bound on the bytes of a message with these regions (raw is the
-// largest encoding, plus the per-piece headers).
+// The bytes of a message of `pieces` raw pieces holding `pixels` pixels in
+// total: the one size formula (active runs can only be smaller).
+[[nodiscard]] constexpr std::int64_t raw_message_bytes(std::int64_t pieces, std::int64_t pixels,
+                                                       std::int64_t bytes_per_pixel) noexcept {
+  return 4 + 8 * pieces + pixels * bytes_per_pixel;
+}
+
+// Upper bound on the bytes of a message with these regions.
 template <pixel_format Wire>
 [[nodiscard]] std::size_t max_message_bytes(std::span<const rect> regions) noexcept {
-  std::size_t bytes = 4;
-  for (const rect& r : regions) bytes += 8 + std::size_t(r.area()) * sizeof(Wire);
-  return bytes;
+  std::int64_t pixels = 0;
+  for (const rect& r : regions) pixels += r.area();
+  return std::size_t(raw_message_bytes(std::int64_t(regions.size()), pixels, std::int64_t(sizeof(Wire))));
 }
 
 // Appends one piece: region of buf converted to Wire (pixels of the region
-// outside buf are transparent), as active runs if allowed and smaller than
-// raw. One pass over the region (a second only when runs lose); rows are
+// outside buf are the policy's identity), as active runs if allowed and
+// smaller than raw. One pass over the region (a second only when runs lose); rows are
 // converted through a one-row scratch. Returns the payload bytes written.
 // With flush_source (buf is a caller's float image, not an engine buffer),
 // float subnormals are flushed to zero on the way, as the engines do when
 // they load a partial into their buffer (dsh/detail/denormals.hpp).
-template <pixel_format Wire, pixel_format Accum>
-std::size_t append_piece(detail::byte_buffer& out, image_view<const Accum> buf, const rect& region,
-                         bool allow_runs, std::vector<Wire>& scratch, bool flush_source = false) {
+template <pixel_format Wire, pixel_format Accum, blend_policy Blend = over_blend>
+std::size_t append_piece(byte_buffer& out, image_view<const Accum> buf, const rect& region, encoding allowed,
+                         std::vector<Wire>& scratch, bool flush_source = false) {
   const std::size_t n = std::size_t(region.area());
   const std::size_t raw_bytes = n * sizeof(Wire);
   const std::size_t w = std::size_t(region.width());
@@ -111,7 +110,7 @@ std::size_t append_piece(detail::byte_buffer& out, image_view<const Accum> buf, 
         }
       }
     }
-    detail::pack_region<Wire, Accum>(buf, rect{region.x0, y, region.x1, y + 1}, std::span<Wire>(scratch.data(), w));
+    detail::pack_region<Wire, Accum, Blend>(buf, rect{region.x0, y, region.x1, y + 1}, std::span<Wire>(scratch.data(), w));
     if constexpr (float_wire)
       if (flush_source) detail::flush_subnormals(std::span<Wire>(scratch.data(), w));
     return scratch.data();
@@ -120,7 +119,7 @@ std::size_t append_piece(detail::byte_buffer& out, image_view<const Accum> buf, 
   detail::put_u32(out, std::uint32_t(encoding::active_runs));
   detail::put_u32(out, 0);  // payload size, patched below
   const std::size_t payload = out.size();
-  bool runs = allow_runs;
+  bool runs = allowed == encoding::active_runs;
   if (runs) {
     std::size_t skip = 0;        // zero pixels since the last run
     std::size_t run_header = 0;  // where the open run's [skip][count] lives
@@ -130,7 +129,7 @@ std::size_t append_piece(detail::byte_buffer& out, image_view<const Accum> buf, 
       const Wire* row = row_of(y);
       for (std::size_t x = 0; x < w;) {
         std::size_t end = x;
-        while (end < w && detail::all_zero_bits(row[end])) ++end;
+        while (end < w && Blend::is_identity(row[end])) ++end;
         if (end > x) {  // zeros: close the open run, count them
           if (open) {
             std::uint32_t c = std::uint32_t(count);
@@ -142,7 +141,7 @@ std::size_t append_piece(detail::byte_buffer& out, image_view<const Accum> buf, 
           x = end;
           continue;
         }
-        while (end < w && !detail::all_zero_bits(row[end])) ++end;
+        while (end < w && !Blend::is_identity(row[end])) ++end;
         if (!open) {
           run_header = out.size();
           detail::put_u32(out, std::uint32_t(skip));
@@ -182,28 +181,32 @@ std::size_t append_piece(detail::byte_buffer& out, image_view<const Accum> buf, 
   return bytes;
 }
 
-// Builds a whole message for these regions of buf.
-template <pixel_format Wire, pixel_format Accum>
-void build_message(detail::byte_buffer& out, image_view<const Accum> buf, std::span<const rect> regions,
-                   bool allow_runs, std::vector<Wire>& scratch) {
+// Starts a message of `pieces` pieces in out (then append_piece each, in
+// the schedule's order); build_message does both.
+inline void start_message(byte_buffer& out, std::size_t pieces, std::size_t reserve = 0) {
   out.clear();
-  out.reserve(max_message_bytes<Wire>(regions));
-  detail::put_u32(out, detail::checked_u32(regions.size(), "the piece count"));
-  for (const rect& r : regions) append_piece<Wire, Accum>(out, buf, r, allow_runs, scratch);
+  out.reserve(reserve);
+  detail::put_u32(out, detail::checked_u32(pieces, "the piece count"));
+}
+
+// Builds a whole message for these regions of buf.
+template <pixel_format Wire, pixel_format Accum, blend_policy Blend = over_blend>
+void build_message(byte_buffer& out, image_view<const Accum> buf, std::span<const rect> regions, encoding allowed,
+                   std::vector<Wire>& scratch) {
+  start_message(out, regions.size(), max_message_bytes<Wire>(regions));
+  for (const rect& r : regions) append_piece<Wire, Accum, Blend>(out, buf, r, allowed, scratch);
 }
 
 // The same message, but region i is read from `partial` (a rank's own float
 // image, subnormals flushed on the way) where from_partial[i], else from buf.
-template <pixel_format Wire, pixel_format Accum>
-void build_message(detail::byte_buffer& out, image_view<const Accum> buf, image_view<const Accum> partial,
-                   std::span<const rect> regions, std::span<const char> from_partial, bool allow_runs,
+template <pixel_format Wire, pixel_format Accum, blend_policy Blend = over_blend>
+void build_message(byte_buffer& out, image_view<const Accum> buf, image_view<const Accum> partial,
+                   std::span<const rect> regions, std::span<const char> from_partial, encoding allowed,
                    std::vector<Wire>& scratch) {
-  out.clear();
-  out.reserve(max_message_bytes<Wire>(regions));
-  detail::put_u32(out, detail::checked_u32(regions.size(), "the piece count"));
+  start_message(out, regions.size(), max_message_bytes<Wire>(regions));
   for (std::size_t i = 0; i < regions.size(); ++i) {
     const bool direct = i < from_partial.size() && from_partial[i];
-    append_piece<Wire, Accum>(out, direct ? partial : buf, regions[i], allow_runs, scratch, direct);
+    append_piece<Wire, Accum, Blend>(out, direct ? partial : buf, regions[i], allowed, scratch, direct);
   }
 }
 
@@ -277,13 +280,13 @@ void for_each_run_span(const piece_view& p, Gap&& gap, Pixels&& pixels) {
 }  // namespace detail
 
 // Composites a piece into buf (which covers its region), in front of buf's
-// pixels if in_front, else behind; runs skip their all-zero pixels.
-template <pixel_format Accum, pixel_format Wire>
+// pixels if in_front, else behind; runs skip their identity pixels.
+template <pixel_format Accum, pixel_format Wire, blend_policy Blend = over_blend>
 void composite_piece(image_view<Accum> buf, const piece_view& p, bool in_front) {
   const rect& r = p.region;
   if (p.kind == encoding::raw) {
     const Wire* data = reinterpret_cast<const Wire*>(p.payload);  // 4-byte aligned, see the layout above
-    detail::composite_piece<Accum, Wire>(buf, r, std::span<const Wire>(data, std::size_t(r.area())), in_front);
+    detail::composite_piece<Accum, Wire, Blend>(buf, r, std::span<const Wire>(data, std::size_t(r.area())), in_front);
     return;
   }
   detail::for_each_run_span<Wire>(
@@ -292,17 +295,17 @@ void composite_piece(image_view<Accum> buf, const piece_view& p, bool in_front) 
         const std::span<const Wire> src(px, std::size_t(x1 - x0));
         const std::span<Accum> dst = buf.row(y, x0, x1);
         if (in_front)
-          over_into_back<Wire, Accum>(src, dst);
+          Blend::template into_back<Wire, Accum>(src, dst);
         else
-          over_into_front<Accum, Wire>(dst, src);
+          Blend::template into_front<Accum, Wire>(dst, src);
       });
 }
 
 // Copies a piece into buf (which covers its region): buf's pixels become the
-// piece's, skipped run pixels become transparent (every pixel of the region
-// is written once). The same as compositing the piece over transparent
-// pixels, without the arithmetic.
-template <pixel_format Accum, pixel_format Wire>
+// piece's, skipped run pixels become the identity (every pixel of the region
+// is written once). The same as compositing the piece into identity pixels,
+// without the arithmetic.
+template <pixel_format Accum, pixel_format Wire, blend_policy Blend = over_blend>
 void copy_piece(image_view<Accum> buf, const piece_view& p) {
   const rect& r = p.region;
   if (p.kind == encoding::raw) {
@@ -316,7 +319,7 @@ void copy_piece(image_view<Accum> buf, const piece_view& p) {
       p,
       [&](int y, int x0, int x1) {
         const auto row = buf.row(y, x0, x1);
-        std::fill(row.begin(), row.end(), transparent<Accum>());
+        std::fill(row.begin(), row.end(), Blend::template identity<Accum>());
       },
       [&](int y, int x0, int x1, const Wire* px) {
         convert<Accum, Wire>(std::span<const Wire>(px, std::size_t(x1 - x0)), buf.row(y, x0, x1));

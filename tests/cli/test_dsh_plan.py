@@ -69,7 +69,7 @@ def test_perspective_and_k(tmp_path):
     r = run("--grid", "2x2x3", "--perspective", "--fov", "50", "--method", "radixk", "--k", "3,4", "--out",
             tmp_path / "s.json")
     assert r.returncode == 0, r.stderr
-    assert json.loads((tmp_path / "s.json").read_text())["k"] == [3, 4]
+    assert json.loads((tmp_path / "s.json").read_text())["parameters"] == "k=3,4"
 
 
 def test_bad_inputs_give_one_line_errors(tmp_path):

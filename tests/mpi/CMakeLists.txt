@@ -4,7 +4,8 @@ set(DSH_MPI_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_
 
 add_executable(dsh-test-mpi-compositor test_compositor.cpp)
 add_executable(dsh-test-mpi-errors test_errors.cpp)
-foreach(t dsh-test-mpi-compositor dsh-test-mpi-errors)
+add_executable(dsh-test-mpi-frames test_frames.cpp)
+foreach(t dsh-test-mpi-compositor dsh-test-mpi-errors dsh-test-mpi-frames)
   target_link_libraries(${t} PRIVATE dsh::mpi dsh_warnings)
 endforeach()
 
@@ -34,6 +35,13 @@ else()
              COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS}
                      $<TARGET_FILE:dsh-test-mpi-errors> ${MPIEXEC_POSTFLAGS})
     set_tests_properties("mpi: compositor n=${np}" PROPERTIES TIMEOUT 600 ENVIRONMENT "${DSH_MPI_ENV}")
+    if(np LESS_EQUAL 5)
+      add_test(NAME "mpi: frames, formats, toy method and operator n=${np}"
+               COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS}
+                       $<TARGET_FILE:dsh-test-mpi-frames> ${MPIEXEC_POSTFLAGS})
+      set_tests_properties("mpi: frames, formats, toy method and operator n=${np}" PROPERTIES TIMEOUT 600
+                           ENVIRONMENT "${DSH_MPI_ENV}")
+    endif()
     set_tests_properties("mpi: bad input on one rank, same error everywhere n=${np}" PROPERTIES TIMEOUT 30
                          ENVIRONMENT "${DSH_MPI_ENV}")
   endforeach()

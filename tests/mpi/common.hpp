@@ -25,13 +25,17 @@ struct scene {
 // random premultiplied pixels inside them (some transparent), zeros outside.
 // Rank q's image comes from its own seed, so a rank that only needs its own
 // (only != -1) does not generate the others (they stay empty).
-inline scene make_scene(unsigned seed, int n, int max_side, bool all_empty = false, int only = -1) {
+// width/height > 0 fix the screen size instead of drawing it.
+inline scene make_scene(unsigned seed, int n, int max_side, bool all_empty = false, int only = -1, int width = 0,
+                        int height = 0) {
   std::mt19937 rng(seed);
   auto uniform = [](std::mt19937& g, int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(g); };
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
   scene s;
   s.width = uniform(rng, 1, max_side);
   s.height = uniform(rng, 1, max_side);
+  if (width > 0) s.width = width;
+  if (height > 0) s.height = height;
   s.order.resize(std::size_t(n));
   std::iota(s.order.begin(), s.order.end(), 0);
   std::shuffle(s.order.begin(), s.order.end(), rng);

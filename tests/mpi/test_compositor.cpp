@@ -28,7 +28,7 @@ bool same_as_in_process(const dsh::mpi::compositor& c, const scene& s, const dsh
   const auto v = dsh_mpi_test::views(s);
   const auto want = dsh::serial::composite<dsh::rgba32f, W, dsh::rgba32f>(
       c.last_layout(), c.last_schedule(), std::span<const dsh::image_view<const dsh::rgba32f>>(v),
-      dsh::engine_options{.active_pixels = runs});
+      dsh::engine_options{.encoding = runs ? dsh::encoding::active_runs : dsh::encoding::raw});
   return got == want;
 }
 
@@ -42,21 +42,23 @@ void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string&
   MPI_Comm_rank(comm, &me);
   MPI_Comm_size(comm, &n);
   const int tx = std::max(1, std::min(s.width, 1 + int(s.width % 5))), ty = std::max(1, std::min(s.height, 1 + int(s.height % 4)));
-  for (dsh::method m : dsh::all_methods) {
+  for (const dsh::strategy& m : dsh::strategies) {
     if (!all_methods && m != dsh::method::dsh_rf) continue;
     std::vector<wire_case> cases{{dsh::format::rgba32f, false}, {dsh::format::rgba16f, true}, {dsh::format::rgba8, true}};
     if (all_cases) cases.insert(cases.end(), {{dsh::format::rgba32f, true}, {dsh::format::rgba16f, false}, {dsh::format::rgba8, false}});
     for (const auto [wire, runs] : cases) {
       {
-        const std::string what = label + " " + std::string(dsh::to_string(m)) + " " +
+        const std::string what = label + " " + std::string(m.name) + " " +
                                  std::string(dsh::to_string(wire)) + (runs ? " runs" : " raw");
         dsh::mpi::options o;
         o.method = m;
         o.tiles = {tx, ty};
+        o.width = s.width;
+        o.height = s.height;
         o.wire = wire;
-        o.active_pixels = runs;
+        o.encoding = runs ? dsh::encoding::active_runs : dsh::encoding::raw;
         o.validate = true;
-        o.result = dsh::result::gather(n - 1);  // a root other than 0 (when n > 1)
+        o.result = dsh::mpi::result::gather(n - 1);  // a root other than 0 (when n > 1)
         // Gathered with the schedule reshaped for the root (the default) and as planned.
         dsh::image<dsh::rgba32f> gathered(s.width, s.height), delivered;
         for (const bool deliver : {true, false}) {
@@ -67,12 +69,13 @@ void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string&
           // Everybody gets the same statistics.
           check(f.stats.ranks == n && f.stats.stages == c.last_schedule().stage_count(), how + ": stats");
           if (me == n - 1) {
-            check(f.final_image.bounds() == (dsh::rect{0, 0, s.width, s.height}), how + ": gathered bounds");
-            (deliver ? delivered : gathered) = f.final_image;
-            const bool same = dsh::visit_format(wire, [&]<class W>() { return same_as_in_process<W>(c, s, f.final_image, runs); });
+            const dsh::image<dsh::rgba32f>& img = f.final_image.as<dsh::rgba32f>();
+            check(img.bounds() == (dsh::rect{0, 0, s.width, s.height}), how + ": gathered bounds");
+            (deliver ? delivered : gathered) = img;
+            const bool same = dsh::visit_format(wire, [&]<class W>() { return same_as_in_process<W>(c, s, img, runs); });
             check(same, how + ": differs from the in-process engine");
             const double ratio = dsh::visit_format(wire, [&]<class W>() {
-              return dsh_mpi_test::worst_error_ratio<W>(s, c.last_schedule(), f.final_image);
+              return dsh_mpi_test::worst_error_ratio<W>(s, c.last_schedule(), img);
             });
             check(ratio <= 1.0, how + ": error " + std::to_string(ratio) + " x the bound");
           } else {
@@ -82,11 +85,12 @@ void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string&
         // Lossless on the wire, reversing transfers changes no bit.
         if (me == n - 1 && wire == dsh::format::rgba32f) check(delivered == gathered, what + ": deliver_to_root changed the image");
         // Distributed: every rank's owned regions equal the image gathered as planned.
-        o.result = dsh::result::distributed();
+        o.result = dsh::mpi::result::distributed();
         dsh::mpi::compositor d(comm, o);
         const dsh::mpi::frame g = d.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
         MPI_Bcast(gathered.pixels().data(), int(gathered.pixels().size_bytes()), MPI_BYTE, n - 1, comm);
-        for (const auto& piece : g.owned)
+        for (const dsh::any_image& any : g.owned) {
+          const dsh::image<dsh::rgba32f>& piece = any.as<dsh::rgba32f>();
           for (int y = piece.bounds().y0; y < piece.bounds().y1; ++y)
             for (int x = piece.bounds().x0; x < piece.bounds().x1; ++x)
               if (!(piece.at(x, y) == gathered.at(x, y))) {
@@ -94,6 +98,7 @@ void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string&
                 y = piece.bounds().y1;
                 break;
               }
+        }
         int owned = 0;
         for (const dsh::owner_region& ow : d.last_schedule().owners) owned += ow.owner == me ? 1 : 0;
         check(int(g.owned.size()) == owned, what + ": owned piece count");
@@ -127,11 +132,12 @@ int main(int argc, char** argv) {
     run_scene(one, check, MPI_COMM_WORLD, "one contributor", false, all);
     // Automatic tiles: the cost model picks D the same on every rank.
     const scene s = scene_for(9u, 96);
-    dsh::mpi::compositor c(MPI_COMM_WORLD, {.method = dsh::method::dsh_rf, .tiles = dsh::auto_tiles,
-                                            .result = dsh::result::gather(root), .validate = true});
+    dsh::mpi::compositor c(MPI_COMM_WORLD, {.method = dsh::method::dsh_rf, .tiles = dsh::mpi::auto_tiles,
+                                            .result = dsh::mpi::result::gather(root), .width = s.width,
+                                            .height = s.height, .validate = true});
     const auto f = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
     check(!c.last_tile_estimates().empty(), "auto tiles: estimates");
-    if (me == root) check(same_as_in_process<dsh::rgba32f>(c, s, f.final_image, true), "auto tiles: result");
+    if (me == root) check(same_as_in_process<dsh::rgba32f>(c, s, f.final_image.as<dsh::rgba32f>(), true), "auto tiles: result");
     const auto again = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
     if (me == root) check(again.final_image == f.final_image, "auto tiles: second frame");
     if (me == root) std::printf("auto tiles chose %dx%d; stats %s\n", f.stats.tile_columns, f.stats.tile_rows, f.stats.to_json().c_str());

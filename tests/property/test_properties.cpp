@@ -43,12 +43,12 @@ void over_algebra() {
 
 // Ranks with empty rects, odd screens, 1..32 tiles per side: every method's schedule validates.
 void all_planners_valid(const dsh::layout& l, int tx, int ty) {
-  for (dsh::method m : dsh::all_methods) {
+  for (const dsh::strategy& m : dsh::strategies) {
     const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
     try {
       dsh::validate(l, s);
     } catch (const dsh::schedule_error& e) {
-      RC_FAIL(std::string(dsh::to_string(m)) + ": " + e.what());
+      RC_FAIL(std::string(m.name) + ": " + e.what());
     }
   }
 }
@@ -80,7 +80,7 @@ void engine_matches_exact(const dsh::layout& l, const dsh::schedule& s,
   const auto again = dsh::serial::composite<Accum, Wire>(l, s, partials);
   RC_ASSERT(result == again);  // bitwise reproducible
   // Active-pixel encoding changes the bytes on the wire, never the image.
-  const auto runs = dsh::serial::composite<Accum, Wire>(l, s, partials, dsh::engine_options{.active_pixels = true});
+  const auto runs = dsh::serial::composite<Accum, Wire>(l, s, partials, dsh::engine_options{.encoding = dsh::encoding::active_runs});
   RC_ASSERT(result == runs);
   const auto serial = dsh::serial::composite_front_to_back<Accum>(l, partials);
   const std::vector<int> ranks = dsh::front_to_back(l);
@@ -98,7 +98,7 @@ void engine_matches_exact(const dsh::layout& l, const dsh::schedule& s,
       const long double bound = dsh::composite_error_bound<Accum, Wire>(m, sends) + 1e-15L;
       const long double err = dsh_test::composite_norm_error(result.at(x, y), exact);
       if (err > bound) {
-        RC_FAIL(std::string(dsh::to_string(s.kind)) + " pixel (" + std::to_string(x) + "," + std::to_string(y) +
+        RC_FAIL(s.method + " pixel (" + std::to_string(x) + "," + std::to_string(y) +
                 ") m=" + std::to_string(m) + " sends=" + std::to_string(sends) + " error " + std::to_string(double(err)) + " > bound " +
                 std::to_string(double(bound)));
       }
@@ -173,7 +173,7 @@ TEST_CASE("the in-process engine equals the exact composite within the bound", "
     const dsh::layout l = *gen_layout(24, 33);
     const auto [tx, ty] = *dsh_test::gen_tiles(l);
     const auto partials = random_partials<dsh::rgba32f>(l);
-    const dsh::method m = *rc::gen::elementOf(std::vector<dsh::method>(std::begin(dsh::all_methods), std::end(dsh::all_methods)));
+    const dsh::strategy m = *rc::gen::elementOf(std::vector<dsh::strategy>(std::begin(dsh::strategies), std::end(dsh::strategies)));
     const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
     engine_matches_exact<dsh::rgba32f, dsh::rgba32f>(l, s, partials);
     engine_matches_exact<dsh::rgba32f, dsh::rgba16f>(l, s, partials);
@@ -182,7 +182,7 @@ TEST_CASE("the in-process engine equals the exact composite within the bound", "
   rc::prop("16-bit and 8-bit accumulation", [] {
     const dsh::layout l = *gen_layout(12, 25);
     const auto [tx, ty] = *dsh_test::gen_tiles(l);
-    const dsh::method m = *rc::gen::elementOf(std::vector<dsh::method>(std::begin(dsh::all_methods), std::end(dsh::all_methods)));
+    const dsh::strategy m = *rc::gen::elementOf(std::vector<dsh::strategy>(std::begin(dsh::strategies), std::end(dsh::strategies)));
     const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
     engine_matches_exact<dsh::rgba16f, dsh::rgba16f>(l, s, random_partials<dsh::rgba16f>(l));
     engine_matches_exact<dsh::rgba8, dsh::rgba8>(l, s, random_partials<dsh::rgba8>(l));
@@ -194,7 +194,7 @@ TEST_CASE("deliver_to: the root receives its tiles' last transfers; same image, 
     const dsh::layout l = *gen_layout(24, 33);
     const auto [tx, ty] = *dsh_test::gen_tiles(l);
     const auto partials = random_partials<dsh::rgba32f>(l);
-    const dsh::method m = *rc::gen::elementOf(std::vector<dsh::method>{dsh::method::dsh_rf, dsh::method::dsh_sf, dsh::method::direct});
+    const dsh::strategy m = *rc::gen::elementOf(std::vector<dsh::strategy>{dsh::method::dsh_rf, dsh::method::dsh_sf, dsh::method::direct});
     const int root = *rc::gen::inRange(0, l.size());
     const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
     const dsh::schedule d = dsh::deliver_to(l, s, root);
@@ -248,11 +248,25 @@ TEST_CASE("deliver_to: the root receives its tiles' last transfers; same image, 
       RC_ASSERT(!(into == 1 && from_root == 1));
     }
   });
-  rc::prop("untiled methods are returned unchanged", [] {
+  rc::prop("owners that are not whole tiles (binary swap, radix-k) are left alone", [] {
     const dsh::layout l = *gen_layout(16, 33);
-    const dsh::method m = *rc::gen::elementOf(std::vector<dsh::method>{dsh::method::bswap, dsh::method::radixk, dsh::method::tree});
+    const dsh::strategy m = *rc::gen::elementOf(std::vector<dsh::strategy>{dsh::method::bswap, dsh::method::radixk});
     const dsh::schedule s = dsh::make_plan(m, l);
+    bool whole = false;
+    for (const dsh::owner_region& o : s.owners) whole = whole || o.region == l.screen();
+    RC_PRE(!whole);
     RC_ASSERT(dsh::deliver_to(l, s, *rc::gen::inRange(0, l.size())) == s);
+  });
+  rc::prop("a binary tree's whole-screen owner: reshaped from the schedule's data alone, same image", [] {
+    const dsh::layout l = *gen_layout(16, 33);
+    const auto partials = random_partials<dsh::rgba32f>(l);
+    const int root = *rc::gen::inRange(0, l.size());
+    const dsh::schedule s = dsh::make_plan(dsh::method::tree, l);
+    const dsh::schedule d = dsh::deliver_to(l, s, root);
+    dsh::validate(l, d);
+    RC_ASSERT(d.stage_count() <= s.stage_count() + 1);
+    RC_ASSERT((dsh::serial::composite<dsh::rgba32f, dsh::rgba32f>(l, d, partials)) ==
+              (dsh::serial::composite<dsh::rgba32f, dsh::rgba32f>(l, s, partials)));
   });
 }
 
@@ -261,7 +275,7 @@ TEST_CASE("partial fill: buffers hold only plan_fill's regions, sends read the p
   rc::prop("every method, every wire, raw and runs, with deliver_to", [] {
     const dsh::layout l = *gen_layout(24, 33);
     const auto [tx, ty] = *dsh_test::gen_tiles(l);
-    const dsh::method m = *rc::gen::elementOf(std::vector<dsh::method>(std::begin(dsh::all_methods), std::end(dsh::all_methods)));
+    const dsh::strategy m = *rc::gen::elementOf(std::vector<dsh::strategy>(std::begin(dsh::strategies), std::end(dsh::strategies)));
     dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
     if (*rc::gen::arbitrary<bool>()) s = dsh::deliver_to(l, std::move(s), *rc::gen::inRange(0, l.size()));
     // Whole-screen partials: NaN outside the rank's rect (never to be read),
@@ -283,9 +297,9 @@ TEST_CASE("partial fill: buffers hold only plan_fill's regions, sends read the p
     auto check = [&]<class W>() {
       std::vector<dsh::traffic> full_traffic, part_traffic;
       const auto full = dsh::serial::run<dsh::rgba32f, W, const dsh::rgba32f>(
-          l, s, views, dsh::engine_options{.active_pixels = runs}, &full_traffic);
+          l, s, views, dsh::engine_options{.encoding = runs ? dsh::encoding::active_runs : dsh::encoding::raw}, &full_traffic);
       const auto part = dsh::serial::run<dsh::rgba32f, W, const dsh::rgba32f>(
-          l, s, views, dsh::engine_options{.active_pixels = runs, .partial_fill = true}, &part_traffic);
+          l, s, views, dsh::engine_options{.encoding = runs ? dsh::encoding::active_runs : dsh::encoding::raw, .partial_fill = true}, &part_traffic);
       RC_ASSERT(dsh::serial::assemble(s, full) == dsh::serial::assemble(s, part));
       for (std::size_t q = 0; q < full_traffic.size(); ++q) {
         RC_ASSERT(full_traffic[q].bytes_sent == part_traffic[q].bytes_sent);
@@ -314,7 +328,7 @@ TEST_CASE("tight per-tile rects from real images give valid, exact schedules", "
     }
     dsh::validate(l);
     for (int q = 0; q < l.size(); ++q) dsh::validate_partial(l, q, partials[std::size_t(q)].const_view());
-    for (dsh::method m : {dsh::method::dsh_rf, dsh::method::dsh_sf, dsh::method::direct, dsh::method::bswap}) {
+    for (const dsh::strategy m : {dsh::method::dsh_rf, dsh::method::dsh_sf, dsh::method::direct, dsh::method::bswap}) {
       const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
       dsh::validate(l, s);
       engine_matches_exact<dsh::rgba32f, dsh::rgba32f>(l, s, partials);

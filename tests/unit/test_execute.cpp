@@ -18,10 +18,10 @@ TEST_CASE("two ranks: the engine composites front over back where they overlap",
   const dsh::layout l{.width = 6, .height = 2, .order = {1, 0}, .rects = {{0, 0, 4, 2}, {2, 0, 6, 2}}};
   const dsh::rgba32f back{0, 0, 0.5f, 0.5f}, front{0.25f, 0, 0, 0.5f};
   const std::vector<dsh::image<dsh::rgba32f>> partials{filled(l.rects[0], back), filled(l.rects[1], front)};
-  for (dsh::method m : dsh::all_methods) {
+  for (const dsh::strategy& m : dsh::strategies) {
     const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = 3, .tile_rows = 1});
     const auto out = dsh::serial::composite(l, s, partials);
-    INFO(dsh::to_string(m));
+    INFO(m.name);
     REQUIRE(out.bounds() == dsh::rect{0, 0, 6, 2});
     for (int y = 0; y < 2; ++y) {
       CHECK(out.at(0, y) == back);

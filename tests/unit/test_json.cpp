@@ -43,10 +43,10 @@ TEST_CASE("tight per-tile rects round-trip", "[json]") {
 TEST_CASE("schedules round-trip through JSON with their statistics", "[json]") {
   const dsh::layout l = dsh::block_layout(dsh::uniform_grid({{0, 0, 0}, {1, 1, 1}}, 2, 2, 1),
                                           dsh::orbit_camera({0, 0, 0}, {1, 1, 1}, 32, 32, dsh::orbit{10, 10}));
-  for (dsh::method m : dsh::all_methods) {
+  for (const dsh::strategy& m : dsh::strategies) {
     const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = 4, .tile_rows = 4});
     const nlohmann::json j = dsh::to_json(s);
-    CHECK(j["method"] == std::string(dsh::to_string(m)));
+    CHECK(j["method"] == std::string(m.name));
     CHECK(j["stats"]["stages"] == s.stage_count());
     CHECK(dsh::schedule_from_json(j) == s);
   }

@@ -58,9 +58,9 @@ TEST_CASE("near-opaque layers stay within the bound", "[numerics]") {
   for (double a : {0.999, 0.9999, 0.99999, 1 - 1e-6, 1 - 1e-7}) {
     const auto l = stack(8);
     const auto p = layers(8, float(a));
-    for (dsh::method m : dsh::all_methods) {
+    for (const dsh::strategy& m : dsh::strategies) {
       const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = 2, .tile_rows = 1});
-      INFO("alpha " << a << " " << dsh::to_string(m));
+      INFO("alpha " << a << " " << m.name);
       CHECK(norm_error(dsh::serial::composite(l, s, p), p) <= dsh::composite_error_bound<dsh::rgba32f>(8));
       CHECK(norm_error(dsh::serial::composite<dsh::rgba32f, dsh::rgba16f>(l, s, p), p) <=
             dsh::composite_error_bound<dsh::rgba32f, dsh::rgba16f>(8, int(s.tasks.size())));
@@ -71,7 +71,7 @@ TEST_CASE("near-opaque layers stay within the bound", "[numerics]") {
 TEST_CASE("10^4 layers of alpha 1e-5 accumulate within the bound", "[numerics]") {
   const auto l = stack(10000);
   const auto p = layers(10000, 1e-5f);
-  for (dsh::method m : {dsh::method::dsh_rf, dsh::method::bswap, dsh::method::tree}) {
+  for (const dsh::strategy m : {dsh::method::dsh_rf, dsh::method::bswap, dsh::method::tree}) {
     const auto img = dsh::serial::composite(l, dsh::make_plan(m, l), p);
     CHECK(img.at(0, 0).a == Approx(1.0 - std::pow(1.0 - double(1e-5f), 10000.0)).epsilon(1e-6));
     CHECK(norm_error(img, p) <= dsh::composite_error_bound<dsh::rgba32f>(10000));

@@ -94,10 +94,10 @@ TEST_CASE("format names, parsing and sizes", "[pixel]") {
 }
 
 TEST_CASE("is_active tests alpha > 0 in every format", "[pixel]") {
-  CHECK_FALSE(dsh::is_active(dsh::rgba32f{}));
-  CHECK(dsh::is_active(dsh::rgba32f{0, 0, 0, 0x1p-149f}));
-  CHECK(dsh::is_active(dsh::encode<dsh::rgba16f>({0, 0, 0, 0x1p-24f})));
-  CHECK_FALSE(dsh::is_active(dsh::encode<dsh::rgba16f>({0, 0, 0, 0x1p-26f})));
-  CHECK(dsh::is_active(dsh::rgba8{0, 0, 0, 1}));
-  CHECK_FALSE(dsh::is_active(dsh::rgba8{}));
+  CHECK_FALSE(dsh::over_blend::is_active(dsh::rgba32f{}));
+  CHECK(dsh::over_blend::is_active(dsh::rgba32f{0, 0, 0, 0x1p-149f}));
+  CHECK(dsh::over_blend::is_active(dsh::encode<dsh::rgba16f>({0, 0, 0, 0x1p-24f})));
+  CHECK_FALSE(dsh::over_blend::is_active(dsh::encode<dsh::rgba16f>({0, 0, 0, 0x1p-26f})));
+  CHECK(dsh::over_blend::is_active(dsh::rgba8{0, 0, 0, 1}));
+  CHECK_FALSE(dsh::over_blend::is_active(dsh::rgba8{}));
 }

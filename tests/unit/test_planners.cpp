@@ -31,7 +31,6 @@ TEST_CASE("DSH receiver-first follows the rules and tie-breaks", "[plan][dsh]") 
   CHECK(s.tasks == want);
   REQUIRE(s.owners.size() == 1);
   CHECK(s.owners[0] == dsh::owner_region{{0, 0, 100, 10}, 3});
-  CHECK(s.kind == dsh::method::dsh_rf);
   CHECK_NOTHROW(dsh::validate(l, s));
 }
 
@@ -112,7 +111,11 @@ TEST_CASE("radix-k factors and errors", "[plan][radixk]") {
   for (const std::vector<int>& k : {std::vector<int>{12}, {2, 6}, {3, 2, 2}, {2, 2, 3}, {}}) {
     const dsh::schedule s = dsh::plan::radix_k(l, k);
     CHECK_NOTHROW(dsh::validate(l, s));
-    CHECK(s.stage_count() == int(s.k.size()));
+    const std::vector<int> used = k.empty() ? dsh::plan::default_radix_factors(12) : k;
+    CHECK(s.stage_count() == int(used.size()));
+    std::string text = "k=";
+    for (std::size_t i = 0; i < used.size(); ++i) text += (i ? "," : "") + std::to_string(used[i]);
+    CHECK(s.parameters == text);
   }
   CHECK_THROWS_WITH(dsh::plan::radix_k(l, {5, 2}), Catch::Contains("k = 5,2") && Catch::Contains("must equal the number of ranks 12"));
   CHECK_THROWS_WITH(dsh::plan::radix_k(l, {1, 12}), Catch::Contains("at least 2"));
@@ -135,11 +138,13 @@ TEST_CASE("direct send and binary tree", "[plan]") {
 
 TEST_CASE("make_plan dispatches every method and names bad ones", "[plan]") {
   const dsh::layout l = row_of_five();
-  for (dsh::method m : dsh::all_methods) {
+  for (const dsh::strategy& m : dsh::strategies) {
     const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = 4, .tile_rows = 2, .k = {5}});
-    CHECK(s.kind == m);
-    CHECK(dsh::parse_method(dsh::to_string(m)) == m);
+    CHECK(s.method == m.name);
+    CHECK(dsh::find_strategy(m.name) == m);
+    CHECK(s.tile_columns * s.tile_rows == (m.tiled ? 8 : 1));
     CHECK_NOTHROW(dsh::validate(l, s));
   }
-  CHECK_THROWS_WITH(dsh::parse_method("swap"), Catch::Contains("method = swap") && Catch::Contains("unknown method"));
+  CHECK_THROWS_WITH(dsh::find_strategy("swap"), Catch::Contains("method = swap") && Catch::Contains("unknown method") &&
+                                                     Catch::Contains("dsh-rf, dsh-sf, bswap, radixk, direct, tree"));
 }

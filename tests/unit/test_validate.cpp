@@ -19,7 +19,7 @@ dsh::layout stacked() {
 
 dsh::schedule schedule_of(const dsh::layout& l, std::vector<task> tasks, std::vector<dsh::owner_region> owners) {
   dsh::schedule s;
-  s.kind = dsh::method::tree;
+  s.method = "tree";
   s.ranks = l.size();
   s.width = l.width;
   s.height = l.height;

@@ -20,9 +20,9 @@ TEST_CASE("active runs are used when smaller and composite like raw", "[wire]") 
   const auto img = sparse_image();
   const std::vector<dsh::rect> regions{{0, 0, 10, 6}, {2, 1, 6, 2}};
   std::vector<dsh::rgba32f> scratch;
-  dsh::detail::byte_buffer raw, runs;
-  dsh::build_message<dsh::rgba32f, dsh::rgba32f>(raw, img.const_view(), regions, false, scratch);
-  dsh::build_message<dsh::rgba32f, dsh::rgba32f>(runs, img.const_view(), regions, true, scratch);
+  dsh::byte_buffer raw, runs;
+  dsh::build_message<dsh::rgba32f, dsh::rgba32f>(raw, img.const_view(), regions, dsh::encoding::raw, scratch);
+  dsh::build_message<dsh::rgba32f, dsh::rgba32f>(runs, img.const_view(), regions, dsh::encoding::active_runs, scratch);
   CHECK(raw.size() == dsh::max_message_bytes<dsh::rgba32f>(regions));
   CHECK(raw.size() == 4 + 8 + 60 * 16 + 8 + 4 * 16);
   CHECK(runs.size() < raw.size());
@@ -48,8 +48,8 @@ TEST_CASE("dense pieces stay raw; wire formats quantize", "[wire]") {
   for (auto& p : img.pixels()) p = {0.2f, 0.2f, 0.2f, 0.4f};
   const std::vector<dsh::rect> regions{{0, 0, 4, 4}};
   std::vector<dsh::rgba8> scratch;
-  dsh::detail::byte_buffer msg;
-  dsh::build_message<dsh::rgba8, dsh::rgba32f>(msg, img.const_view(), regions, true, scratch);
+  dsh::byte_buffer msg;
+  dsh::build_message<dsh::rgba8, dsh::rgba32f>(msg, img.const_view(), regions, dsh::encoding::active_runs, scratch);
   CHECK(msg.size() == 4 + 8 + 16 * 4);
   const auto pieces = dsh::parse_message<dsh::rgba8>(msg, regions);
   CHECK(pieces[0].kind == dsh::encoding::raw);
@@ -62,8 +62,8 @@ TEST_CASE("messages that do not match the schedule are errors", "[wire]") {
   const auto img = sparse_image();
   const std::vector<dsh::rect> regions{{0, 0, 10, 6}};
   std::vector<dsh::rgba16f> scratch;
-  dsh::detail::byte_buffer msg;
-  dsh::build_message<dsh::rgba16f, dsh::rgba32f>(msg, img.const_view(), regions, false, scratch);
+  dsh::byte_buffer msg;
+  dsh::build_message<dsh::rgba16f, dsh::rgba32f>(msg, img.const_view(), regions, dsh::encoding::raw, scratch);
   const std::vector<dsh::rect> other{{0, 0, 10, 5}};
   CHECK_THROWS_WITH(dsh::parse_message<dsh::rgba16f>(msg, other, 3), Catch::Contains("rank 3") && Catch::Contains("raw piece size"));
   const std::vector<dsh::rect> two{{0, 0, 10, 6}, {0, 0, 1, 1}};
@@ -76,8 +76,8 @@ TEST_CASE("copy_piece writes every pixel of the region; corrupt runs are errors 
   const auto img = sparse_image();
   const std::vector<dsh::rect> regions{{0, 0, 10, 6}};
   std::vector<dsh::rgba32f> scratch;
-  dsh::detail::byte_buffer msg;
-  dsh::build_message<dsh::rgba32f, dsh::rgba32f>(msg, img.const_view(), regions, true, scratch);
+  dsh::byte_buffer msg;
+  dsh::build_message<dsh::rgba32f, dsh::rgba32f>(msg, img.const_view(), regions, dsh::encoding::active_runs, scratch);
   const auto pieces = dsh::parse_message<dsh::rgba32f>(msg, regions);
   REQUIRE(pieces[0].kind == dsh::encoding::active_runs);
   dsh::image<dsh::rgba32f> out(dsh::rect{0, 0, 10, 6});

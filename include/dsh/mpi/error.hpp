@@ -1,8 +1,9 @@
 // dsh/mpi/error.hpp — MPI failures as exceptions.
 //
 // dsh's MPI layer runs on a duplicate of the caller's communicator with
-// MPI_ERRORS_RETURN, so a failing MPI call surfaces as dsh::mpi_error carrying
-// the MPI error string instead of aborting the job.
+// MPI_ERRORS_RETURN (dsh/mpi/communicator.hpp), so a failing MPI call
+// surfaces as dsh::mpi::mpi_error carrying the MPI error string instead of
+// aborting the job.
 #pragma once
 
 #include <mpi.h>
@@ -11,7 +12,7 @@
 
 #include "dsh/error.hpp"
 
-namespace dsh {
+namespace dsh::mpi {
 
 class mpi_error : public error {
  public:
@@ -29,52 +30,11 @@ class mpi_error : public error {
   int code_ = 0;
 };
 
-namespace mpi::detail {
+namespace detail {
 
 inline void check(int code, const char* call) {
   if (code != MPI_SUCCESS) throw mpi_error(call, code);
 }
 
-// A communicator that returns errors instead of aborting: a duplicate of the
-// caller's (isolated tags and error handler), or — when duplicating is too
-// expensive, as MPI_Comm_dup is under SimGrid at 1024 ranks (~38 s of real
-// time each) — the caller's own, whose error handler is restored on destruction.
-class owned_comm {
- public:
-  explicit owned_comm(MPI_Comm parent, bool duplicate = true) : owned_(duplicate) {
-    if (duplicate) {
-      check(MPI_Comm_dup(parent, &comm_), "MPI_Comm_dup");
-    } else {
-      comm_ = parent;
-      check(MPI_Comm_get_errhandler(comm_, &saved_), "MPI_Comm_get_errhandler");
-    }
-    check(MPI_Comm_set_errhandler(comm_, MPI_ERRORS_RETURN), "MPI_Comm_set_errhandler");
-    check(MPI_Comm_rank(comm_, &rank_), "MPI_Comm_rank");
-    check(MPI_Comm_size(comm_, &size_), "MPI_Comm_size");
-  }
-  owned_comm(const owned_comm&) = delete;
-  owned_comm& operator=(const owned_comm&) = delete;
-  ~owned_comm() {
-    int finalized = 0;
-    MPI_Finalized(&finalized);
-    if (finalized || comm_ == MPI_COMM_NULL) return;
-    if (owned_) {
-      MPI_Comm_free(&comm_);
-    } else if (saved_ != MPI_ERRHANDLER_NULL) {
-      MPI_Comm_set_errhandler(comm_, saved_);
-      MPI_Errhandler_free(&saved_);
-    }
-  }
-  [[nodiscard]] MPI_Comm get() const noexcept { return comm_; }
-  [[nodiscard]] int rank() const noexcept { return rank_; }
-  [[nodiscard]] int size() const noexcept { return size_; }
-
- private:
-  MPI_Comm comm_ = MPI_COMM_NULL;
-  bool owned_ = true;
-  MPI_Errhandler saved_ = MPI_ERRHANDLER_NULL;
-  int rank_ = 0, size_ = 1;
-};
-
-}  // namespace mpi::detail
-}  // namespace dsh
+}  // namespace detail
+}  // namespace dsh::mpi

@@ -6,7 +6,7 @@
 // communication and compositing overlap. Pieces that cover the same pixels
 // are applied in the schedule's canonical order whatever the arrival order,
 // which makes the result bitwise identical to the in-process engine's
-// (dsh/serial/execute.hpp) for the same schedule and options.
+// (dsh/serial/execute.hpp) for the same schedule, options and blend policy.
 #pragma once
 
 #include <mpi.h>
@@ -15,51 +15,55 @@
 #include <climits>
 #include <vector>
 
+#include "dsh/blend.hpp"
+#include "dsh/byte_buffer.hpp"
 #include "dsh/detail/denormals.hpp"
 #include "dsh/detail/execution.hpp"
+#include "dsh/encoding.hpp"
 #include "dsh/image.hpp"
 #include "dsh/layout.hpp"
 #include "dsh/mpi/error.hpp"
 #include "dsh/schedule.hpp"
-#include "dsh/serial/execute.hpp"
+#include "dsh/traffic.hpp"
 #include "dsh/wire.hpp"
+#include "dsh/working_buffer.hpp"
 
 namespace dsh::mpi {
 
 struct exchange_options {
-  bool active_pixels = true;  // active-pixel runs for pieces where they are smaller
-  int tag_base = 7000;        // tags tag_base + stage % 16000
+  dsh::encoding encoding = dsh::encoding::active_runs;  // the most a piece may use
+  int tag_base = 7000;                                  // tags tag_base + stage % 16000
 };
 
 // Message buffers kept between calls (so a frame allocates and zeroes nothing).
 struct exchange_workspace {
-  std::vector<dsh::detail::byte_buffer> in, out;
+  std::vector<byte_buffer> in, out;
 };
 
-// Where a rank's outgoing pieces come from when its buffer is only partly
-// filled (dsh::detail::plan_fill): the tasks marked in from_partial are read
-// from `partial`, the rank's own float image restricted to its layout rect.
+// Where a rank's outgoing pieces come from when its buffer holds only
+// plan_fill's regions: the tasks the fill plan marks are read from `partial`,
+// the rank's own float image restricted to its layout rect.
 template <pixel_format Accum>
-struct own_pixels {
+struct partial_source {
   image_view<const Accum> partial;
-  const std::vector<char>* from_partial = nullptr;  // per task of the schedule
+  const fill_plan* fill = nullptr;
 };
 
 // This rank's part of running s: `buffer` is its working buffer (it must
-// cover detail::buffer_hulls(l, s)[rank]; with `own`, only the regions of
-// detail::plan_fill need be filled); every rank of comm calls this with the
-// same layout and schedule. Returns this rank's traffic.
-template <pixel_format Wire, pixel_format Accum>
+// cover buffer_hulls(l, s)[rank]; with `source`, only the regions of
+// plan_fill need be filled); every rank of comm calls this with the same
+// layout and schedule. Returns this rank's traffic.
+template <pixel_format Wire, pixel_format Accum, blend_policy Blend = over_blend>
 traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>& buffer,
-                 const exchange_options& o = {}, const dsh::detail::execution_plan* precomputed = nullptr,
-                 exchange_workspace* workspace = nullptr, const own_pixels<Accum>* own = nullptr) {
-  exchange_workspace own_workspace;
-  exchange_workspace& ws = workspace ? *workspace : own_workspace;
+                 const exchange_options& o = {}, exchange_workspace* workspace = nullptr,
+                 const partial_source<Accum>* source = nullptr) {
+  exchange_workspace local;
+  exchange_workspace& ws = workspace ? *workspace : local;
+  const fill_plan* fill = source ? source->fill : nullptr;
+  const image_view<const Accum> partial = source ? source->partial : image_view<const Accum>{};
   int me = 0;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
-  dsh::detail::execution_plan own_plan;
-  if (precomputed == nullptr) own_plan = dsh::detail::plan_execution(s, l.order);
-  const dsh::detail::execution_plan& plan = precomputed ? *precomputed : own_plan;
+  const dsh::detail::execution_plan plan = dsh::detail::plan_execution(s, l.order);
   traffic t;
   std::vector<Wire> scratch;
   const dsh::detail::flush_guard no_subnormals;  // as the in-process engine does
@@ -74,7 +78,7 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
 
     // Receives first, sized for the largest encoding.
     if (ws.in.size() < receives.size()) ws.in.resize(receives.size());
-    std::vector<dsh::detail::byte_buffer>& in = ws.in;
+    std::vector<byte_buffer>& in = ws.in;
     std::vector<MPI_Request> in_req(receives.size(), MPI_REQUEST_NULL);
     for (std::size_t i = 0; i < receives.size(); ++i) {
       const dsh::detail::message_plan& mp = st.messages[std::size_t(receives[i])];
@@ -86,21 +90,21 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
     }
     // Sends: built from the buffer as it is at the start of the stage.
     if (ws.out.size() < sends.size()) ws.out.resize(sends.size());
-    std::vector<dsh::detail::byte_buffer>& out = ws.out;
+    std::vector<byte_buffer>& out = ws.out;
     std::vector<MPI_Request> out_req(sends.size(), MPI_REQUEST_NULL);
     for (std::size_t i = 0; i < sends.size(); ++i) {
       const dsh::detail::message_plan& mp = st.messages[std::size_t(sends[i])];
       const std::vector<rect> regions = dsh::detail::message_regions(s, mp);
-      if (own != nullptr && own->from_partial != nullptr) {
-        build_message<Wire, Accum>(out[i], buffer.const_view(), own->partial, regions,
-                                   dsh::detail::message_flags(mp, *own->from_partial), o.active_pixels, scratch);
+      if (fill != nullptr) {
+        build_message<Wire, Accum, Blend>(out[i], buffer.const_view(), partial, regions,
+                                          dsh::detail::message_flags(mp, fill->from_partial), o.encoding, scratch);
       } else {
-        build_message<Wire, Accum>(out[i], buffer.const_view(), regions, o.active_pixels, scratch);
+        build_message<Wire, Accum, Blend>(out[i], buffer.const_view(), regions, o.encoding, scratch);
       }
       if (out[i].size() > std::size_t(INT_MAX)) throw error(mp.dst, "message", std::to_string(out[i].size()) + " bytes", "larger than MPI's int count");
-      for (const rect& r : regions) t.pixels_sent += r.area();
-      t.bytes_sent += std::int64_t(out[i].size());
-      ++t.messages_sent;
+      std::int64_t pixels = 0;
+      for (const rect& r : regions) pixels += r.area();
+      t.note_sent(pixels, std::int64_t(out[i].size()));
       detail::check(MPI_Isend(out[i].data(), int(out[i].size()), MPI_BYTE, mp.dst, tag, comm, &out_req[i]), "MPI_Isend");
     }
 
@@ -132,7 +136,7 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
           for (int i : before[j]) ready = ready && applied[std::size_t(i)];
           if (!ready) continue;
           const task& tk = s.tasks[std::size_t(ti)];
-          composite_piece<Accum, Wire>(buffer.view(), parsed[std::size_t(slot)][std::size_t(plan.piece_of[std::size_t(ti)])],
+          composite_piece<Accum, Wire, Blend>(buffer.view(), parsed[std::size_t(slot)][std::size_t(plan.piece_of[std::size_t(ti)])],
                                        tk.src_in_front);
           applied[j] = 1;
           --remaining_pieces;
@@ -156,9 +160,9 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
         in[index].resize(std::size_t(count));
         parsed[index] = parse_message<Wire>(std::span<const std::byte>(in[index]), regions, mp.src);
         arrived[index] = 1;
-        for (const rect& r : regions) t.pixels_received += r.area();
-        t.bytes_received += count;
-        ++t.messages_received;
+        std::int64_t pixels = 0;
+        for (const rect& r : regions) pixels += r.area();
+        t.note_received(pixels, count);
       }
       done += std::size_t(completed);
       progress();

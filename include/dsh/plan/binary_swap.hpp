@@ -63,7 +63,6 @@ inline std::vector<int> fold_to_power_of_two(const std::vector<int>& ranks, std:
 [[nodiscard]] inline schedule binary_swap(const layout& l) {
   validate(l);
   schedule s;
-  s.kind = method::bswap;
   s.ranks = l.size();
   s.width = l.width;
   s.height = l.height;

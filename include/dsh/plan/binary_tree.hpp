@@ -18,7 +18,6 @@ namespace dsh::plan {
   validate(l);
   const int n = l.size();
   schedule s;
-  s.kind = method::tree;
   s.ranks = n;
   s.width = l.width;
   s.height = l.height;

@@ -20,7 +20,6 @@ namespace dsh::plan {
   validate(l);
   const tile_participants p = participants(l, t);
   schedule s;
-  s.kind = method::direct;
   s.ranks = l.size();
   s.width = l.width;
   s.height = l.height;

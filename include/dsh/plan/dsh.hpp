@@ -37,7 +37,6 @@ enum class dsh_scheme { receiver_first, sender_first };
   validate(l);
   const tile_participants p = participants(l, t);
   schedule s;
-  s.kind = scheme == dsh_scheme::receiver_first ? method::dsh_rf : method::dsh_sf;
   s.ranks = l.size();
   s.width = l.width;
   s.height = l.height;

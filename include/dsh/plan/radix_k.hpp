@@ -77,11 +77,10 @@ inline rect strip(const rect& r, int j, int k) {
   if (product != n)
     throw error(-1, "k", text, "the product of the radix-k factors must equal the number of ranks " + std::to_string(n));
   schedule s;
-  s.kind = method::radixk;
   s.ranks = n;
   s.width = l.width;
   s.height = l.height;
-  s.k = k;
+  for (int f : k) s.parameters += (s.parameters.empty() ? "k=" : ",") + std::to_string(f);
   const std::vector<int> ranks = front_to_back(l);
   std::vector<rect> bounds(static_cast<std::size_t>(n));  // by position
   for (int i = 0; i < n; ++i) bounds[std::size_t(i)] = l.rects[std::size_t(ranks[std::size_t(i)])];

@@ -1,4 +1,4 @@
-// dsh/detail/byte_buffer.hpp — a growable byte buffer that does not zero
+// dsh/byte_buffer.hpp — a growable byte buffer that does not zero
 // what it is about to overwrite (std::vector<std::byte>::resize would), and
 // keeps its allocation when cleared, so message buffers cost nothing per frame.
 #pragma once
@@ -9,7 +9,7 @@
 #include <memory>
 #include <span>
 
-namespace dsh::detail {
+namespace dsh {
 
 class byte_buffer {
  public:
@@ -57,4 +57,4 @@ class byte_buffer {
   std::size_t size_ = 0, capacity_ = 0;
 };
 
-}  // namespace dsh::detail
+}  // namespace dsh

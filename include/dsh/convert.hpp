@@ -1,0 +1,36 @@
+// dsh/convert.hpp — converting spans of pixels between formats (round to
+// nearest, through float), block by block so the loops vectorize.
+#pragma once
+
+#include <cassert>
+#include <cstring>
+#include <span>
+#include <type_traits>
+
+#include "dsh/detail/blocks.hpp"
+#include "dsh/pixel.hpp"
+
+namespace dsh {
+
+// dst[i] = convert<To>(src[i]) (round to nearest); spans must not overlap.
+template <pixel_format To, pixel_format From>
+void convert(std::span<const From> src, std::span<To> dst) noexcept {
+  assert(src.size() == dst.size());
+  if constexpr (std::is_same_v<To, From>) {
+    std::memcpy(dst.data(), src.data(), src.size_bytes());
+  } else {
+    detail::for_each_block(src.data(), dst.data(), src.size(), [](const From* s, To* d) {
+      alignas(64) rgba32f tmp[detail::block_pixels];
+      if constexpr (std::is_same_v<From, rgba32f>) {
+        detail::encode_block(s, d);
+      } else if constexpr (std::is_same_v<To, rgba32f>) {
+        detail::decode_block(s, d);
+      } else {
+        detail::decode_block(s, tmp);
+        detail::encode_block(tmp, d);
+      }
+    });
+  }
+}
+
+}  // namespace dsh

@@ -1,0 +1,91 @@
+// dsh/mpi/frame_stats.hpp — one frame's statistics, reduced over ranks
+// (max and mean) with one MPI_Allreduce, and their JSON form.
+#pragma once
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <string>
+
+#include "dsh/mpi/error.hpp"
+#include "dsh/stats.hpp"
+#include "dsh/traffic.hpp"
+
+namespace dsh::mpi {
+
+// The same reduced values on every rank; `local` and the *_seconds are this rank's.
+struct frame_stats {
+  std::string method;
+  std::string wire;
+  std::string final_format;
+  int ranks = 0;
+  int stages = 0;
+  int tile_columns = 1, tile_rows = 1;  // the tiling used (the chosen one with auto tiles)
+  traffic local;
+  double plan_seconds = 0, exchange_seconds = 0, gather_seconds = 0, total_seconds = 0;
+  summary bytes_sent, bytes_received, pixels_sent, pixels_received, messages_sent, messages_received;
+  // Seconds, each reduced over ranks on its own (so plan.max + exchange.max
+  // can exceed composite.max): composite = plan + exchange on one rank,
+  // total = composite + gather on one rank.
+  summary plan, exchange, gather, composite, total;
+
+  [[nodiscard]] std::string to_json() const {
+    auto num = [](double v) {
+      char b[40];
+      std::snprintf(b, sizeof b, "%.9g", v);
+      return std::string(b);
+    };
+    auto sum = [&](const summary& s) { return "{\"max\":" + num(s.max) + ",\"mean\":" + num(s.mean) + "}"; };
+    auto str = [](const std::string& s) { return "\"" + s + "\""; };  // names are [a-z0-9-]
+    return "{\"method\":" + str(method) + ",\"wire\":" + str(wire) + ",\"final_format\":" + str(final_format) +
+           ",\"ranks\":" + std::to_string(ranks) + ",\"stages\":" + std::to_string(stages) + ",\"tiles\":[" +
+           std::to_string(tile_columns) + "," + std::to_string(tile_rows) + "],\"bytes_sent\":" + sum(bytes_sent) +
+           ",\"bytes_received\":" + sum(bytes_received) + ",\"pixels_sent\":" + sum(pixels_sent) +
+           ",\"pixels_received\":" + sum(pixels_received) + ",\"messages_sent\":" + sum(messages_sent) +
+           ",\"messages_received\":" + sum(messages_received) + ",\"seconds\":{\"plan\":" + sum(plan) +
+           ",\"exchange\":" + sum(exchange) + ",\"gather\":" + sum(gather) + ",\"composite\":" + sum(composite) +
+           ",\"total\":" + sum(total) + "}}";
+  }
+};
+
+namespace detail {
+inline constexpr int reduced_fields = 11;  // each reduced by max, then the same by sum
+
+// MPI user operation on blocks of 2 * reduced_fields doubles: max of the first half, sum of the second.
+inline void max_then_sum(void* in, void* inout, int* len, MPI_Datatype*) {
+  const double* a = static_cast<const double*>(in);
+  double* b = static_cast<double*>(inout);
+  for (int block = 0; block + 2 * reduced_fields <= *len; block += 2 * reduced_fields) {
+    for (int i = 0; i < reduced_fields; ++i) b[block + i] = std::max(a[block + i], b[block + i]);
+    for (int i = reduced_fields; i < 2 * reduced_fields; ++i) b[block + i] += a[block + i];
+  }
+}
+}  // namespace detail
+
+// Collective: fills st's summaries from every rank's traffic and seconds
+// (st's names, counts and this rank's figures must be set).
+inline void reduce_frame_stats(MPI_Comm comm, frame_stats& st) {
+  int n = 1;
+  detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
+  constexpr int fields = detail::reduced_fields;
+  const traffic& t = st.local;
+  std::array<double, 2 * fields> v{double(t.bytes_sent), double(t.bytes_received), double(t.pixels_sent),
+                                   double(t.pixels_received), double(t.messages_sent), double(t.messages_received),
+                                   st.plan_seconds, st.exchange_seconds, st.gather_seconds,
+                                   st.plan_seconds + st.exchange_seconds, st.total_seconds};
+  for (int i = 0; i < fields; ++i) v[std::size_t(fields + i)] = v[std::size_t(i)];
+  std::array<double, 2 * fields> r{};
+  MPI_Op op = MPI_OP_NULL;
+  detail::check(MPI_Op_create(&detail::max_then_sum, 1, &op), "MPI_Op_create");
+  const int rc = MPI_Allreduce(v.data(), r.data(), 2 * fields, MPI_DOUBLE, op, comm);
+  MPI_Op_free(&op);
+  detail::check(rc, "MPI_Allreduce");
+  summary* out[fields] = {&st.bytes_sent, &st.bytes_received, &st.pixels_sent, &st.pixels_received,
+                          &st.messages_sent, &st.messages_received, &st.plan, &st.exchange, &st.gather,
+                          &st.composite, &st.total};
+  for (int i = 0; i < fields; ++i) *out[i] = {r[std::size_t(i)], r[std::size_t(fields + i)] / double(n)};
+}
+
+}  // namespace dsh::mpi

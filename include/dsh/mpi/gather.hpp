@@ -1,0 +1,183 @@
+// dsh/mpi/gather.hpp — the end of a frame: the background composited behind
+// every final pixel once, by the rank that holds it, in float; then the
+// owners' regions rounded once to the final format and sent to the root
+// (raw or active runs), or kept as this rank's pieces (distributed result).
+//
+// The root's buffer covers the screen and already holds its own regions: it
+// receives the others' into the final image and sets what no owner covers
+// to the background. With an rgba32f result the buffer itself becomes the
+// final image (swapped, not copied; the old image is the next frame's buffer).
+#pragma once
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <climits>
+#include <cstdint>
+#include <span>
+#include <utility>
+#include <vector>
+
+#include "dsh/any_image.hpp"
+#include "dsh/blend.hpp"
+#include "dsh/byte_buffer.hpp"
+#include "dsh/convert.hpp"
+#include "dsh/encoding.hpp"
+#include "dsh/image.hpp"
+#include "dsh/layout.hpp"
+#include "dsh/mpi/error.hpp"
+#include "dsh/schedule.hpp"
+#include "dsh/wire.hpp"
+
+namespace dsh::mpi {
+
+// Buffers kept between frames.
+struct gather_workspace {
+  byte_buffer message;
+  std::vector<byte_buffer> in;
+  std::vector<rgba32f> background_row;
+  image<rgba32f> region;  // one owner region with its background, when it reaches past the buffer
+};
+
+// v's pixels in regions = Blend(pixel in front, background behind), in place.
+// A transparent background over_blend leaves alone (nothing to do).
+template <blend_policy Blend>
+void composite_background(image_view<rgba32f> v, std::span<const rect> regions, const rgba32f& background,
+                          std::vector<rgba32f>& row) {
+  if (Blend::is_identity(background)) return;
+  for (const rect& region : regions) {
+    const rect r = intersect(region, v.bounds());
+    if (r.empty()) continue;
+    row.assign(std::size_t(r.width()), background);
+    for (int y = r.y0; y < r.y1; ++y) Blend::template into_front<rgba32f, rgba32f>(v.row(y, r.x0, r.x1), row);
+  }
+}
+
+namespace detail {
+// Sets every pixel of img that no owner region covers to `value`.
+template <pixel_format P>
+void fill_uncovered(image_view<P> img, const schedule& s, const P& value) {
+  std::int64_t covered = 0;
+  for (const owner_region& o : s.owners) covered += o.region.area();
+  if (covered == img.bounds().area()) return;  // owner regions are disjoint and inside the screen
+  const rect b = img.bounds();
+  std::vector<std::vector<std::pair<int, int>>> spans(static_cast<std::size_t>(b.height()));
+  for (const owner_region& o : s.owners)
+    for (int y = o.region.y0; y < o.region.y1; ++y) spans[std::size_t(y - b.y0)].emplace_back(o.region.x0, o.region.x1);
+  for (int y = b.y0; y < b.y1; ++y) {
+    auto& row_spans = spans[std::size_t(y - b.y0)];
+    std::sort(row_spans.begin(), row_spans.end());
+    const auto row = img.row(y);
+    int x = b.x0;
+    for (const auto& [a, e] : row_spans) {
+      std::fill(row.begin() + (x - b.x0), row.begin() + (a - b.x0), value);
+      x = e;
+    }
+    std::fill(row.begin() + (x - b.x0), row.end(), value);
+  }
+}
+}  // namespace detail
+
+// Collective: gathers s's owner regions of every rank's `buffer` to `root`
+// as an image<Final> of the whole screen in `out` (root) or an empty image
+// (elsewhere). The root's buffer must cover the screen.
+template <pixel_format Final, blend_policy Blend = over_blend>
+void gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& buffer, int root, encoding enc,
+            const rgba32f& background, any_image& out, gather_workspace& ws, int tag = 6001) {
+  int me = 0, n = 1;
+  detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
+  detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
+  std::vector<std::vector<rect>> regions(static_cast<std::size_t>(n));
+  for (const owner_region& o : s.owners) regions[std::size_t(o.owner)].push_back(o.region);
+  if (me != root) {
+    out = any_image();
+    const std::vector<rect>& mine = regions[std::size_t(me)];
+    if (mine.empty()) return;
+    std::vector<Final> scratch;
+    if (Blend::is_identity(background)) {
+      build_message<Final, rgba32f, Blend>(ws.message, buffer.const_view(), mine, enc, scratch);
+    } else {
+      // An owner region may reach past this rank's buffer (pixels nobody
+      // drew): those get the background too, so each piece goes through a
+      // region-sized float copy.
+      start_message(ws.message, mine.size(), max_message_bytes<Final>(mine));
+      for (const rect& r : mine) {
+        ws.region.reshape(r);
+        std::fill(ws.region.pixels().begin(), ws.region.pixels().end(), Blend::template identity<rgba32f>());
+        copy_pixels(buffer.const_view(), ws.region.view());
+        composite_background<Blend>(ws.region.view(), std::span<const rect>(&r, 1), background, ws.background_row);
+        append_piece<Final, rgba32f, Blend>(ws.message, ws.region.const_view(), r, enc, scratch);
+      }
+    }
+    detail::check(MPI_Send(ws.message.data(), int(ws.message.size()), MPI_BYTE, root, tag, comm), "MPI_Send");
+    return;
+  }
+  composite_background<Blend>(buffer.view(), regions[std::size_t(me)], background, ws.background_row);  // the screen
+  if (ws.in.size() < std::size_t(n)) ws.in.resize(std::size_t(n));
+  std::vector<MPI_Request> req;
+  std::vector<int> from;
+  for (int q = 0; q < n; ++q) {
+    if (q == root || regions[std::size_t(q)].empty()) continue;
+    ws.in[std::size_t(q)].resize(max_message_bytes<Final>(regions[std::size_t(q)]));
+    req.emplace_back();
+    from.push_back(q);
+    detail::check(MPI_Irecv(ws.in[std::size_t(q)].data(), int(ws.in[std::size_t(q)].size()), MPI_BYTE, q, tag, comm,
+                            &req.back()),
+                  "MPI_Irecv");
+  }
+  // The final image: the buffer itself (float), or the root's regions rounded once.
+  image_view<Final> screen;
+  if constexpr (std::is_same_v<Final, rgba32f>) {
+    screen = buffer.view();
+  } else {
+    image<Final>& img = out.emplace<Final>();
+    img.reshape(l.screen());
+    for (const rect& r : regions[std::size_t(me)]) copy_pixels(buffer.const_view().subview(intersect(r, buffer.bounds())), img.view());
+    screen = img.view();
+  }
+  detail::fill_uncovered<Final>(screen, s, convert<Final, rgba32f>(background));
+  // MPI_Waitsome, not Waitany: one call can complete many messages (and
+  // SimGrid's Waitany costs O(pending) per call, O(n^2) for a gather).
+  std::vector<int> indices(req.size());
+  std::vector<MPI_Status> statuses(req.size());
+  for (std::size_t done = 0; done < req.size();) {
+    int completed = 0;
+    detail::check(MPI_Waitsome(int(req.size()), req.data(), &completed, indices.data(), statuses.data()), "MPI_Waitsome");
+    if (completed == MPI_UNDEFINED) break;
+    for (int c = 0; c < completed; ++c) {
+      int count = 0;
+      detail::check(MPI_Get_count(&statuses[std::size_t(c)], MPI_BYTE, &count), "MPI_Get_count");
+      const int q = from[std::size_t(indices[std::size_t(c)])];
+      ws.in[std::size_t(q)].resize(std::size_t(count));
+      for (const piece_view& p : parse_message<Final>(std::span<const std::byte>(ws.in[std::size_t(q)]), regions[std::size_t(q)], q))
+        copy_piece<Final, Final, Blend>(screen, p);
+    }
+    done += std::size_t(completed);
+  }
+  if constexpr (std::is_same_v<Final, rgba32f>) {
+    image<rgba32f>& img = out.emplace<rgba32f>();
+    std::swap(buffer, img);
+  }
+}
+
+// This rank's owner regions of `buffer`, background composited, as images of
+// format Final (reusing `pieces`' images where it can).
+template <pixel_format Final, blend_policy Blend = over_blend>
+void keep_owned(const schedule& s, int me, image<rgba32f>& buffer, const rgba32f& background,
+                std::vector<any_image>& pieces, gather_workspace& ws) {
+  std::vector<rect> mine;
+  for (const owner_region& o : s.owners)
+    if (o.owner == me) mine.push_back(o.region);
+  composite_background<Blend>(buffer.view(), mine, background, ws.background_row);
+  pieces.resize(mine.size());
+  const Final outside = convert<Final, rgba32f>(background);  // owner pixels its buffer does not cover hold nothing
+  for (std::size_t i = 0; i < mine.size(); ++i) {
+    image<Final>& piece = pieces[i].emplace<Final>();
+    piece.reshape(mine[i]);
+    const rect inside = intersect(mine[i], buffer.bounds());
+    if (inside != mine[i]) std::fill(piece.pixels().begin(), piece.pixels().end(), outside);
+    copy_pixels(buffer.const_view(), piece.view());
+  }
+}
+
+}  // namespace dsh::mpi

@@ -1,0 +1,92 @@
+// dsh/mpi/options.hpp — what a dsh::mpi::compositor is asked to do.
+//
+//   dsh::mpi::options o{.method = dsh::method::dsh_rf, .tiles = {8, 8}, .wire = dsh::wire::rgba16f,
+//                       .result = dsh::mpi::result::gather(0), .width = 1920, .height = 1080,
+//                       .final_format = dsh::format::rgba8};
+//
+// Every rank must pass the same options (the compositor checks a fingerprint
+// of them every frame and names the first option that differs).
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "dsh/encoding.hpp"
+#include "dsh/error.hpp"
+#include "dsh/pixel.hpp"
+#include "dsh/plan.hpp"
+#include "dsh/strategy.hpp"
+
+namespace dsh::mpi {
+
+// Where the final image ends up: result::gather(root) or result::distributed().
+namespace result {
+struct spec {
+  bool gather = true;
+  int root = 0;
+  friend constexpr bool operator==(const spec&, const spec&) = default;
+};
+[[nodiscard]] constexpr spec gather(int root = 0) noexcept { return {true, root}; }
+[[nodiscard]] constexpr spec distributed() noexcept { return {false, 0}; }
+}  // namespace result
+
+// Tile grid for tiled methods: .tiles = {8, 8}, or .tiles = dsh::mpi::auto_tiles
+// to let the cost model pick D (dsh/cost_model.hpp). A grid larger than the
+// screen is clamped to it (at most one tile per pixel row and column).
+struct tiles_spec {
+  int columns = 8;
+  int rows = 8;
+  bool automatic = false;
+  friend constexpr bool operator==(const tiles_spec&, const tiles_spec&) = default;
+};
+inline constexpr tiles_spec auto_tiles{1, 1, true};
+
+struct options {
+  strategy method = dsh::method::dsh_rf;      // a row of dsh::strategies, or your own strategy
+  tiles_spec tiles{8, 8};                     // for tiled strategies
+  std::vector<int> k;                         // radix-k factors (empty: default factorization)
+  format wire = format::rgba32f;              // pixel format on the wire (compositing is in float)
+  dsh::encoding encoding = dsh::encoding::active_runs;  // active-pixel runs where smaller than raw
+  result::spec result = result::gather(0);
+  int width = 0;                              // the screen: REQUIRED (every rank's view lies inside it)
+  int height = 0;
+  format final_format = format::rgba32f;      // the result's format: rgba8 and rgba16f are rounded
+                                              // once, to nearest, from the float composite
+  rgba32f background{};                       // premultiplied; composited behind the result once,
+                                              // by the rank that holds each final pixel
+  // Check every frame that the partials are valid premultiplied pixels (no
+  // NaN/Inf, no negative channel, alpha <= 1, channels <= alpha) and validate
+  // the schedule: one pass over the pixels plus the validator. Off by default
+  // (it is the same in every build: no NDEBUG dependence); turn it on while
+  // developing a renderer and in CI.
+  bool validate = false;
+  bool tight_tiles = true;  // share tight per-tile rects (tiled methods): fewer pixels, more metadata
+  // With result::gather and the rgba32f wire, reshape the schedule with
+  // dsh::deliver_to: a tile's last transfer out of the root is reversed, and
+  // tiles the root has no pixels in are sent to it inside the exchange, so
+  // such tiles need no gather message; same image. Narrower wires keep the
+  // planner's schedule (a reversed transfer would quantize pixels the owner
+  // received once more; the gather is lossless). false: never reshape.
+  bool deliver_to_root = true;
+  // Work on a duplicate of the communicator (own tags and error handler).
+  // false: use it directly (dsh then uses tags 6001, 6002 and 7000..22999 on
+  // it); for simulators where MPI_Comm_dup is expensive.
+  bool duplicate_communicator = true;
+  int auto_interval = 8;  // tiles = auto: re-estimate every this many frames
+};
+
+// The problems with options that make compositing impossible, as the error
+// every rank will report (nullopt: fine).
+[[nodiscard]] inline std::optional<error> check_options(const options& o, int ranks) {
+  if (o.method.plan == nullptr) return error(-1, "options.method", std::string(o.method.name), "strategy has no planner");
+  if (o.width < 1 || o.height < 1)
+    return error(-1, "options.width x height", std::to_string(o.width) + "x" + std::to_string(o.height),
+                 "the screen size is required (every rank's view must lie inside it)");
+  if (o.result.gather && (o.result.root < 0 || o.result.root >= ranks))
+    return error(-1, "options.result.root", std::to_string(o.result.root), "outside 0.." + std::to_string(ranks - 1));
+  if (o.auto_interval < 1) return error(-1, "options.auto_interval", std::to_string(o.auto_interval), "must be >= 1");
+  return std::nullopt;
+}
+
+}  // namespace dsh::mpi

@@ -1,0 +1,122 @@
+// dsh/mpi/record.hpp — the fixed record every rank contributes to a frame,
+// and the fingerprint of the options every rank must share.
+//
+// One MPI_Allgather of these records (dsh/mpi/metadata.hpp) tells every rank
+// the layout's global part and whether anybody failed, before any pixel
+// moves. The fingerprint is a hash of every option the ranks must agree on;
+// when two differ, a second exchange (on that error path only) finds the
+// first option that differs and both values.
+#pragma once
+
+#include <mpi.h>
+
+#include <array>
+#include <bit>
+#include <cstdint>
+#include <cstdio>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "dsh/error.hpp"
+#include "dsh/mpi/error.hpp"
+#include "dsh/mpi/options.hpp"
+#include "dsh/rect.hpp"
+
+namespace dsh::mpi {
+
+struct frame_record {
+  int failed = 0;               // 1: this rank has a local error to report
+  int visibility_position = 0;
+  rect active{};                // bounds of this rank's active pixels
+  int tile_rects = 0;           // how many tight per-tile rects it shares next
+  std::uint32_t fingerprint = 0;
+
+  static constexpr int ints = 8;
+  [[nodiscard]] std::array<int, ints> pack() const noexcept {
+    return {failed, visibility_position, active.x0, active.y0, active.x1, active.y1, tile_rects,
+            std::bit_cast<int>(fingerprint)};
+  }
+  [[nodiscard]] static frame_record unpack(const int* v) noexcept {
+    frame_record r;
+    r.failed = v[0];
+    r.visibility_position = v[1];
+    r.active = rect{v[2], v[3], v[4], v[5]}.empty() ? rect{} : rect{v[2], v[3], v[4], v[5]};
+    r.tile_rects = v[6];
+    r.fingerprint = std::bit_cast<std::uint32_t>(v[7]);
+    return r;
+  }
+};
+
+// Every option the ranks must agree on, as (name, canonical text).
+[[nodiscard]] inline std::vector<std::pair<std::string, std::string>> agreed_options(const options& o) {
+  auto ints = [](const std::vector<int>& v) {
+    std::string s;
+    for (int x : v) s += (s.empty() ? "" : ",") + std::to_string(x);
+    return s.empty() ? std::string("default") : s;
+  };
+  auto yes = [](bool b) { return std::string(b ? "true" : "false"); };
+  char bg[96];
+  std::snprintf(bg, sizeof bg, "%.9g,%.9g,%.9g,%.9g", double(o.background.r), double(o.background.g),
+                double(o.background.b), double(o.background.a));
+  return {{"method", std::string(o.method.name)},
+          {"tiles", o.tiles.automatic ? std::string("auto")
+                                      : std::to_string(o.tiles.columns) + "x" + std::to_string(o.tiles.rows)},
+          {"k", ints(o.k)},
+          {"wire", std::string(to_string(o.wire))},
+          {"encoding", std::string(to_string(o.encoding))},
+          {"result", o.result.gather ? "gather(" + std::to_string(o.result.root) + ")" : std::string("distributed")},
+          {"width", std::to_string(o.width)},
+          {"height", std::to_string(o.height)},
+          {"final_format", std::string(to_string(o.final_format))},
+          {"background", bg},
+          {"validate", yes(o.validate)},
+          {"tight_tiles", yes(o.tight_tiles)},
+          {"deliver_to_root", yes(o.deliver_to_root)},
+          {"auto_interval", std::to_string(o.auto_interval)}};
+}
+
+namespace detail {
+inline std::uint32_t fnv1a(std::string_view text, std::uint32_t h = 2166136261u) noexcept {
+  for (char c : text) h = (h ^ std::uint8_t(c)) * 16777619u;
+  return h;
+}
+}  // namespace detail
+
+[[nodiscard]] inline std::uint32_t options_fingerprint(const options& o) {
+  std::uint32_t h = 2166136261u;
+  for (const auto& [name, value] : agreed_options(o)) h = detail::fnv1a(name + "=" + value + "\n", h);
+  return h;
+}
+
+// Collective, and called by every rank only when the records show that some
+// fingerprint differs from rank 0's: throws on every rank the same error
+// naming the first such rank, the first option that differs and both values.
+[[noreturn]] inline void throw_options_mismatch(MPI_Comm comm, std::span<const frame_record> records,
+                                               const options& mine) {
+  int offender = 0;
+  while (offender < int(records.size()) && records[std::size_t(offender)].fingerprint == records[0].fingerprint)
+    ++offender;
+  const auto fields = agreed_options(mine);
+  const int count = int(fields.size());
+  std::vector<int> hashes(fields.size());
+  for (std::size_t f = 0; f < fields.size(); ++f) hashes[f] = std::bit_cast<int>(detail::fnv1a(fields[f].second));
+  std::vector<int> all(records.size() * fields.size());
+  detail::check(MPI_Allgather(hashes.data(), count, MPI_INT, all.data(), count, MPI_INT, comm), "MPI_Allgather");
+  int field = 0;
+  while (field + 1 < count && all[std::size_t(offender * count + field)] == all[std::size_t(field)]) ++field;
+  auto text_of = [&](int root) {
+    std::string text = fields[std::size_t(field)].second;
+    int length = int(text.size());
+    detail::check(MPI_Bcast(&length, 1, MPI_INT, root, comm), "MPI_Bcast");
+    text.resize(std::size_t(length));
+    detail::check(MPI_Bcast(text.data(), length, MPI_CHAR, root, comm), "MPI_Bcast");
+    return text;
+  };
+  const std::string first = text_of(0), theirs = text_of(offender);
+  throw error(offender, "options." + fields[std::size_t(field)].first, theirs,
+              "differs from rank 0's " + first + " (every rank must pass the same options)");
+}
+
+}  // namespace dsh::mpi

@@ -1,0 +1,205 @@
+// The compositor frame after frame, and what issue 9 added to it: composite_into
+// reusing one frame object while layouts, screen sizes, methods and result
+// kinds change; partials in rgba16f and rgba8; duplicate_communicator = false;
+// 8-bit and half final images with a background; and a method and an operator
+// defined outside dsh (tests/support/toys.hpp) through the MPI engine.
+// Every image is compared with the in-process engine's, bit for bit.
+// usage: test_frames [seeds]
+#include <mpi.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "../support/toys.hpp"
+#include "common.hpp"
+#include "dsh/mpi/compositor.hpp"
+
+using dsh_mpi_test::checker;
+using dsh_mpi_test::scene;
+
+namespace {
+
+int rank_of(MPI_Comm comm) {
+  int me = 0;
+  MPI_Comm_rank(comm, &me);
+  return me;
+}
+
+// What the in-process engine gives for the compositor's last layout and
+// schedule, with its options' wire and encoding, from float partials.
+template <class Blend = dsh::over_blend, class Compositor>
+dsh::image<dsh::rgba32f> in_process(const Compositor& c, const scene& s) {
+  const auto v = dsh_mpi_test::views(s);
+  return dsh::visit_format(c.settings().wire, [&]<class W>() {
+    return dsh::serial::composite<dsh::rgba32f, W, dsh::rgba32f, Blend>(
+        c.last_layout(), c.last_schedule(), std::span<const dsh::image_view<const dsh::rgba32f>>(v),
+        dsh::engine_options{.encoding = c.settings().encoding});
+  });
+}
+
+// The float image with the background behind it, in format P (rounded once).
+template <dsh::pixel_format P>
+dsh::image<P> finished(const dsh::image<dsh::rgba32f>& img, const dsh::rgba32f& background) {
+  dsh::image<P> out(img.bounds());
+  for (std::size_t i = 0; i < img.pixels().size(); ++i)
+    out.pixels()[i] = dsh::encode<P>(dsh::over(img.pixels()[i], background));
+  return out;
+}
+
+template <dsh::pixel_format P>
+dsh::image<P> converted(const dsh::image<dsh::rgba32f>& img) {
+  dsh::image<P> out(img.bounds());
+  dsh::convert<P, dsh::rgba32f>(img.pixels(), out.pixels());
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  const MPI_Comm world = MPI_COMM_WORLD;
+  const int me = rank_of(world);
+  int n = 1;
+  MPI_Comm_size(world, &n);
+  const int seeds = argc > 1 ? std::atoi(argv[1]) : 4;
+  const int root = n / 2;
+  checker check{me, 0};
+  try {
+    // 1. One frame object through changing layouts, sizes, methods and result kinds.
+    dsh::mpi::frame f;
+    for (int seed = 0; seed < seeds; ++seed) {
+      const scene first = dsh_mpi_test::make_scene(unsigned(500 + seed), n, 40);
+      for (const dsh::strategy& m : dsh::strategies) {
+        for (const bool gather : {true, false}) {
+          dsh::mpi::compositor c(world, {.method = m, .tiles = {3, 2}, .result = gather ? dsh::mpi::result::gather(root)
+                                                                                          : dsh::mpi::result::distributed(),
+                                         .width = first.width, .height = first.height, .validate = true});
+          // The same compositor for three layouts on its screen.
+          for (unsigned frame_no = 0; frame_no < 3; ++frame_no) {
+            const scene s = dsh_mpi_test::make_scene(unsigned(900 + 17 * seed) + frame_no, n, 40, false, -1, first.width, first.height);
+            c.composite_into(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)], f);
+            const std::string what = "seed " + std::to_string(seed) + " " + std::string(m.name) + (gather ? " gather" : " distributed") +
+                                     " frame " + std::to_string(frame_no);
+            const dsh::image<dsh::rgba32f> want = in_process(c, s);
+            if (gather && me == root) check(f.final_image.as<dsh::rgba32f>() == want, what + ": differs from in-process");
+            if (gather && me != root) check(f.final_image.empty() && f.owned.empty(), what + ": non-root holds images");
+            if (!gather) {
+              check(f.final_image.empty(), what + ": distributed result has a final image");
+              for (const dsh::any_image& piece : f.owned) {
+                const auto& p = piece.as<dsh::rgba32f>();
+                for (int y = p.bounds().y0; y < p.bounds().y1; ++y)
+                  for (int x = p.bounds().x0; x < p.bounds().x1; ++x)
+                    if (!(p.at(x, y) == want.at(x, y))) {
+                      check(false, what + ": owned piece differs at (" + std::to_string(x) + "," + std::to_string(y) + ")");
+                      y = p.bounds().y1;
+                      break;
+                    }
+              }
+            }
+          }
+        }
+      }
+    }
+
+    // 2. Partials in rgba16f and rgba8 (the engines decode them once into float buffers).
+    {
+      const scene s = dsh_mpi_test::make_scene(31u, n, 48);
+      for (const dsh::format in : {dsh::format::rgba16f, dsh::format::rgba8}) {
+        dsh::visit_format(in, [&]<class In>() {
+          std::vector<dsh::image<In>> partials;
+          for (const auto& fr : s.frames) partials.push_back(converted<In>(fr));
+          for (const dsh::strategy& m : {dsh::method::dsh_rf, dsh::method::radixk, dsh::method::direct}) {
+            dsh::mpi::compositor c(world, {.method = m, .tiles = {2, 3}, .result = dsh::mpi::result::gather(root),
+                                           .width = s.width, .height = s.height, .validate = true});
+            const dsh::mpi::frame g = c.composite(partials[std::size_t(me)], s.order[std::size_t(me)]);
+            std::vector<dsh::image_view<const In>> v;
+            for (const auto& p : partials) v.push_back(p.const_view());
+            const auto want = dsh::serial::composite<dsh::rgba32f, dsh::rgba32f, In>(
+                c.last_layout(), c.last_schedule(), std::span<const dsh::image_view<const In>>(v));
+            if (me == root)
+              check(g.final_image.as<dsh::rgba32f>() == want,
+                    std::string(dsh::pixel_traits<In>::name) + " partials, " + std::string(m.name) + ": differs from in-process");
+          }
+        });
+      }
+    }
+
+    // 3. duplicate_communicator = false: works on the caller's communicator and
+    // gives its error handler back.
+    {
+      const scene s = dsh_mpi_test::make_scene(41u, n, 32);
+      {
+        dsh::mpi::compositor c(world, {.method = dsh::method::dsh_sf, .tiles = {2, 2}, .result = dsh::mpi::result::gather(root),
+                                       .width = s.width, .height = s.height, .duplicate_communicator = false});
+        const dsh::mpi::frame g = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+        if (me == root) check(g.final_image.as<dsh::rgba32f>() == in_process(c, s), "duplicate_communicator = false: image");
+      }
+      MPI_Errhandler h = MPI_ERRHANDLER_NULL;
+      MPI_Comm_get_errhandler(world, &h);
+      check(h == MPI_ERRORS_ARE_FATAL, "duplicate_communicator = false: MPI_COMM_WORLD's error handler not restored");
+      MPI_Errhandler_free(&h);
+    }
+
+    // 4. Final formats with a background: the float composite, the background
+    // behind it, rounded once; gathered and distributed.
+    {
+      const scene s = dsh_mpi_test::make_scene(51u, n, 48);
+      const dsh::rgba32f background{0.2f, 0.3f, 0.1f, 1.0f};
+      for (const dsh::format final_format : {dsh::format::rgba32f, dsh::format::rgba16f, dsh::format::rgba8})
+        for (const dsh::format wire : {dsh::format::rgba32f, dsh::format::rgba8})
+          for (const bool gather : {true, false}) {
+            const std::string what = "final " + std::string(dsh::to_string(final_format)) + " wire " +
+                                     std::string(dsh::to_string(wire)) + (gather ? " gather" : " distributed");
+            dsh::mpi::compositor c(world, {.method = dsh::method::dsh_rf, .tiles = {4, 4}, .wire = wire,
+                                           .result = gather ? dsh::mpi::result::gather(root) : dsh::mpi::result::distributed(),
+                                           .width = s.width, .height = s.height, .final_format = final_format,
+                                           .background = background});
+            const dsh::mpi::frame g = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+            const dsh::image<dsh::rgba32f> plain = in_process(c, s);
+            check(g.stats.final_format == dsh::to_string(final_format), what + ": stats name the final format");
+            dsh::visit_format(final_format, [&]<class P>() {
+              const dsh::image<P> want = finished<P>(plain, background);
+              if (gather && me == root) check(g.final_image.as<P>() == want, what + ": differs from float composite + background, rounded once");
+              for (const dsh::any_image& piece : g.owned) {
+                const auto& p = piece.as<P>();
+                bool same = true;
+                for (int y = p.bounds().y0; y < p.bounds().y1 && same; ++y)
+                  for (int x = p.bounds().x0; x < p.bounds().x1 && same; ++x) same = p.at(x, y) == want.at(x, y);
+                check(same, what + ": owned piece differs");
+              }
+            });
+          }
+    }
+
+    // 5. A method and an operator that dsh does not ship, through the MPI engine.
+    {
+      const scene s = dsh_mpi_test::make_scene(61u, n, 40);
+      dsh::mpi::compositor c(world, {.method = dsh_test::sequential, .result = dsh::mpi::result::gather(root),
+                                     .width = s.width, .height = s.height, .validate = true});
+      const dsh::mpi::frame g = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+      check(c.last_schedule().method == "sequential" && g.stats.method == "sequential", "toy method: named in schedule and stats");
+      if (me == root) check(g.final_image.as<dsh::rgba32f>() == in_process(c, s), "toy method: differs from in-process");
+      for (const dsh::strategy& m : {dsh::method::dsh_rf, dsh::method::bswap, dsh_test::sequential}) {
+        dsh::mpi::basic_compositor<dsh_test::max_blend> mip(world, {.method = m, .tiles = {2, 2},
+                                                                   .result = dsh::mpi::result::gather(root),
+                                                                   .width = s.width, .height = s.height});
+        const dsh::mpi::frame h = mip.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+        if (me == root) {
+          dsh::image<dsh::rgba32f> want(s.width, s.height);
+          for (const auto& fr : s.frames)
+            for (int y = 0; y < s.height; ++y)
+              for (int x = 0; x < s.width; ++x) want.at(x, y) = dsh_test::max_blend::max_of(want.at(x, y), fr.at(x, y));
+          check(h.final_image.as<dsh::rgba32f>() == want, "toy operator (max) with " + std::string(m.name) + ": not the per-pixel maximum");
+        }
+      }
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "rank %d: unexpected exception: %s\n", me, e.what());
+    MPI_Abort(world, 3);
+  }
+  const int failures = check.total(world);
+  if (me == 0) std::printf("test_frames: %d ranks, %s\n", n, failures ? "FAILED" : "all checks passed");
+  MPI_Finalize();
+  return failures ? 1 : 0;
+}
