@@ -10,6 +10,7 @@ include(CMakePackageConfigHelpers)
 option(DSH_BUILD_TESTS "Build the dsh tests" ${PROJECT_IS_TOP_LEVEL})
 option(DSH_BUILD_EXAMPLES "Build the dsh examples and tools (dsh-plan, benchmarks)" ${PROJECT_IS_TOP_LEVEL})
 option(DSH_WITH_MPI "Provide dsh::mpi when MPI is found" ON)
+option(DSH_WITH_SCENE "Provide dsh::scene (cameras, block grids) when GLM is found" ON)
 # SimGrid build: configure with -DDSH_SMPI=ON -DCMAKE_CXX_COMPILER=smpicxx in a
 # separate folder; builds only the MPI programs (tests, 03-mpi-minimal, benchmarks).
 option(DSH_SMPI "Build the MPI programs for SimGrid SMPI (compiler smpicxx)" OFF)
@@ -22,15 +23,26 @@ if(PROJECT_IS_TOP_LEVEL)
 endif()
 
 # --- dsh::dsh: the pure layer (pixels, over, rects, tiling, planners, engines).
-find_package(glm CONFIG REQUIRED)
+# Needs nothing but a C++20 compiler: no MPI, no GLM.
 add_library(dsh INTERFACE)
 add_library(dsh::dsh ALIAS dsh)
 target_include_directories(dsh INTERFACE
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(dsh INTERFACE cxx_std_20)
-target_link_libraries(dsh INTERFACE glm::glm)
 set_target_properties(dsh PROPERTIES EXPORT_NAME dsh)
+
+# --- dsh::scene: cameras, block grids, visibility order (dsh/scene/*), on GLM.
+# GLM is looked up only here, so a build without it still has dsh::dsh.
+if(DSH_WITH_SCENE)
+  find_package(glm CONFIG)
+  if(glm_FOUND)
+    add_library(dsh_scene INTERFACE)
+    add_library(dsh::scene ALIAS dsh_scene)
+    target_link_libraries(dsh_scene INTERFACE dsh::dsh glm::glm)
+    set_target_properties(dsh_scene PROPERTIES EXPORT_NAME scene)
+  endif()
+endif()
 
 # --- dsh::json: JSON I/O of layouts and schedules (dsh/json.hpp).
 find_package(nlohmann_json 3 CONFIG)
@@ -75,7 +87,7 @@ if(DSH_SMPI)
   return()
 endif()
 
-# --- install and package config: find_package(dsh CONFIG [COMPONENTS json mpi]).
+# --- install and package config: find_package(dsh CONFIG [COMPONENTS json mpi scene]).
 set(DSH_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/dsh)
 install(DIRECTORY include/dsh DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS dsh EXPORT dshTargets)
@@ -87,6 +99,10 @@ endif()
 if(TARGET dsh_mpi)
   install(TARGETS dsh_mpi EXPORT dshMpiTargets)
   install(EXPORT dshMpiTargets NAMESPACE dsh:: DESTINATION ${DSH_CMAKE_DIR})
+endif()
+if(TARGET dsh_scene)
+  install(TARGETS dsh_scene EXPORT dshSceneTargets)
+  install(EXPORT dshSceneTargets NAMESPACE dsh:: DESTINATION ${DSH_CMAKE_DIR})
 endif()
 configure_package_config_file(cmake/dshConfig.cmake.in ${PROJECT_BINARY_DIR}/dshConfig.cmake
   INSTALL_DESTINATION ${DSH_CMAKE_DIR})

@@ -4,6 +4,13 @@ if(DSH_SMPI)
   add_subdirectory(mpi)
   return()
 endif()
+# The unit and property tests build layouts from block grids and cameras.
+foreach(target dsh::json dsh::scene)
+  if(NOT TARGET ${target})
+    message(FATAL_ERROR "DSH_BUILD_TESTS needs ${target} (nlohmann_json for dsh::json, GLM for dsh::scene); "
+                        "install it or configure with -DDSH_BUILD_TESTS=OFF")
+  endif()
+endforeach()
 find_package(Catch2 2 CONFIG REQUIRED)
 find_package(rapidcheck CONFIG REQUIRED)
 include(Catch)
@@ -16,7 +23,7 @@ find_library(GMP_LIBRARY gmp REQUIRED)
 
 add_library(dsh_test_support INTERFACE)
 target_include_directories(dsh_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR} ${GMPXX_INCLUDE_DIR})
-target_link_libraries(dsh_test_support INTERFACE dsh::json Catch2::Catch2 ${GMPXX_LIBRARY} ${GMP_LIBRARY} dsh_warnings)
+target_link_libraries(dsh_test_support INTERFACE dsh::json dsh::scene Catch2::Catch2 ${GMPXX_LIBRARY} ${GMP_LIBRARY} dsh_warnings)
 
 add_library(dsh_catch_main OBJECT support/catch_main.cpp)
 target_link_libraries(dsh_catch_main PRIVATE Catch2::Catch2)

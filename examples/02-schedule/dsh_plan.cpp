@@ -18,6 +18,7 @@
 
 #include "dsh/dsh.hpp"
 #include "dsh/json.hpp"
+#include "dsh/scene.hpp"
 
 namespace {
 

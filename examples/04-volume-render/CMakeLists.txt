@@ -2,8 +2,8 @@ cmake_minimum_required(VERSION 3.21)
 if(PROJECT_IS_TOP_LEVEL OR NOT DEFINED PROJECT_NAME)
   project(dsh-render LANGUAGES CXX)
 endif()
-if(NOT TARGET dsh::mpi OR NOT TARGET dsh::json)
-  find_package(dsh CONFIG REQUIRED COMPONENTS mpi json)
+if(NOT TARGET dsh::mpi OR NOT TARGET dsh::json OR NOT TARGET dsh::scene)
+  find_package(dsh CONFIG REQUIRED COMPONENTS mpi json scene)
 endif()
 find_package(CLI11 CONFIG REQUIRED)
 find_package(PNG REQUIRED)
@@ -18,7 +18,7 @@ find_library(ZNZ_LIBRARY znz REQUIRED)
 
 function(dsh_render_program target)
   add_executable(${target} ${ARGN})
-  target_link_libraries(${target} PRIVATE dsh::mpi dsh::json CLI11::CLI11 PNG::PNG PkgConfig::LIBZIP
+  target_link_libraries(${target} PRIVATE dsh::mpi dsh::json dsh::scene CLI11::CLI11 PNG::PNG PkgConfig::LIBZIP
                         ${NIFTI2_LIBRARY} ${ZNZ_LIBRARY})
   target_include_directories(${target} SYSTEM PRIVATE ${NIFTI_INCLUDE_DIR} ${NIFTI_INCLUDE_DIR}/nifti)
   # Sample positions must match reference/raycast.py bit for bit: no fused multiply-add.

@@ -30,7 +30,7 @@
 #include <CLI/CLI.hpp>
 
 #include "dsh/mpi/compositor.hpp"
-#include "dsh/order.hpp"
+#include "dsh/scene/order.hpp"
 #include "dsh/svg.hpp"
 #include "raycast.hpp"
 #include "scene.hpp"

@@ -23,9 +23,9 @@
 #include <limits>
 #include <vector>
 
-#include "dsh/camera.hpp"
+#include "dsh/scene/camera.hpp"
 #include "dsh/image.hpp"
-#include "dsh/order.hpp"
+#include "dsh/scene/order.hpp"
 #include "scene.hpp"
 #include "volume_io.hpp"
 

@@ -21,7 +21,7 @@
 #include <string>
 #include <vector>
 
-#include "dsh/camera.hpp"
+#include "dsh/scene/camera.hpp"
 #include "dsh/json.hpp"
 #include "volume_io.hpp"
 

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "dsh/dsh.hpp"
+#include "dsh/scene.hpp"
 
 namespace {
 

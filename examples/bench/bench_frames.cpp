@@ -35,7 +35,7 @@
 #include "../04-volume-render/scene.hpp"
 #include "../04-volume-render/volume_io.hpp"
 #include "dsh/mpi/compositor.hpp"
-#include "dsh/order.hpp"
+#include "dsh/scene/order.hpp"
 #include "split.hpp"
 
 namespace {

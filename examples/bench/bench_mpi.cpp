@@ -28,7 +28,7 @@
 #include <vector>
 
 #include "dsh/mpi/compositor.hpp"
-#include "dsh/order.hpp"
+#include "dsh/scene/order.hpp"
 #include "split.hpp"
 
 namespace {

@@ -1,15 +1,13 @@
-// dsh/dsh.hpp — umbrella header for the pure (MPI-free) layer, for convenience.
-// It never includes dsh/mpi/*; include those explicitly.
+// dsh/dsh.hpp — umbrella header for the pure layer (no MPI, no GLM), for convenience.
+// It never includes dsh/mpi/* (MPI) nor dsh/scene/* (GLM); include those explicitly.
 #pragma once
 
 #include "dsh/bounds.hpp"
-#include "dsh/camera.hpp"
 #include "dsh/cost_model.hpp"
 #include "dsh/deliver.hpp"
 #include "dsh/error.hpp"
 #include "dsh/image.hpp"
 #include "dsh/layout.hpp"
-#include "dsh/order.hpp"
 #include "dsh/over.hpp"
 #include "dsh/pixel.hpp"
 #include "dsh/plan.hpp"

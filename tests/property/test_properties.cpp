@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "dsh/dsh.hpp"
+#include "dsh/scene.hpp"
 #include "support/exact.hpp"
 #include "support/generators.hpp"
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "dsh/dsh.hpp"
+#include "dsh/scene.hpp"
 
 namespace dsh_test {
 

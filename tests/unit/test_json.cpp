@@ -4,7 +4,7 @@
 #include <fstream>
 
 #include "dsh/json.hpp"
-#include "dsh/order.hpp"
+#include "dsh/scene/order.hpp"
 #include "dsh/plan.hpp"
 
 namespace {

@@ -1,9 +1,9 @@
-// Cameras and block-grid visibility order (dsh/camera.hpp, dsh/order.hpp).
+// Cameras and block-grid visibility order (dsh/scene/camera.hpp, dsh/scene/order.hpp).
 #include <catch2/catch.hpp>
 
 #include <cmath>
 
-#include "dsh/order.hpp"
+#include "dsh/scene/order.hpp"
 
 TEST_CASE("orbit camera conventions", "[camera]") {
   const dsh::camera c = dsh::orbit_camera({0, 0, 0}, {2, 2, 2}, 100, 50, dsh::orbit{});

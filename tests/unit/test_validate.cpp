@@ -3,7 +3,7 @@
 
 #include <functional>
 
-#include "dsh/order.hpp"
+#include "dsh/scene/order.hpp"
 #include "dsh/plan.hpp"
 #include "dsh/validate.hpp"
 

@@ -1,6 +1,7 @@
 // Built against the installed package: plans, validates and prints a schedule as JSON.
 #include <dsh/dsh.hpp>
 #include <dsh/json.hpp>
+#include <dsh/scene.hpp>
 #include <iostream>
 
 int main() {

@@ -1,5 +1,6 @@
-// dsh/camera.hpp — orthographic and perspective cameras, and the orbit camera
-// used by examples, benchmarks and the renderer.
+// dsh/scene/camera.hpp — orthographic and perspective cameras, and the orbit
+// camera used by examples, benchmarks and the renderer. Part of dsh::scene
+// (target dsh::scene), the one component that needs GLM.
 //
 // Conventions (the NumPy oracle in reference/ implements the same formulas):
 //  * World space is right-handed; a volume's body axis is world z.

@@ -1,4 +1,5 @@
-// dsh/order.hpp — visibility order and screen rects of a regular block grid.
+// dsh/scene/order.hpp — visibility order and screen rects of a regular block
+// grid (target dsh::scene: needs GLM).
 //
 // A volume box cut into bx x by x bz axis-aligned blocks (block index
 // i + bx * (j + by * k)). For a camera we return the blocks front to back and
@@ -24,7 +25,7 @@
 
 #include <glm/glm.hpp>
 
-#include "dsh/camera.hpp"
+#include "dsh/scene/camera.hpp"
 #include "dsh/error.hpp"
 #include "dsh/layout.hpp"
 #include "dsh/rect.hpp"
