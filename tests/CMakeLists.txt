@@ -50,38 +50,62 @@ if(DSH_HAVE_MF16C)
   catch_discover_tests(dsh-unit-f16c TEST_PREFIX "unit f16c: " PROPERTIES TIMEOUT 300)
 endif()
 
-# --- every public pure header compiles on its own, twice included, without MPI:
-# a poisoned <mpi.h> comes first on the include path.
+# --- every public header compiles on its own, twice included. One translation
+# unit per header; FORBID lists "MACRO:what" pairs, and a header after which
+# MACRO is defined pulled in `what`.
+function(dsh_add_header_check target)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "HEADERS;FORBID")
+  set(sources)
+  foreach(header IN LISTS arg_HEADERS)
+    string(MAKE_C_IDENTIFIER ${header} name)
+    set(source ${CMAKE_CURRENT_BINARY_DIR}/headers/${name}.cpp)
+    set(content "#include <${header}>\n#include <${header}>\n")
+    foreach(forbidden IN LISTS arg_FORBID)
+      string(REPLACE ":" ";" forbidden ${forbidden})
+      list(GET forbidden 0 macro)
+      list(GET forbidden 1 what)
+      string(APPEND content "#ifdef ${macro}\n#error ${header} pulled in ${what}\n#endif\n")
+    endforeach()
+    file(GENERATE OUTPUT ${source} CONTENT "${content}")
+    list(APPEND sources ${source})
+  endforeach()
+  add_library(${target} OBJECT ${sources})
+endfunction()
+
 file(GLOB_RECURSE DSH_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include CONFIGURE_DEPENDS
      ${PROJECT_SOURCE_DIR}/include/dsh/*.hpp)
 list(FILTER DSH_PUBLIC_HEADERS EXCLUDE REGEX "^dsh/(mpi|detail)/")
-set(DSH_HEADER_SOURCES)
-foreach(header IN LISTS DSH_PUBLIC_HEADERS)
-  string(MAKE_C_IDENTIFIER ${header} name)
-  set(source ${CMAKE_CURRENT_BINARY_DIR}/headers/${name}.cpp)
-  file(GENERATE OUTPUT ${source} CONTENT "#include <${header}>\n#include <${header}>\n#ifdef OMPI_MPI_H\n#error ${header} pulled in MPI\n#endif\n")
-  list(APPEND DSH_HEADER_SOURCES ${source})
-endforeach()
-add_library(dsh-header-check OBJECT ${DSH_HEADER_SOURCES})
-target_include_directories(dsh-header-check BEFORE PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/headers/poison)
+set(DSH_SCENE_HEADERS ${DSH_PUBLIC_HEADERS})
+list(FILTER DSH_SCENE_HEADERS INCLUDE REGEX "^dsh/scene(/|\\.hpp$)")
+list(FILTER DSH_PUBLIC_HEADERS EXCLUDE REGEX "^dsh/scene(/|\\.hpp$)")
+
+# The pure headers (dsh::dsh, and dsh/json.hpp) without MPI and without GLM:
+# poisoned <mpi.h> and <glm/glm.hpp> come first on the include path, the check
+# links dsh::json only (no glm::glm), and any other GLM header is caught by
+# GLM_VERSION (glm/detail/setup.hpp, included by every GLM header), since a
+# system GLM sits on the compiler's default include path.
+dsh_add_header_check(dsh-header-check HEADERS ${DSH_PUBLIC_HEADERS} FORBID OMPI_MPI_H:MPI GLM_VERSION:GLM)
+target_include_directories(dsh-header-check BEFORE PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/headers/poison
+                           ${CMAKE_CURRENT_SOURCE_DIR}/headers/poison-glm)
 target_link_libraries(dsh-header-check PRIVATE dsh::json dsh_warnings)
-add_test(NAME "headers: every pure header compiles alone without MPI"
+add_test(NAME "headers: every pure header compiles alone without MPI and without GLM"
          COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target dsh-header-check)
-set_tests_properties("headers: every pure header compiles alone without MPI" PROPERTIES TIMEOUT 600)
+set_tests_properties("headers: every pure header compiles alone without MPI and without GLM" PROPERTIES TIMEOUT 600)
+
+# dsh/scene/* (dsh::scene): with GLM, still without MPI.
+dsh_add_header_check(dsh-scene-header-check HEADERS ${DSH_SCENE_HEADERS} FORBID OMPI_MPI_H:MPI)
+target_include_directories(dsh-scene-header-check BEFORE PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/headers/poison)
+target_link_libraries(dsh-scene-header-check PRIVATE dsh::scene dsh_warnings)
+add_test(NAME "headers: every dsh/scene header compiles alone with GLM, without MPI"
+         COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target dsh-scene-header-check)
+set_tests_properties("headers: every dsh/scene header compiles alone with GLM, without MPI" PROPERTIES TIMEOUT 600)
 
 # --- MPI: the exchange engine and compositor over real Open MPI, and every
 # MPI header compiles on its own.
 if(TARGET dsh::mpi)
   add_subdirectory(mpi)
   file(GLOB DSH_MPI_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/include/dsh/mpi/*.hpp)
-  set(DSH_MPI_HEADER_SOURCES)
-  foreach(header IN LISTS DSH_MPI_HEADERS)
-    string(MAKE_C_IDENTIFIER ${header} name)
-    set(source ${CMAKE_CURRENT_BINARY_DIR}/headers/${name}.cpp)
-    file(GENERATE OUTPUT ${source} CONTENT "#include <${header}>\n#include <${header}>\n")
-    list(APPEND DSH_MPI_HEADER_SOURCES ${source})
-  endforeach()
-  add_library(dsh-mpi-header-check OBJECT ${DSH_MPI_HEADER_SOURCES})
+  dsh_add_header_check(dsh-mpi-header-check HEADERS ${DSH_MPI_HEADERS})
   target_link_libraries(dsh-mpi-header-check PRIVATE dsh::mpi dsh_warnings)
   # The same MPI programs under SimGrid at 64 and 256 simulated ranks, in their own build folder.
   find_program(DSH_SMPICXX smpicxx)
