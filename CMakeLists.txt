@@ -23,11 +23,15 @@ if(PROJECT_IS_TOP_LEVEL)
 endif()
 
 # --- dsh::dsh: the pure layer (pixels, over, rects, tiling, planners, engines).
-# Needs nothing but a C++20 compiler: no MPI, no GLM.
+# Needs nothing but a C++20 compiler: no MPI, no GLM. dsh/version.hpp is
+# generated from project(VERSION) into the build tree's include folder.
+set(DSH_GENERATED_INCLUDE_DIR ${PROJECT_BINARY_DIR}/include)
+configure_file(cmake/version.hpp.in ${DSH_GENERATED_INCLUDE_DIR}/dsh/version.hpp @ONLY)
 add_library(dsh INTERFACE)
 add_library(dsh::dsh ALIAS dsh)
 target_include_directories(dsh INTERFACE
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${DSH_GENERATED_INCLUDE_DIR}>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(dsh INTERFACE cxx_std_20)
 set_target_properties(dsh PROPERTIES EXPORT_NAME dsh)
@@ -90,6 +94,7 @@ endif()
 # --- install and package config: find_package(dsh CONFIG [COMPONENTS json mpi scene]).
 set(DSH_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/dsh)
 install(DIRECTORY include/dsh DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES ${DSH_GENERATED_INCLUDE_DIR}/dsh/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dsh)
 install(TARGETS dsh EXPORT dshTargets)
 install(EXPORT dshTargets NAMESPACE dsh:: DESTINATION ${DSH_CMAKE_DIR})
 if(TARGET dsh_json)

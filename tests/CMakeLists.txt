@@ -75,6 +75,7 @@ endfunction()
 file(GLOB_RECURSE DSH_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include CONFIGURE_DEPENDS
      ${PROJECT_SOURCE_DIR}/include/dsh/*.hpp)
 list(FILTER DSH_PUBLIC_HEADERS EXCLUDE REGEX "^dsh/(mpi|detail)/")
+list(APPEND DSH_PUBLIC_HEADERS dsh/version.hpp)  # generated into the build tree
 set(DSH_SCENE_HEADERS ${DSH_PUBLIC_HEADERS})
 list(FILTER DSH_SCENE_HEADERS INCLUDE REGEX "^dsh/scene(/|\\.hpp$)")
 list(FILTER DSH_PUBLIC_HEADERS EXCLUDE REGEX "^dsh/scene(/|\\.hpp$)")
