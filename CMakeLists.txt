@@ -78,9 +78,21 @@ elseif(DSH_WITH_MPI)
   endif()
 endif()
 
+# Warnings for our own targets only (never forced on consumers, never installed).
+# Designated initializers that leave members at their defaults are the
+# intended style (GCC 12 warns under -Wextra). GCC 12's -Wrestrict misfires
+# inside libstdc++'s std::string at -O3 (GCC bug 105329). The SimGrid build
+# (smpicxx, SimGrid's own <mpi.h>) keeps only this common set, without -Werror.
+add_library(dsh_warnings INTERFACE)
+target_compile_options(dsh_warnings INTERFACE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wno-missing-field-initializers>
+  $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
+if(NOT DSH_SMPI)
+  target_compile_options(dsh_warnings INTERFACE
+    $<$<CXX_COMPILER_ID:GNU,Clang>:-Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror>)
+endif()
+
 if(DSH_SMPI)
-  add_library(dsh_warnings INTERFACE)
-  target_compile_options(dsh_warnings INTERFACE -Wall -Wextra -Wno-missing-field-initializers -Wno-restrict)
   if(DSH_BUILD_EXAMPLES)
     add_subdirectory(examples/03-mpi-minimal)
     add_subdirectory(examples/04-volume-render)
@@ -115,14 +127,6 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/dshConfigVersion.cmake
   COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
 install(FILES ${PROJECT_BINARY_DIR}/dshConfig.cmake ${PROJECT_BINARY_DIR}/dshConfigVersion.cmake
   DESTINATION ${DSH_CMAKE_DIR})
-
-# Warnings for our own targets only (never forced on consumers).
-add_library(dsh_warnings INTERFACE)
-# Designated initializers that leave members at their defaults are the
-# intended style (GCC 12 warns under -Wextra). GCC 12's -Wrestrict misfires inside libstdc++'s std::string at -O3 (GCC bug 105329).
-target_compile_options(dsh_warnings INTERFACE
-  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wno-missing-field-initializers -Werror>
-  $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 
 if(DSH_BUILD_EXAMPLES)
   add_subdirectory(examples)
