@@ -1,6 +1,9 @@
 # Installs the build tree into a scratch prefix, then configures, builds and
-# runs tests/cmake/consumer and the standalone examples against it with
-# find_package(dsh) — what a user's project does.
+# runs, with find_package(dsh), what a user's project does:
+#   tests/cmake/consumer-base  the base package only; checks it sets nothing else
+#   tests/cmake/consumer       COMPONENTS json scene mpi; a plain and an MPI program
+#   the standalone examples    01-quickstart, 02-schedule, 03-mpi-minimal
+# WITH_MPI (the tested build has dsh::mpi) and MPIEXEC come from tests/CMakeLists.txt.
 file(REMOVE_RECURSE ${WORK_DIR})
 function(run)
   execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
@@ -9,16 +12,35 @@ function(run)
   endif()
   message(STATUS "${out}")
 endfunction()
+# mpiexec as root, and more ranks than cores.
+set(ENV{OMPI_ALLOW_RUN_AS_ROOT} 1)
+set(ENV{OMPI_ALLOW_RUN_AS_ROOT_CONFIRM} 1)
+set(ENV{OMPI_MCA_rmaps_base_oversubscribe} 1)
+set(ENV{PRTE_MCA_rmaps_default_mapping_policy} :oversubscribe)
+
 run(${CMAKE_COMMAND} --install ${DSH_BUILD_DIR} --prefix ${WORK_DIR}/prefix)
-foreach(project consumer:${DSH_SOURCE_DIR}/tests/cmake/consumer quickstart:${DSH_SOURCE_DIR}/examples/01-quickstart
-                plan:${DSH_SOURCE_DIR}/examples/02-schedule)
+set(projects base:${DSH_SOURCE_DIR}/tests/cmake/consumer-base consumer:${DSH_SOURCE_DIR}/tests/cmake/consumer
+             quickstart:${DSH_SOURCE_DIR}/examples/01-quickstart plan:${DSH_SOURCE_DIR}/examples/02-schedule)
+if(WITH_MPI)
+  list(APPEND projects mpi-minimal:${DSH_SOURCE_DIR}/examples/03-mpi-minimal)
+  set(consumer_mpi ON)
+else()
+  set(consumer_mpi OFF)
+endif()
+foreach(project IN LISTS projects)
   string(REPLACE ":" ";" parts ${project})
   list(GET parts 0 name)
   list(GET parts 1 source)
   run(${CMAKE_COMMAND} -S ${source} -B ${WORK_DIR}/${name} -G ${GENERATOR} -DCMAKE_CXX_COMPILER=${CXX}
-      -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release)
+      -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release -DDSH_CONSUMER_MPI=${consumer_mpi})
   run(${CMAKE_COMMAND} --build ${WORK_DIR}/${name})
 endforeach()
+run(${WORK_DIR}/base/consumer-base)
 run(${WORK_DIR}/consumer/consumer)
+if(WITH_MPI)
+  foreach(np 1 3)
+    run(${MPIEXEC} -n ${np} ${WORK_DIR}/consumer/consumer-mpi)
+  endforeach()
+endif()
 run(${WORK_DIR}/quickstart/dsh-quickstart)
 run(${WORK_DIR}/plan/dsh-plan --grid 2x2x2 --screen 64x64 --tiles 2x2 --print-tasks 0)

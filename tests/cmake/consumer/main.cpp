@@ -1,8 +1,13 @@
-// Built against the installed package: plans, validates and prints a schedule as JSON.
+// Built against the installed package (dsh::dsh, dsh::json, dsh::scene): plans a
+// block grid's schedule, validates it and prints it as JSON.
 #include <dsh/dsh.hpp>
 #include <dsh/json.hpp>
 #include <dsh/scene.hpp>
 #include <iostream>
+
+static_assert(dsh::version_major == DSH_PACKAGE_VERSION_MAJOR && dsh::version_minor == DSH_PACKAGE_VERSION_MINOR &&
+                  dsh::version_patch == DSH_PACKAGE_VERSION_PATCH,
+              "dsh/version.hpp differs from the package version (dshConfigVersion.cmake)");
 
 int main() {
   const dsh::box b{{0, 0, 0}, {1, 1, 1}};
