@@ -155,11 +155,13 @@ add_test(NAME "reference: NumPy oracle and compare.py"
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties("reference: NumPy oracle and compare.py" PROPERTIES TIMEOUT 600)
 if(TARGET dsh-render)
+  # Data the test reads and never downloads: .ci/fetch-test-data.sh fetches it (.ci/test runs it first).
+  set(DSH_TEST_DATA ${PROJECT_SOURCE_DIR}/.cache/test-data CACHE PATH "Test data folder filled by .ci/fetch-test-data.sh")
   add_test(NAME "render: dsh-render vs the oracle, n = 1..8, every method and wire format"
            COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/render
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties("render: dsh-render vs the oracle, n = 1..8, every method and wire format" PROPERTIES
-    TIMEOUT 1800 ENVIRONMENT "DSH_RENDER=$<TARGET_FILE:dsh-render>;MPIEXEC=${MPIEXEC_EXECUTABLE};DSH_TEST_DATA=${PROJECT_BINARY_DIR}/test-data")
+    TIMEOUT 1800 ENVIRONMENT "DSH_RENDER=$<TARGET_FILE:dsh-render>;MPIEXEC=${MPIEXEC_EXECUTABLE};DSH_TEST_DATA=${DSH_TEST_DATA}")
 endif()
 
 # --- the README's usage example is the quickstart example, verbatim, and runs

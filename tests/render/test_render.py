@@ -8,14 +8,13 @@ wheel on PyPI), n in {1, 2, 3, 4, 8} ranks and every method:
 Also: empty-space skipping changes no bit, early termination's error stays
 below 1 - threshold, .npy/.npz/.nii.gz give the same image, and a volume
 with NaN is a clear error.  Environment: DSH_RENDER (binary), DSH_TEST_DATA
-(download cache), MPIEXEC.
+(the cache .ci/fetch-test-data.sh fills; this test never downloads), MPIEXEC.
 """
 import json
 import math
 import os
 import subprocess
 import sys
-import zipfile
 
 import numpy as np
 import pytest
@@ -27,7 +26,7 @@ import raycast  # noqa: E402
 
 DSH_RENDER = os.environ.get("DSH_RENDER", os.path.join(ROOT, "build", "bin", "dsh-render"))
 MPIEXEC = os.environ.get("MPIEXEC", "mpiexec")
-DATA = os.environ.get("DSH_TEST_DATA", os.path.join(ROOT, "build", "test-data"))
+DATA = os.environ.get("DSH_TEST_DATA", os.path.join(ROOT, ".cache", "test-data"))
 ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
            OMPI_MCA_rmaps_base_oversubscribe="1", OMP_NUM_THREADS="1")
 METHODS = ["dsh-rf", "dsh-sf", "bswap", "radixk", "direct", "tree"]
@@ -81,18 +80,13 @@ def synthetic(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def mni(tmp_path_factory):
-    """The MNI152 2009a T1 template (197x233x189 uint8), from the nilearn 0.14.1 wheel on PyPI."""
-    os.makedirs(DATA, exist_ok=True)
+    """The MNI152 2009a T1 template (197x233x189 uint8), from the nilearn 0.14.1 wheel on PyPI,
+    fetched beforehand by .ci/fetch-test-data.sh: a missing file fails these tests."""
     path = os.path.join(DATA, "mni152_t1.nii.gz")
     if not os.path.exists(path):
-        wheel_dir = os.path.join(DATA, "wheel")
-        subprocess.run([sys.executable, "-m", "pip", "download", "--quiet", "--no-deps", "nilearn==0.14.1", "-d", wheel_dir],
-                       check=True, timeout=600)
-        wheel = [f for f in os.listdir(wheel_dir) if f.endswith(".whl")][0]
-        with zipfile.ZipFile(os.path.join(wheel_dir, wheel)) as z:
-            member = "nilearn/datasets/data/mni_icbm152_t1_tal_nlin_sym_09a_converted.nii.gz"
-            with z.open(member) as src, open(path, "wb") as dst:
-                dst.write(src.read())
+        pytest.fail("%s is missing; this test never downloads. Fetch it first with\n    %s %s\n"
+                    "(.ci/test does this before ctest)" % (path, os.path.join(ROOT, ".ci", "fetch-test-data.sh"), DATA),
+                    pytrace=False)
     d = tmp_path_factory.mktemp("mni")
     scene = {"image": [56, 64], "camera": {"projection": "perspective", "azimuth": 60, "elevation": 15, "fov": 35, "zoom": 1.1},
              "transfer_function": {"range": [0, 255], "points": [[0, 0, 0, 0, 0], [0.25, 0.9, 0.6, 0.5, 0.0],
