@@ -5,7 +5,7 @@
 
 Whole volume, one process, float64, front to back, vectorized over rays (the
 only Python loop is over sample indices). The conventions are dsh's
-(include/dsh/camera.hpp, examples/04-volume-render/raycast.hpp):
+(include/dsh/scene/camera.hpp, examples/04-volume-render/raycast.hpp):
 
 * Volume: array (z, y, x); voxel (i, j, k) sits at world (i*sx, j*sy, k*sz);
   the volume box is [0, (nx-1)*sx] x [0, (ny-1)*sy] x [0, (nz-1)*sz].
