@@ -1,5 +1,5 @@
-// dsh/dsh.hpp — umbrella header for the pure (MPI-free) layer, for convenience.
-// It never includes dsh/mpi/*; include those explicitly.
+// dsh/dsh.hpp — umbrella header for the pure layer (no MPI, no GLM), for convenience.
+// It never includes dsh/mpi/* (MPI) nor dsh/scene/* (GLM); include those explicitly.
 #pragma once
 
 #include "dsh/any_image.hpp"
@@ -7,7 +7,6 @@
 #include "dsh/bounds.hpp"
 #include "dsh/byte_buffer.hpp"
 #include "dsh/convert.hpp"
-#include "dsh/camera.hpp"
 #include "dsh/cost_model.hpp"
 #include "dsh/deliver.hpp"
 #include "dsh/encoding.hpp"
@@ -15,7 +14,6 @@
 #include "dsh/image.hpp"
 #include "dsh/layout.hpp"
 #include "dsh/message_limits.hpp"
-#include "dsh/order.hpp"
 #include "dsh/over.hpp"
 #include "dsh/pixel.hpp"
 #include "dsh/plan.hpp"
