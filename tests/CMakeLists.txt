@@ -137,3 +137,21 @@ if(TARGET dsh-bench-core)
   add_test(NAME "examples: dsh-bench-core --quick runs" COMMAND dsh-bench-core --quick)
   set_tests_properties("examples: dsh-bench-core --quick runs" PROPERTIES TIMEOUT 300)
 endif()
+
+# --- the docs work in a fresh clone: every relative link and image in README.md,
+# docs/ and examples/*/README.md is a file git tracks (not ignored output such as
+# results/), anchors name headings, and no figure is quoted for "this machine".
+find_package(Git QUIET)
+if(GIT_FOUND)
+  set(DSH_GIT ${GIT_EXECUTABLE})
+else()
+  set(DSH_GIT git)
+endif()
+add_test(NAME "docs: every link in README and docs resolves to a tracked file"
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_links.py --root ${PROJECT_SOURCE_DIR} --git ${DSH_GIT})
+add_test(NAME "docs: the link checker catches broken links, anchors and machine wording"
+         COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/docs
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties("docs: every link in README and docs resolves to a tracked file"
+                     "docs: the link checker catches broken links, anchors and machine wording"
+                     PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
