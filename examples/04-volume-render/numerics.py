@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The ray-casting hard cases of reference/NUMERICS.md, measured with dsh-render.
+"""The ray-casting hard cases of docs/numerics.md, measured with dsh-render.
 
     python3 examples/04-volume-render/numerics.py [--ranks 4]
 

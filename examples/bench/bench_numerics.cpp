@@ -1,5 +1,5 @@
 // dsh-bench-numerics — the numerically hard compositing cases of
-// reference/NUMERICS.md, measured: error against exact (long double)
+// docs/numerics.md, measured: error against exact (long double)
 // arithmetic next to the documented bound, and the kernels' speed on
 // subnormal data. Figures, not assertions (tests/unit/test_numerics.cpp
 // asserts the bounds).

@@ -6,7 +6,7 @@
 // and every kernel's name says which operand it overwrites. Inputs must be
 // valid premultiplied pixels (0 <= c <= alpha <= 1); see dsh/validate_pixels.hpp.
 //
-// Error bounds (derivation in README "Numerics"): for inputs exactly
+// Error bounds (derivation in docs/numerics.md): for inputs exactly
 // representable in the formats involved, one over on each channel obeys
 //     |computed - exact| <= rel * exact + abs          (over_error<P>)
 // and any composite of m inputs by any valid schedule (any bracketing of the

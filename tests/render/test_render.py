@@ -3,7 +3,7 @@
 For a synthetic volume and a real MR template (MNI152 2009a from the nilearn
 wheel on PyPI), n in {1, 2, 3, 4, 8} ranks and every method:
   * rgba32f on the wire: max |dsh-render - oracle| <= 1e-5 on every channel;
-  * rgba16f and rgba8: within the documented bound (README, "Numerics");
+  * rgba16f and rgba8: within the documented bound (docs/numerics.md);
   * the 8-bit PNG equals the oracle's 8-bit picture except pixels off by 1.
 Also: empty-space skipping changes no bit, early termination's error stays
 below 1 - threshold, .npy/.npz/.nii.gz give the same image, and a volume
@@ -47,7 +47,7 @@ def rendered(volume, scene_path, out, n, **kw):
     return np.load(os.path.join(out, "image.npy")).astype(np.float64), json.load(open(os.path.join(out, "stats.json")))
 
 
-# --- documented bounds (README "Numerics"; dsh::composite_error_bound) -------
+# --- documented bounds (docs/numerics.md; dsh::composite_error_bound) -------
 U = 2.0 ** -24
 GAMMA3 = 3 * U / (1 - 3 * U)
 D_OP = 2 * 1.01 * (GAMMA3 + 2.0 ** -149)                  # one over in float

@@ -1,4 +1,4 @@
-// The numerically hard compositing cases (reference/NUMERICS.md): each within
+// The numerically hard compositing cases (docs/numerics.md): each within
 // the documented bound against long-double arithmetic.
 #include <catch2/catch.hpp>
 
