@@ -170,7 +170,7 @@ add_test(NAME "readme: usage example is examples/01-quickstart/main.cpp"
                  ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/examples/01-quickstart/main.cpp)
 if(TARGET dsh-quickstart)
   add_test(NAME "examples: quickstart runs" COMMAND dsh-quickstart)
-  set_tests_properties("examples: quickstart runs" PROPERTIES PASS_REGULAR_EXPRESSION "stages, [0-9]+ messages")
+  set_tests_properties("examples: quickstart runs" PROPERTIES PASS_REGULAR_EXPRESSION "stages, [0-9]+ messages, max alpha difference [0-9.e+-]+ <= [0-9.e+-]+")
 endif()
 if(TARGET dsh-bench-core)
   add_test(NAME "examples: dsh-bench-core --quick runs" COMMAND dsh-bench-core --quick)

@@ -22,5 +22,9 @@ int main() {
   for (std::size_t i = 0; i < result.pixels().size(); ++i)
     worst = std::max(worst, std::abs(result.pixels()[i].a - reference.pixels()[i].a));
   const auto st = dsh::compute_stats(s);
-  std::printf("%d stages, %lld messages, max alpha difference %g\n", st.stages, (long long)st.messages, worst);
+  // Both are within composite_error_bound of the exact composite, so they differ by at most twice it.
+  const double bound = 2 * dsh::composite_error_bound<dsh::rgba32f>(4);
+  std::printf("%d stages, %lld messages, max alpha difference %g %s %g\n", st.stages, (long long)st.messages, worst,
+              worst <= bound ? "<=" : "> BOUND", bound);
+  return worst <= bound ? 0 : 1;
 }
