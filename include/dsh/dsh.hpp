@@ -17,6 +17,7 @@
 #include "dsh/over.hpp"
 #include "dsh/pixel.hpp"
 #include "dsh/plan.hpp"
+#include "dsh/receive.hpp"
 #include "dsh/rect.hpp"
 #include "dsh/schedule.hpp"
 #include "dsh/serial/execute.hpp"

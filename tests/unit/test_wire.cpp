@@ -4,6 +4,7 @@
 #include <cstring>
 #include <memory>
 
+#include "dsh/receive.hpp"
 #include "dsh/wire.hpp"
 
 namespace {

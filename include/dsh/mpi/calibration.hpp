@@ -14,6 +14,7 @@
 #include "dsh/image.hpp"
 #include "dsh/mpi/error.hpp"
 #include "dsh/over.hpp"
+#include "dsh/receive.hpp"
 #include "dsh/wire.hpp"
 
 namespace dsh::mpi {

@@ -25,6 +25,7 @@
 #include "dsh/mpi/error.hpp"
 #include "dsh/schedule.hpp"
 #include "dsh/traffic.hpp"
+#include "dsh/receive.hpp"
 #include "dsh/wire.hpp"
 #include "dsh/working_buffer.hpp"
 

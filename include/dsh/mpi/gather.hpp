@@ -27,6 +27,7 @@
 #include "dsh/layout.hpp"
 #include "dsh/mpi/error.hpp"
 #include "dsh/schedule.hpp"
+#include "dsh/receive.hpp"
 #include "dsh/wire.hpp"
 
 namespace dsh::mpi {

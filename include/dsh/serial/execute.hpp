@@ -27,6 +27,7 @@
 #include "dsh/layout.hpp"
 #include "dsh/schedule.hpp"
 #include "dsh/traffic.hpp"
+#include "dsh/receive.hpp"
 #include "dsh/wire.hpp"
 #include "dsh/working_buffer.hpp"
 
