@@ -141,7 +141,7 @@ int run(int argc, char** argv) {
   std::ostringstream o;
   o << "dsh-plan: " << m.name << ", " << l.size() << " ranks, " << l.width << "x" << l.height << " screen, "
     << s.tile_columns << "x" << s.tile_rows << " tiles";
-  if (!s.parameters.empty()) o << ", " << s.parameters;
+  if (!m.tiled && !s.parameters.empty()) o << ", " << s.parameters;  // tiled: the tiles are printed already
   o << "\nschedule valid: every pixel's owner holds all contributions, in visibility order, each once\n";
   o << "  stages                 " << st.stages << " (most in one tile: " << st.max_tile_stages << ")\n";
   o << "  tasks                  " << st.tasks << "\n";

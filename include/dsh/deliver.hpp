@@ -1,6 +1,6 @@
 // dsh/deliver.hpp — reshape a tiled schedule for a result gathered to one rank.
 //
-// A schedule ends with each tile owned by some rank; with dsh::result::gather
+// A schedule ends with each tile owned by some rank; with dsh::mpi::result::gather
 // the owners then send their tiles to the root. When a tile's last transfer
 // goes *from* the root to the rank that will own it, the gather sends the
 // merged pixels straight back. deliver_to(l, s, root) reverses exactly those
