@@ -171,17 +171,20 @@ inline void validate(const layout& l, const schedule& s) {
             dhi = shi;
             continue;
           }
-          const std::string what = "rank " + std::to_string(t.src) + " sends " + detail::range_text(slo, shi) +
-                                   " of " + std::to_string(total[std::size_t(x)]) + ", rank " +
-                                   std::to_string(t.dst) + " holds " + detail::range_text(dlo, dhi);
-          if (slo <= dhi && dlo <= shi) fail(what + ": a contribution would be used twice");
+          // Built only on failure: this loop runs once per pixel moved.
+          auto what = [&] {
+            return "rank " + std::to_string(t.src) + " sends " + detail::range_text(slo, shi) + " of " +
+                   std::to_string(total[std::size_t(x)]) + ", rank " + std::to_string(t.dst) + " holds " +
+                   detail::range_text(dlo, dhi);
+          };
+          if (slo <= dhi && dlo <= shi) fail(what() + ": a contribution would be used twice");
           if (t.src_in_front) {
-            if (slo > dhi) fail(what + ": src_in_front, but the sent pixels lie behind the receiver's");
-            if (shi + 1 != dlo) fail(what + ": not adjacent, contributions in between would be skipped");
+            if (slo > dhi) fail(what() + ": src_in_front, but the sent pixels lie behind the receiver's");
+            if (shi + 1 != dlo) fail(what() + ": not adjacent, contributions in between would be skipped");
             dlo = slo;
           } else {
-            if (shi < dlo) fail(what + ": src behind, but the sent pixels lie in front of the receiver's");
-            if (dhi + 1 != slo) fail(what + ": not adjacent, contributions in between would be skipped");
+            if (shi < dlo) fail(what() + ": src behind, but the sent pixels lie in front of the receiver's");
+            if (dhi + 1 != slo) fail(what() + ": not adjacent, contributions in between would be skipped");
             dhi = shi;
           }
         }
