@@ -137,3 +137,17 @@ if(TARGET dsh-bench-core)
   add_test(NAME "examples: dsh-bench-core --quick runs" COMMAND dsh-bench-core --quick)
   set_tests_properties("examples: dsh-bench-core --quick runs" PROPERTIES TIMEOUT 300)
 endif()
+
+# =============================================================================
+# --- hostile input (issue 10): tests/hostile, ctest label "hostile".
+# A seeded generator of hostile layouts, schedules, JSON, scenes and volumes
+# runs with a fixed seed here; DSH_HOSTILE_SOAK=N runs N times as many cases
+# (a soak, outside CI) and DSH_HOSTILE_SEED=S moves the seed. The scale cases
+# assert results only: their timeouts are what fails the old, per-pixel
+# validator (minutes) and their address-space limit its gigabytes.
+# =============================================================================
+file(GLOB DSH_HOSTILE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/hostile/*.cpp)
+add_executable(dsh-hostile ${DSH_HOSTILE_SOURCES} $<TARGET_OBJECTS:dsh_catch_main>)
+target_include_directories(dsh-hostile PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/hostile)
+target_link_libraries(dsh-hostile PRIVATE dsh_test_support)
+catch_discover_tests(dsh-hostile TEST_PREFIX "hostile: " PROPERTIES TIMEOUT 120 LABELS hostile)

@@ -10,15 +10,26 @@
 // pixels fits anywhere). Overlapping ranges mean a contribution is used
 // twice; a gap means one would be skipped. No rank may send and receive the
 // same pixel in one stage. At the end every pixel with contributors has
-// exactly one owner, holding the full range 0..m-1. The screen is swept one
-// row at a time, so memory is O(n * width), and the time is proportional to
-// the pixels the schedule moves.
+// exactly one owner, holding the full range 0..m-1.
+//
+// Cost: the check is exact per pixel but never visits pixels one by one. It
+// sweeps the distinct row intervals between rect edges (contribution, task
+// and owner rects) and, inside each, the column cells between the edges of
+// the rects that meet it; every pixel of such a cell behaves the same. With
+// R rects in all, time is O(R log R + sum over bands of the cells the live
+// rects cover) and memory O(R + the largest band's cells x ranks in it),
+// independent of the screen size: an empty 5e8 x 1 screen or a 10^6 x 10^6
+// screen with a few small rects validates at once. Errors name the first
+// violating pixel in row-major order, as a per-pixel sweep would.
 #pragma once
 
 #include <algorithm>
 #include <climits>
+#include <cstddef>
 #include <cstdint>
+#include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "dsh/detail/execution.hpp"
@@ -93,85 +104,148 @@ inline void validate(const layout& l, const schedule& s) {
   }
 
   const std::vector<detail::stage_tasks> stages = detail::stage_order(s, l.order);
-  std::vector<rect> hull = detail::buffer_hulls(l, s);
-  for (const owner_region& o : s.owners) hull[std::size_t(o.owner)] = unite(hull[std::size_t(o.owner)], o.region);
-
-  // Per rank, one row of state over its hull's columns.
-  struct row_state {
-    std::vector<int> lo, hi, sent;  // held range [lo, hi] (empty when hi < lo); stage token of last send
-  };
-  std::vector<row_state> state(static_cast<std::size_t>(n));
-  for (int q = 0; q < n; ++q) {
-    const std::size_t w = std::size_t(hull[std::size_t(q)].width());
-    state[std::size_t(q)].lo.assign(w, 0);
-    state[std::size_t(q)].hi.assign(w, -1);
-    state[std::size_t(q)].sent.assign(w, -1);
-  }
-  auto slot = [&](int q, int x) -> std::ptrdiff_t {
-    const rect& h = hull[std::size_t(q)];
-    return (x >= h.x0 && x < h.x1) ? x - h.x0 : -1;
-  };
-
-  std::vector<int> total(static_cast<std::size_t>(W));
-  std::vector<int> owner_of(static_cast<std::size_t>(W));
-  auto lost_ranks = [&](int x, int y, int lo, int hi) {
-    std::string names;
-    int index = 0;
-    for (const contribution& c : contributions)
-      if (c.r.contains(x, y)) {
-        if (index < lo || index > hi) names += (names.empty() ? "" : ", ") + std::to_string(c.rank);
-        ++index;
-      }
-    return names;
-  };
-
-  for (int y = 0; y < H; ++y) {
-    for (int q = 0; q < n; ++q) {
-      const rect& h = hull[std::size_t(q)];
-      if (y < h.y0 || y >= h.y1) continue;
-      std::fill(state[std::size_t(q)].hi.begin(), state[std::size_t(q)].hi.end(), -1);
-      std::fill(state[std::size_t(q)].sent.begin(), state[std::size_t(q)].sent.end(), -1);
+  // Tasks in the order the checks visit them: stage by stage, each stage's
+  // receives in canonical order; visit[g] is a task index, stage_of[g] its stage.
+  std::vector<int> visit, stage_of;
+  for (std::size_t si = 0; si < stages.size(); ++si)
+    for (int ti : stages[si].receives) {
+      visit.push_back(ti);
+      stage_of.push_back(int(si));
     }
-    std::fill(total.begin(), total.end(), 0);
-    for (const contribution& c : contributions) {
-      if (y < c.r.y0 || y >= c.r.y1) continue;
-      row_state& st = state[std::size_t(c.rank)];
-      for (int x = c.r.x0; x < c.r.x1; ++x) {
-        const std::ptrdiff_t at = slot(c.rank, x);
-        st.lo[std::size_t(at)] = st.hi[std::size_t(at)] = total[std::size_t(x)]++;
-      }
+
+  // Sweep over the rows where some rect starts or ends. Between two such
+  // edges every row meets the same rects, so the schedule does the same on
+  // each of them and the band's first row stands for all its rows (and is
+  // the first row a per-row sweep would report). Inside a band the columns
+  // are cut at every edge of the rects it meets: each cell of that cut is
+  // uniform, so its first pixel stands for it. The cost follows the rects
+  // and tasks, never the screen area.
+  enum class kind : int { contribution, task, owner };
+  struct edge {
+    int y;
+    int opens;  // 0: the rect ends at y, 1: it starts at y
+    kind k;
+    int key;    // contribution index, visit position, owner index
+  };
+  std::vector<edge> edges;
+  auto add_rect = [&](const rect& r, kind k, int key) {
+    if (r.empty()) return;
+    edges.push_back({r.y0, 1, k, key});
+    edges.push_back({r.y1, 0, k, key});
+  };
+  for (std::size_t c = 0; c < contributions.size(); ++c) add_rect(contributions[c].r, kind::contribution, int(c));
+  for (std::size_t g = 0; g < visit.size(); ++g) add_rect(s.tasks[std::size_t(visit[g])].region, kind::task, int(g));
+  for (std::size_t i = 0; i < s.owners.size(); ++i) add_rect(s.owners[i].region, kind::owner, int(i));
+  std::sort(edges.begin(), edges.end(), [](const edge& a, const edge& b) { return std::tie(a.y, a.opens) < std::tie(b.y, b.opens); });
+  std::set<int> live_contributions, live_tasks, live_owners;  // ordered as the checks visit them
+  auto live = [&](kind k) -> std::set<int>& {
+    return k == kind::contribution ? live_contributions : k == kind::task ? live_tasks : live_owners;
+  };
+
+  // Per band: the column cut, and per rank a span of cells with its held
+  // range [lo, hi] (empty when hi < lo) and the stage token of its last send.
+  std::vector<int> xs;
+  std::vector<int> span_first(static_cast<std::size_t>(n), INT_MAX), span_last(static_cast<std::size_t>(n), -1);
+  std::vector<std::ptrdiff_t> base(static_cast<std::size_t>(n), 0);
+  std::vector<int> ranks_in_band;
+  std::vector<int> lo, hi, sent, total, owner_of;
+  struct cells {
+    int first, last;  // [first, last)
+  };
+  auto cells_of = [&](const rect& r) {
+    return cells{int(std::lower_bound(xs.begin(), xs.end(), r.x0) - xs.begin()),
+                 int(std::lower_bound(xs.begin(), xs.end(), r.x1) - xs.begin())};
+  };
+  auto has = [&](int q, int c) { return c >= span_first[std::size_t(q)] && c < span_last[std::size_t(q)]; };
+  auto at = [&](int q, int c) { return std::size_t(base[std::size_t(q)] + c); };
+
+  for (std::size_t e = 0; e < edges.size();) {
+    const int y = edges[e].y;
+    for (; e < edges.size() && edges[e].y == y; ++e) {
+      if (edges[e].opens)
+        live(edges[e].k).insert(edges[e].key);
+      else
+        live(edges[e].k).erase(edges[e].key);
     }
-    for (std::size_t si = 0; si < stages.size(); ++si) {
-      const int token = int(si);
-      for (int ti : stages[si].sends) {
-        const task& t = s.tasks[std::size_t(ti)];
-        if (y < t.region.y0 || y >= t.region.y1) continue;
-        row_state& st = state[std::size_t(t.src)];
-        for (int x = t.region.x0; x < t.region.x1; ++x) st.sent[std::size_t(slot(t.src, x))] = token;
+    if (live_contributions.empty() && live_tasks.empty() && live_owners.empty()) continue;
+
+    xs.clear();
+    auto cut_at = [&](const rect& r) {
+      xs.push_back(r.x0);
+      xs.push_back(r.x1);
+    };
+    for (int c : live_contributions) cut_at(contributions[std::size_t(c)].r);
+    for (int g : live_tasks) cut_at(s.tasks[std::size_t(visit[std::size_t(g)])].region);
+    for (int i : live_owners) cut_at(s.owners[std::size_t(i)].region);
+    std::sort(xs.begin(), xs.end());
+    xs.erase(std::unique(xs.begin(), xs.end()), xs.end());
+    const int C = int(xs.size()) - 1;
+
+    for (int q : ranks_in_band) {
+      span_first[std::size_t(q)] = INT_MAX;
+      span_last[std::size_t(q)] = -1;
+    }
+    ranks_in_band.clear();
+    auto widen = [&](int q, const rect& r) {
+      const cells cs = cells_of(r);
+      if (span_last[std::size_t(q)] < 0) ranks_in_band.push_back(q);
+      span_first[std::size_t(q)] = std::min(span_first[std::size_t(q)], cs.first);
+      span_last[std::size_t(q)] = std::max(span_last[std::size_t(q)], cs.last);
+    };
+    for (int c : live_contributions) widen(contributions[std::size_t(c)].rank, contributions[std::size_t(c)].r);
+    for (int g : live_tasks) {
+      const task& t = s.tasks[std::size_t(visit[std::size_t(g)])];
+      widen(t.src, t.region);
+      widen(t.dst, t.region);
+    }
+    std::ptrdiff_t cursor = 0;
+    for (int q : ranks_in_band) {
+      base[std::size_t(q)] = cursor - span_first[std::size_t(q)];
+      cursor += span_last[std::size_t(q)] - span_first[std::size_t(q)];
+    }
+    lo.assign(std::size_t(cursor), 0);
+    hi.assign(std::size_t(cursor), -1);
+    sent.assign(std::size_t(cursor), -1);
+    total.assign(std::size_t(std::max(C, 0)), 0);
+
+    for (int ci : live_contributions) {
+      const contribution& c = contributions[std::size_t(ci)];
+      const cells cs = cells_of(c.r);
+      for (int x = cs.first; x < cs.last; ++x) lo[at(c.rank, x)] = hi[at(c.rank, x)] = total[std::size_t(x)]++;
+    }
+
+    for (auto g = live_tasks.begin(); g != live_tasks.end();) {
+      const int token = stage_of[std::size_t(*g)];
+      auto stage_end = g;
+      while (stage_end != live_tasks.end() && stage_of[std::size_t(*stage_end)] == token) ++stage_end;
+      for (auto it = g; it != stage_end; ++it) {
+        const task& t = s.tasks[std::size_t(visit[std::size_t(*it)])];
+        const cells cs = cells_of(t.region);
+        for (int x = cs.first; x < cs.last; ++x) sent[at(t.src, x)] = token;
       }
-      for (int ti : stages[si].receives) {
+      for (auto it = g; it != stage_end; ++it) {
+        const int ti = visit[std::size_t(*it)];
         const task& t = s.tasks[std::size_t(ti)];
-        if (y < t.region.y0 || y >= t.region.y1) continue;
-        row_state& src = state[std::size_t(t.src)];
-        row_state& dst = state[std::size_t(t.dst)];
-        for (int x = t.region.x0; x < t.region.x1; ++x) {
-          const std::size_t a = std::size_t(slot(t.src, x));
-          const std::size_t b = std::size_t(slot(t.dst, x));
+        const cells cs = cells_of(t.region);
+        for (int x = cs.first; x < cs.last; ++x) {
+          const std::size_t a = at(t.src, x);
+          const std::size_t b = at(t.dst, x);
           auto fail = [&](const std::string& why) {
-            throw schedule_error(t.dst, detail::describe(t, std::size_t(ti)), "", detail::pixel_text(x, y) + ": " + why);
+            throw schedule_error(t.dst, detail::describe(t, std::size_t(ti)), "",
+                                 detail::pixel_text(xs[std::size_t(x)], y) + ": " + why);
           };
-          if (dst.sent[b] == token)
+          if (sent[b] == token)
             fail("rank " + std::to_string(t.dst) + " both sends and receives this pixel in stage " + std::to_string(t.stage));
-          const int slo = src.lo[a], shi = src.hi[a];
+          const int slo = lo[a], shi = hi[a];
           if (shi < slo) continue;  // transparent here: nothing to combine
-          int& dlo = dst.lo[b];
-          int& dhi = dst.hi[b];
+          int& dlo = lo[b];
+          int& dhi = hi[b];
           if (dhi < dlo) {
             dlo = slo;
             dhi = shi;
             continue;
           }
-          // Built only on failure: this loop runs once per pixel moved.
+          // Built only on failure.
           auto what = [&] {
             return "rank " + std::to_string(t.src) + " sends " + detail::range_text(slo, shi) + " of " +
                    std::to_string(total[std::size_t(x)]) + ", rank " + std::to_string(t.dst) + " holds " +
@@ -189,32 +263,47 @@ inline void validate(const layout& l, const schedule& s) {
           }
         }
       }
+      g = stage_end;
     }
-    std::fill(owner_of.begin(), owner_of.end(), -1);
-    for (std::size_t i = 0; i < s.owners.size(); ++i) {
-      const owner_region& o = s.owners[i];
-      if (y < o.region.y0 || y >= o.region.y1) continue;
-      for (int x = o.region.x0; x < o.region.x1; ++x) {
+
+    owner_of.assign(std::size_t(std::max(C, 0)), -1);
+    for (int i : live_owners) {
+      const owner_region& o = s.owners[std::size_t(i)];
+      const cells cs = cells_of(o.region);
+      for (int x = cs.first; x < cs.last; ++x) {
         if (owner_of[std::size_t(x)] >= 0)
           throw schedule_error(o.owner, "owners[" + std::to_string(i) + "]", to_string(o.region),
-                               detail::pixel_text(x, y) + " is also owned by rank " + std::to_string(owner_of[std::size_t(x)]));
+                               detail::pixel_text(xs[std::size_t(x)], y) + " is also owned by rank " +
+                                   std::to_string(owner_of[std::size_t(x)]));
         owner_of[std::size_t(x)] = o.owner;
       }
     }
-    for (int x = 0; x < W; ++x) {
+    // The ranks whose contributions to cell x lie outside [lo, hi], front to back.
+    auto lost_ranks = [&](int x, int held_lo, int held_hi) {
+      std::string names;
+      int index = 0;
+      for (int ci : live_contributions) {
+        const contribution& c = contributions[std::size_t(ci)];
+        if (c.r.x0 > xs[std::size_t(x)] || c.r.x1 <= xs[std::size_t(x)]) continue;
+        if (index < held_lo || index > held_hi) names += (names.empty() ? "" : ", ") + std::to_string(c.rank);
+        ++index;
+      }
+      return names;
+    };
+    for (int x = 0; x < C; ++x) {
       const int m = total[std::size_t(x)];
       if (m == 0) continue;
       const int o = owner_of[std::size_t(x)];
+      const std::string where = detail::pixel_text(xs[std::size_t(x)], y);
       if (o < 0)
-        throw schedule_error(-1, "owners", "", detail::pixel_text(x, y) + " has " + std::to_string(m) +
-                                                   " contributions but no owner (lost: ranks " + lost_ranks(x, y, 0, -1) + ")");
-      const std::ptrdiff_t at = slot(o, x);
-      const int lo = at >= 0 ? state[std::size_t(o)].lo[std::size_t(at)] : 0;
-      const int hi = at >= 0 ? state[std::size_t(o)].hi[std::size_t(at)] : -1;
-      if (lo != 0 || hi != m - 1)
+        throw schedule_error(-1, "owners", "", where + " has " + std::to_string(m) + " contributions but no owner (lost: ranks " +
+                                                   lost_ranks(x, 0, -1) + ")");
+      const int held_lo = has(o, x) ? lo[at(o, x)] : 0;
+      const int held_hi = has(o, x) ? hi[at(o, x)] : -1;
+      if (held_lo != 0 || held_hi != m - 1)
         throw schedule_error(o, "owners", "rank " + std::to_string(o),
-                             detail::pixel_text(x, y) + ": the owner holds " + detail::range_text(lo, hi) + " of " +
-                                 std::to_string(m) + " (lost: ranks " + lost_ranks(x, y, lo, hi) + ")");
+                             where + ": the owner holds " + detail::range_text(held_lo, held_hi) + " of " +
+                                 std::to_string(m) + " (lost: ranks " + lost_ranks(x, held_lo, held_hi) + ")");
     }
   }
 }
