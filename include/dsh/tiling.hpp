@@ -3,7 +3,8 @@
 // Column edges x_i = floor(i * W / tx), row edges y_j = floor(j * H / ty),
 // tile (i, j) = [x_i, x_{i+1}) x [y_j, y_{j+1}), tile index d = j * tx + i
 // (row-major, top-left first). Every tile has at least one pixel: a tiling
-// with more columns than pixel columns (or rows) is an error.
+// with more columns than pixel columns (or rows) is an error, and so is one
+// with more than tiling::max_tiles (2^20) tiles in all.
 #pragma once
 
 #include <cstdint>
@@ -41,7 +42,17 @@ class tiling {
       throw error(-1, "tiles", value,
                   "more tiles than pixels on a " + std::to_string(width) + "x" + std::to_string(height) +
                       " screen (at most one tile per pixel column and row)");
+    // Counted in 64 bits: 65536 x 65536 tiles would wrap an int to 0.
+    const std::int64_t count = std::int64_t(columns) * std::int64_t(rows);
+    if (count > max_tiles)
+      throw error(-1, "tiles", value,
+                  std::to_string(count) + " tiles; at most " + std::to_string(max_tiles) +
+                      " (2^20) tiles in all (planners and engines keep per-tile lists)");
   }
+
+  // The most tiles a tiling may have (columns x rows). Per-tile lists cost
+  // memory and time per tile, and count() stays far from int's range.
+  static constexpr std::int64_t max_tiles = std::int64_t(1) << 20;
 
   [[nodiscard]] int width() const noexcept { return width_; }
   [[nodiscard]] int height() const noexcept { return height_; }

@@ -1,0 +1,47 @@
+// dsh::tiling on hostile tile counts: columns x rows past int (65536 x 65536
+// wrapped to 0 and crashed participants()), and past what per-tile lists can
+// hold (20000 x 20000 tiles took 3.1 GB). One dsh::error names "tiles".
+#include <catch2/catch.hpp>
+
+#include <string>
+
+#include "dsh/dsh.hpp"
+
+namespace {
+
+// The dsh::error a callable throws (fails the test if it throws nothing or something else).
+template <class F>
+dsh::error error_from(F&& f) {
+  try {
+    f();
+  } catch (const dsh::error& e) {
+    return e;
+  }
+  FAIL("expected a dsh::error");
+  return dsh::error("unreachable");
+}
+
+}  // namespace
+
+TEST_CASE("tile counts past int are one error naming tiles", "[hostile][tiling]") {
+  struct tc {
+    int w, h, tx, ty;
+    const char* count;
+  };
+  for (const tc& c : {tc{70000, 70000, 65536, 65536, "4294967296"}, tc{50000, 50000, 46341, 46341, "2147488281"},
+                      tc{50000, 50000, 20000, 20000, "400000000"}, tc{2000000, 1, 1048577, 1, "1048577"}}) {
+    const std::string value = std::to_string(c.tx) + "x" + std::to_string(c.ty);
+    INFO(value);
+    const dsh::error e = error_from([&] { (void)dsh::tiling(c.w, c.h, c.tx, c.ty); });
+    CHECK(e.field() == "tiles");
+    CHECK(e.value() == value);
+    CHECK_THAT(e.problem(), Catch::StartsWith(std::string(c.count) + " tiles; at most 1048576 (2^20)"));
+    // The planners take the same path (they used to crash in participants()).
+    const dsh::layout l{.width = c.w, .height = c.h, .order = {0}, .rects = {{0, 0, 10, 1}}};
+    for (dsh::method m : {dsh::method::dsh_rf, dsh::method::dsh_sf, dsh::method::direct})
+      CHECK(error_from([&] { (void)dsh::make_plan(m, l, {c.tx, c.ty, {}}); }).field() == "tiles");
+  }
+  const dsh::tiling most(1024, 1024, 1024, 1024);
+  CHECK(most.count() == 1048576);
+  CHECK(most.tile(most.count() - 1) == dsh::rect{1023, 1023, 1024, 1024});
+}
