@@ -11,9 +11,13 @@
 #pragma once
 
 #include <climits>
+#include <cstdint>
 #include <fstream>
+#include <functional>
+#include <set>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -27,8 +31,47 @@ namespace dsh {
 
 namespace detail {
 
+// Appends j as j.dump() writes it, stopping once out holds more than limit
+// characters. Each nesting level writes a bracket before descending, so the
+// recursion is never deeper than limit, whatever the depth of j.
+inline void append_shown(const nlohmann::json& j, std::string& out, std::size_t limit) {
+  if (out.size() > limit) return;
+  if (j.is_array()) {
+    out += '[';
+    bool first = true;
+    for (const nlohmann::json& e : j) {
+      if (out.size() > limit) return;
+      if (!first) out += ',';
+      first = false;
+      append_shown(e, out, limit);
+    }
+    out += ']';
+  } else if (j.is_object()) {
+    out += '{';
+    bool first = true;
+    for (const auto& [key, value] : j.items()) {
+      if (out.size() > limit) return;
+      if (!first) out += ',';
+      first = false;
+      append_shown(nlohmann::json(key.substr(0, limit + 1)), out, limit);
+      out += ':';
+      append_shown(value, out, limit);
+    }
+    out += '}';
+  } else if (j.is_string()) {
+    // Only the part that can be shown; a cut UTF-8 sequence becomes U+FFFD.
+    out += nlohmann::json(j.get_ref<const std::string&>().substr(0, limit + 1))
+               .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  } else {
+    out += j.dump();
+  }
+}
+
+// The value as JSON text for an error message: at most 60 characters (longer
+// text is cut to 57 and "..."), built without serializing the whole value.
 inline std::string shown(const nlohmann::json& j) {
-  std::string s = j.dump();
+  std::string s;
+  append_shown(j, s, 60);
   return s.size() > 60 ? s.substr(0, 57) + "..." : s;
 }
 
@@ -41,9 +84,11 @@ inline const nlohmann::json& member(const nlohmann::json& j, const char* key, co
 
 inline int integer(const nlohmann::json& j, const std::string& field, int rank = -1) {
   if (!j.is_number_integer()) throw parse_error(rank, field, shown(j), "expected an integer");
-  const auto v = j.get<long long>();
-  if (v < INT_MIN || v > INT_MAX) throw parse_error(rank, field, shown(j), "integer out of range");
-  return int(v);
+  // Integers above INT64_MAX are stored unsigned; reading them as signed would wrap (2^64-1 -> -1).
+  const bool in_range = j.is_number_unsigned() ? j.get<std::uint64_t>() <= std::uint64_t(INT_MAX)
+                                               : j.get<std::int64_t>() >= INT_MIN && j.get<std::int64_t>() <= INT_MAX;
+  if (!in_range) throw parse_error(rank, field, shown(j), "integer out of range");
+  return int(j.get<std::int64_t>());
 }
 
 inline rect rect_from(const nlohmann::json& j, const std::string& field, int rank = -1, bool allow_null = true) {
@@ -101,15 +146,98 @@ inline nlohmann::json rect_json(const rect& r) {
   return l;
 }
 
+namespace detail {
+
+// Text for a message, cut to 60 characters as shown() does.
+inline std::string cut(const std::string& s) { return s.size() > 60 ? s.substr(0, 57) + "..." : s; }
+
+// Parser callback state for parse_json_text: where the parser is (for
+// messages), how deep, and the keys seen in each open object.
+class json_guard {
+ public:
+  json_guard(const std::string& source, int max_depth) : source_(source), max_depth_(max_depth) {}
+
+  bool operator()(int, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
+    using event_t = nlohmann::json::parse_event_t;
+    switch (event) {
+      case event_t::object_start:
+      case event_t::array_start:
+        if (int(frames_.size()) >= max_depth_)
+          throw parse_error(-1, source_, "",
+                            "JSON nested deeper than " + std::to_string(max_depth_) + " levels (at " + cut(path()) + ")");
+        frames_.push_back(frame{event == event_t::object_start, 0, {}, {}});
+        break;
+      case event_t::key: {
+        frame& f = frames_.back();
+        f.key = parsed.get<std::string>();
+        if (!f.keys.insert(f.key).second)
+          throw parse_error(-1, source_ + ": " + cut(path()), "",
+                            "duplicate key (this object has \"" + cut(f.key) + "\" twice; each key may appear once)");
+        break;
+      }
+      case event_t::object_end:
+      case event_t::array_end:
+        frames_.pop_back();
+        element_done();
+        break;
+      case event_t::value:
+        element_done();
+        break;
+    }
+    return true;
+  }
+
+  // Where the parser is, as a field name: "ranks[2].rect[0]" ("" at the top).
+  [[nodiscard]] std::string path() const {
+    std::string p;
+    for (const frame& f : frames_) {
+      if (f.object) {
+        if (!f.keys.empty()) p += (p.empty() ? "" : ".") + f.key;
+      } else {
+        p += "[" + std::to_string(f.index) + "]";
+      }
+    }
+    return p;
+  }
+
+ private:
+  struct frame {
+    bool object;
+    std::size_t index;  // arrays: the element being parsed
+    std::string key;    // objects: the member being parsed
+    std::set<std::string> keys;
+  };
+  void element_done() {
+    if (!frames_.empty() && !frames_.back().object) ++frames_.back().index;
+  }
+
+  std::string source_;
+  int max_depth_;
+  std::vector<frame> frames_;
+};
+
+}  // namespace detail
+
+// Deepest nesting parse_json_text accepts (layouts, schedules and scenes
+// need 5 levels); deeper text is rejected before it is built.
+inline constexpr int max_json_depth = 64;
+
+// Parses JSON text. Throws dsh::parse_error naming `source` for malformed
+// text (with nlohmann's line and column), numbers beyond double's range,
+// nesting deeper than max_json_depth, and duplicate keys in an object (which
+// a plain parse would silently resolve to the last one).
 [[nodiscard]] inline nlohmann::json parse_json_text(const std::string& text, const std::string& source) {
+  detail::json_guard guard(source, max_json_depth);
   try {
-    return nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+    return nlohmann::json::parse(text, std::ref(guard));
+  } catch (const nlohmann::json::exception& e) {
     // e.what() is "[json.exception.parse_error.101] parse error at line 3, column 5: ..."
     std::string why = e.what();
     const auto at = why.find("] ");
     if (at != std::string::npos) why = why.substr(at + 2);
-    throw parse_error(-1, source, "", "malformed JSON: " + why);
+    if (e.id == 406) why += " (numbers must fit in a double)";
+    const std::string where = detail::cut(guard.path());
+    throw parse_error(-1, source, "", "malformed JSON: " + why + (where.empty() ? "" : " (in " + where + ")"));
   }
 }
 
