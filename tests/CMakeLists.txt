@@ -151,3 +151,14 @@ add_executable(dsh-hostile ${DSH_HOSTILE_SOURCES} $<TARGET_OBJECTS:dsh_catch_mai
 target_include_directories(dsh-hostile PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/hostile)
 target_link_libraries(dsh-hostile PRIVATE dsh_test_support)
 catch_discover_tests(dsh-hostile TEST_PREFIX "hostile: " PROPERTIES TIMEOUT 120 LABELS hostile)
+set(DSH_HOSTILE_PY_ENV "DSH_PLAN=$<TARGET_FILE:dsh-plan>")
+if(TARGET dsh-render)
+  list(APPEND DSH_HOSTILE_PY_ENV "DSH_RENDER=$<TARGET_FILE:dsh-render>" "MPIEXEC=${MPIEXEC_EXECUTABLE}")
+endif()
+if(TARGET dsh-plan)
+  add_test(NAME "hostile: dsh-plan and dsh-render on hostile files (seeded generator)"
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/hostile
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties("hostile: dsh-plan and dsh-render on hostile files (seeded generator)" PROPERTIES
+    TIMEOUT 900 LABELS hostile ENVIRONMENT "${DSH_HOSTILE_PY_ENV}")
+endif()

@@ -7,11 +7,16 @@
 // Shows: building a layout from a block grid and a camera, make_plan(),
 // validate(), compute_stats(), to_json() and schedule_svg(). Bad input is
 // reported on one line ("dsh-plan: error: ...") with exit status 2.
+#include <algorithm>
+#include <charconv>
+#include <climits>
+#include <cstdint>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <sstream>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -21,33 +26,37 @@
 
 namespace {
 
-// "AxB" or "AxBxC" (or "a,b,c" with sep ',') -> integers; count 0 = any
-// number. Throws dsh::error naming the option.
-std::vector<int> parse_ints(const std::string& text, const std::string& option, std::size_t count, char sep = 'x') {
-  std::vector<int> out;
-  std::stringstream in(text);
-  std::string part;
-  const std::string what = count == 0 ? std::string("integers") : std::to_string(count) + " integers";
-  while (std::getline(in, part, sep)) {
-    try {
-      std::size_t used = 0;
-      const int v = std::stoi(part, &used);
-      if (used != part.size()) throw std::invalid_argument(part);
-      out.push_back(v);
-    } catch (const std::exception&) {
-      throw dsh::error(-1, option, text, "expected " + what + " separated by '" + sep + "'");
-    }
+// The parts of text between separators, empty ones included ("1x2x" -> "1", "2", "").
+std::vector<std::string> split(const std::string& text, char sep) {
+  std::vector<std::string> parts;
+  for (std::size_t begin = 0;;) {
+    const std::size_t end = std::min(text.find(sep, begin), text.size());
+    parts.push_back(text.substr(begin, end - begin));
+    if (end == text.size()) return parts;
+    begin = end + 1;
   }
-  if (out.empty() || (count != 0 && out.size() != count))
-    throw dsh::error(-1, option, text, "expected " + what + " separated by '" + sep + "'");
+}
+
+// "AxB" or "AxBxC" (or "a,b,c" with sep ',') -> integers; count 0 = any
+// number. Every part must be a whole decimal integer: "1x1x4x", "1xx4" and
+// " 4" are errors. Throws dsh::error naming the option.
+std::vector<int> parse_ints(const std::string& text, const std::string& option, std::size_t count, char sep = 'x') {
+  const std::string what = count == 0 ? std::string("integers") : std::to_string(count) + " integers";
+  const auto fail = [&] { throw dsh::error(-1, option, text, "expected " + what + " separated by '" + sep + "'"); };
+  std::vector<int> out;
+  for (const std::string& part : split(text, sep)) {
+    int v = 0;
+    const auto [end, ec] = std::from_chars(part.data(), part.data() + part.size(), v);
+    if (part.empty() || ec != std::errc() || end != part.data() + part.size()) fail();
+    out.push_back(v);
+  }
+  if (count != 0 && out.size() != count) fail();
   return out;
 }
 
 std::vector<double> parse_numbers(const std::string& text, const std::string& option, std::size_t count) {
   std::vector<double> out;
-  std::stringstream in(text);
-  std::string part;
-  while (std::getline(in, part, ',')) {
+  for (const std::string& part : split(text, ',')) {
     try {
       std::size_t used = 0;
       out.push_back(std::stod(part, &used));
@@ -113,6 +122,10 @@ int run(int argc, char** argv) {
     l = dsh::read_layout(layout_file);
   } else {
     const auto g = parse_ints(grid, "--grid", 3);
+    // One rank per block, and ranks are ints: the product must not wrap.
+    const std::int64_t blocks = std::int64_t(g[0]) * g[1] * g[2];
+    if (g[0] > 0 && g[1] > 0 && g[2] > 0 && blocks > INT_MAX)
+      throw dsh::error(-1, "--grid", grid, std::to_string(blocks) + " blocks; at most " + std::to_string(INT_MAX) + " (one rank each)");
     const auto v = parse_numbers(volume, "--volume", 3);
     const auto s = parse_ints(screen, "--screen", 2);
     const dsh::box b{{0, 0, 0}, {v[0], v[1], v[2]}};
