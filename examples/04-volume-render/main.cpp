@@ -13,6 +13,7 @@
 #include <mpi.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -20,6 +21,7 @@
 #include <limits>
 #include <sstream>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #ifdef _OPENMP
@@ -40,20 +42,23 @@ namespace {
 
 using namespace dsh_render;
 
+// "AxB" / "AxBxC": exactly `count` decimal integers separated by single 'x'
+// ("1x1x4x", "1xx4" and " 4" are errors). Throws dsh::error naming the option.
 std::vector<int> parse_ints(const std::string& text, const std::string& option, std::size_t count) {
   std::vector<int> out;
-  std::stringstream in(text);
-  std::string part;
-  while (std::getline(in, part, 'x')) {
-    try {
-      std::size_t used = 0;
-      out.push_back(std::stoi(part, &used));
-      if (used != part.size()) throw std::invalid_argument(part);
-    } catch (const std::exception&) {
-      throw dsh::error(-1, option, text, "expected " + std::to_string(count) + " integers separated by 'x'");
-    }
+  const auto fail = [&] {
+    throw dsh::error(-1, option, text, "expected " + std::to_string(count) + " integers separated by 'x'");
+  };
+  for (std::size_t begin = 0;;) {
+    const std::size_t end = std::min(text.find('x', begin), text.size());
+    int v = 0;
+    const auto [stop, ec] = std::from_chars(text.data() + begin, text.data() + end, v);
+    if (ec != std::errc() || stop != text.data() + end || end == begin) fail();
+    out.push_back(v);
+    if (end == text.size()) break;
+    begin = end + 1;
   }
-  if (out.size() != count) throw dsh::error(-1, option, text, "expected " + std::to_string(count) + " integers separated by 'x'");
+  if (out.size() != count) fail();
   return out;
 }
 
@@ -166,6 +171,8 @@ int run(int argc, char** argv, int me, int n) {
   } catch (const CLI::ParseError& e) {
     throw dsh::error(-1, "command line", "", std::string(e.what()) + " (see --help)");
   }
+  // Checked before anything is rendered or written.
+  if (orbit < 1) throw dsh::error(-1, "--orbit", std::to_string(orbit), "need at least 1 view");
 #ifdef _OPENMP
   // Default: share the node's cores among the ranks on it (unless OMP_NUM_THREADS says otherwise).
   if (threads <= 0 && std::getenv("OMP_NUM_THREADS") == nullptr) {
@@ -184,19 +191,30 @@ int run(int argc, char** argv, int me, int n) {
   g.n = {info.shape[2], info.shape[1], info.shape[0]};
   const spacing3 sp = sc.spacing ? *sc.spacing : (info.spacing ? *info.spacing : spacing3{});
   g.s = {sp.x, sp.y, sp.z};
+  if (!sc.spacing && !(std::isfinite(sp.x) && std::isfinite(sp.y) && std::isfinite(sp.z) && sp.x > 0 && sp.y > 0 && sp.z > 0))
+    throw dsh::error(-1, "volume", volume_path,
+                     "the file's voxel spacing (" + dsh::detail::to_text(sp.x) + ", " + dsh::detail::to_text(sp.y) + ", " +
+                         dsh::detail::to_text(sp.z) + ") is not positive and finite; give \"spacing\" in the scene");
   for (int a = 0; a < 3; ++a)
     if (g.n[std::size_t(a)] < 2)
       throw dsh::error(-1, "volume", volume_path, "every axis needs at least 2 voxels");
+  check_sampling(g, sc.step);
   const std::array<int, 3> b = grid_text.empty() ? choose_grid(n, g) : [&] {
     const auto v = parse_ints(grid_text, "--grid", 3);
     return std::array<int, 3>{v[0], v[1], v[2]};
   }();
-  if (b[0] * b[1] * b[2] != n)
+  const std::string b_text = std::to_string(b[0]) + "x" + std::to_string(b[1]) + "x" + std::to_string(b[2]);
+  const std::string voxels = std::to_string(g.n[0]) + "x" + std::to_string(g.n[1]) + "x" + std::to_string(g.n[2]);
+  if (std::int64_t(b[0]) * b[1] * b[2] != n)
     throw dsh::error(-1, "--grid", grid_text, "needs exactly one block per rank (" + std::to_string(n) + ")");
   for (int a = 0; a < 3; ++a)
-    if (b[std::size_t(a)] > g.n[std::size_t(a)] - 1)
-      throw dsh::error(-1, "--grid", std::to_string(b[0]) + "x" + std::to_string(b[1]) + "x" + std::to_string(b[2]),
-                       "more blocks than voxel intervals on an axis");
+    if (b[std::size_t(a)] > g.n[std::size_t(a)] - 1) {
+      if (grid_text.empty())  // the grid was chosen here, not given
+        throw dsh::error(-1, "ranks", std::to_string(n),
+                         "cannot split the " + voxels + " voxel volume into one block per rank (the best grid, " + b_text +
+                             ", has more blocks than voxel intervals on an axis); use fewer ranks");
+      throw dsh::error(-1, "--grid", b_text, "more blocks than voxel intervals on an axis of the " + voxels + " voxel volume");
+    }
   const block_decomposition decomposition(g, b);
   const dsh::block_grid& blocks = decomposition.grid;
   const block_extent e = decomposition.block(me);

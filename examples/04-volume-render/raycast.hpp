@@ -41,6 +41,30 @@ struct volume_geometry {
   [[nodiscard]] double delta(double step) const noexcept { return step * std::min({s[0], s[1], s[2]}); }
 };
 
+// The most samples one ray may take. Sample indices are converted from
+// doubles to int64, and the work per ray follows them: a step of 1e-300
+// voxels made the conversion undefined (an empty image, exit 0), and 1e-6
+// ran for minutes. 2^20 samples is ~600 along the diagonal of a 1024^3
+// volume at step 0.001.
+inline constexpr double max_samples_per_ray = double(1 << 20);
+
+// Throws dsh::error naming "step" unless every ray's samples stay within
+// max_samples_per_ray: the longest ray through the volume box is its
+// diagonal, and samples are delta = step x the smallest spacing apart.
+inline void check_sampling(const volume_geometry& g, double step) {
+  const dsh::box b = g.box();
+  const double diagonal = std::hypot(b.hi.x - b.lo.x, b.hi.y - b.lo.y, b.hi.z - b.lo.z);
+  const double delta = g.delta(step);
+  const double samples = diagonal / delta + 1;
+  if (delta > 0 && std::isfinite(delta) && samples <= max_samples_per_ray) return;
+  throw dsh::error(-1, "step", dsh::detail::to_text(step),
+                   "samples " + dsh::detail::to_text(delta) + " apart (step x the smallest voxel spacing " +
+                       dsh::detail::to_text(std::min({g.s[0], g.s[1], g.s[2]})) + ") give " +
+                       dsh::detail::to_text(samples) + " samples along the volume's diagonal (" +
+                       dsh::detail::to_text(diagonal) + "); at most " + dsh::detail::to_text(max_samples_per_ray) +
+                       " samples per ray are allowed: raise \"step\" or the voxel spacing");
+}
+
 // One block: sample coordinates u with lo[a] <= u < hi[a] (<= on the volume's
 // last voxel plane); data holds voxels lo .. hi inclusive (the +1 ghost).
 struct block_extent {

@@ -16,7 +16,9 @@
 
 #include <algorithm>
 #include <array>
+#include <climits>
 #include <cmath>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -69,27 +71,34 @@ struct scene {
 namespace detail {
 inline double number(const nlohmann::json& j, const char* key, double fallback, const std::string& where) {
   if (!j.contains(key)) return fallback;
-  if (!j[key].is_number()) throw dsh::parse_error(-1, where + "." + key, j[key].dump(), "expected a number");
+  if (!j[key].is_number()) throw dsh::parse_error(-1, where + "." + key, dsh::detail::shown(j[key]), "expected a number");
   return j[key].get<double>();
+}
+
+// A JSON integer in [1, INT_MAX], read without wrapping (2^32 + 64 is not 64).
+inline bool positive_int(const nlohmann::json& v) {
+  if (v.is_number_unsigned()) return v.get<std::uint64_t>() >= 1 && v.get<std::uint64_t>() <= std::uint64_t(INT_MAX);
+  return v.is_number_integer() && v.get<std::int64_t>() >= 1 && v.get<std::int64_t>() <= INT_MAX;
 }
 }  // namespace detail
 
 inline scene parse_scene(const nlohmann::json& j, const std::string& source = "scene") {
   scene s;
   auto bad = [&](const std::string& field, const nlohmann::json& v, const std::string& why) {
-    throw dsh::parse_error(-1, source + ": " + field, v.dump(), why);
+    throw dsh::parse_error(-1, source + ": " + field, dsh::detail::shown(v), why);
   };
   if (!j.is_object()) bad("scene", j, "expected a JSON object");
   for (const char* key : {"image", "camera", "transfer_function"})
     if (!j.contains(key)) throw dsh::parse_error(-1, source + ": " + key, "", "missing");
   const auto& img = j["image"];
-  if (!img.is_array() || img.size() != 2 || !img[0].is_number_integer() || !img[1].is_number_integer() ||
-      img[0].get<int>() < 1 || img[1].get<int>() < 1)
-    bad("image", img, "expected [W, H] with positive integers");
+  if (!img.is_array() || img.size() != 2 || !detail::positive_int(img[0]) || !detail::positive_int(img[1]))
+    bad("image", img, "expected [W, H] with integers from 1 to " + std::to_string(INT_MAX));
   s.width = img[0].get<int>();
   s.height = img[1].get<int>();
   const auto& cam = j["camera"];
   if (!cam.is_object()) bad("camera", cam, "expected an object");
+  if (cam.contains("projection") && !cam["projection"].is_string())
+    bad("camera.projection", cam["projection"], "expected \"orthographic\" or \"perspective\"");
   const std::string projection = cam.value("projection", std::string("orthographic"));
   if (projection != "orthographic" && projection != "perspective")
     bad("camera.projection", cam["projection"], "expected \"orthographic\" or \"perspective\"");
@@ -124,11 +133,13 @@ inline scene parse_scene(const nlohmann::json& j, const std::string& source = "s
   if (!(s.step > 0)) bad("step", j["step"], "must be > 0");
   if (j.contains("background")) {
     const auto& b = j["background"];
-    if (!b.is_array() || b.size() != 3) bad("background", b, "expected [r, g, b]");
+    if (!b.is_array() || b.size() != 3 || !b[0].is_number() || !b[1].is_number() || !b[2].is_number())
+      bad("background", b, "expected [r, g, b] (numbers)");
     for (std::size_t c = 0; c < 3; ++c) s.background[c] = b[c].get<double>();
   }
   if (j.contains("spacing")) {
     const auto& sp = j["spacing"];
+    if (!sp.is_object()) bad("spacing", sp, "expected {\"x\": .., \"y\": .., \"z\": ..}");
     spacing3 v;
     v.x = detail::number(sp, "x", 1, source + ": spacing");
     v.y = detail::number(sp, "y", 1, source + ": spacing");
