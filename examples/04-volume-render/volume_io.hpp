@@ -6,15 +6,19 @@
 // per axis) only; for .npy it reads just the z-slices it needs.
 #pragma once
 
+#include <algorithm>
 #include <array>
+#include <charconv>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <optional>
 #include <regex>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include <zip.h>
@@ -57,7 +61,37 @@ struct npy_header {
   int itemsize = 4;
   std::array<std::int64_t, 3> shape{0, 0, 0};
   std::size_t data_offset = 0;
+  std::uint64_t data_bytes = 0;  // shape[0] * shape[1] * shape[2] * itemsize
 };
+
+// A non-negative decimal integer that fits in int64 (from_chars: no sign, no
+// spaces); nullopt otherwise.
+inline std::optional<std::int64_t> decimal(const std::string& text) {
+  std::int64_t v = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || end != text.data() + text.size() || v < 0) return std::nullopt;
+  return v;
+}
+
+// NumPy's name of a dtype kind and size, for messages ("complex64", "bool").
+inline std::string dtype_name(char kind, const std::string& size) {
+  const std::optional<std::int64_t> bytes = decimal(size);
+  const std::string bits = bytes && *bytes < (std::int64_t(1) << 40) ? std::to_string(*bytes * 8) : size + " bytes";
+  switch (kind) {
+    case 'f': return "float" + bits;
+    case 'i': return "int" + bits;
+    case 'u': return "uint" + bits;
+    case 'c': return "complex" + bits;
+    case 'b': return "bool";
+    case 'U': return "unicode string";
+    case 'S': case 'a': return "byte string";
+    case 'O': return "Python object";
+    case 'M': return "datetime64";
+    case 'm': return "timedelta64";
+    case 'V': return "void (raw or structured)";
+    default: return std::string("kind '") + kind + "'";
+  }
+}
 
 inline npy_header parse_npy_header(const std::string& bytes, const std::string& path) {
   auto bad = [&](const std::string& why) { throw dsh::error(-1, "volume", path, "not a readable .npy: " + why); };
@@ -76,20 +110,49 @@ inline npy_header parse_npy_header(const std::string& bytes, const std::string& 
   if (bytes.size() < start + header_len) bad("truncated header");
   const std::string h = bytes.substr(start, header_len);
   std::smatch m;
-  if (!std::regex_search(h, m, std::regex("'descr':\\s*'([<>|=])([fiu])(\\d+)'"))) bad("no dtype");
-  if (m[1] == ">") bad("big-endian data");
+  if (!std::regex_search(h, m, std::regex("['\"]descr['\"]\\s*:"))) bad("no dtype ('descr') in the header");
+  if (!std::regex_search(h, m, std::regex("['\"]descr['\"]\\s*:\\s*['\"]([<>|=]?)([A-Za-z])(\\d*)['\"]")))
+    bad("unsupported dtype (structured or nested dtypes are not volumes; save one number per voxel)");
+  const std::string order = m[1], size = m[3];
+  const char kind = m[2].str()[0];
+  const std::string descr = m[1].str() + m[2].str() + m[3].str();
+  const std::optional<std::int64_t> itemsize = decimal(size);
+  const bool known = itemsize && ((kind == 'f' && (*itemsize == 4 || *itemsize == 8)) ||
+                                  ((kind == 'i' || kind == 'u') && (*itemsize == 1 || *itemsize == 2 || *itemsize == 4)));
+  if (!known)
+    bad("unsupported dtype " + dtype_name(kind, size) + " ('" + descr +
+        "'); volumes are float32, float64, int8, int16, int32, uint8, uint16 or uint32");
+  if (order == ">" && *itemsize > 1) bad("big-endian data");
   npy_header out;
-  out.kind = m[2].str()[0];
-  out.itemsize = std::stoi(m[3]);
-  if (std::regex_search(h, m, std::regex("'fortran_order':\\s*True"))) bad("Fortran order (save it C-contiguous)");
-  if (!std::regex_search(h, m, std::regex("'shape':\\s*\\(\\s*(\\d+)\\s*,\\s*(\\d+)\\s*,\\s*(\\d+)\\s*,?\\s*\\)")))
+  out.kind = kind;
+  out.itemsize = int(*itemsize);
+  if (std::regex_search(h, m, std::regex("['\"]fortran_order['\"]\\s*:\\s*True"))) bad("Fortran order (save it C-contiguous)");
+  if (!std::regex_search(h, m, std::regex("['\"]shape['\"]\\s*:\\s*\\(\\s*(\\d+)\\s*,\\s*(\\d+)\\s*,\\s*(\\d+)\\s*,?\\s*\\)")))
     bad("shape is not 3-D");
-  out.shape = {std::stoll(m[1]), std::stoll(m[2]), std::stoll(m[3])};
-  const bool known = (out.kind == 'f' && (out.itemsize == 4 || out.itemsize == 8)) ||
-                     ((out.kind == 'i' || out.kind == 'u') && (out.itemsize == 1 || out.itemsize == 2 || out.itemsize == 4));
-  if (!known) bad(std::string("unsupported dtype ") + out.kind + std::to_string(out.itemsize));
+  const std::string shape_text = "(" + m[1].str() + ", " + m[2].str() + ", " + m[3].str() + ")";
+  // The data size in 64 bits, refusing anything past 2^62 bytes (no wrap).
+  std::uint64_t total = std::uint64_t(out.itemsize);
+  for (int a = 0; a < 3; ++a) {
+    const std::optional<std::int64_t> n = decimal(m[std::size_t(a) + 1]);
+    if (!n || (*n != 0 && total > (std::uint64_t(1) << 62) / std::uint64_t(*n)))
+      bad("shape " + shape_text + " is too large (more than 2^62 bytes of data)");
+    out.shape[std::size_t(a)] = *n;
+    total *= std::uint64_t(*n);
+  }
   out.data_offset = start + header_len;
+  out.data_bytes = total;
   return out;
+}
+
+// Throws "truncated data" unless `available` bytes (the file's, or the
+// archive member's, size) hold the header and all the data it claims.
+inline void check_npy_size(const npy_header& h, std::uint64_t available, const std::string& path) {
+  if (available >= h.data_offset && available - h.data_offset >= h.data_bytes) return;
+  const std::uint64_t have = available > h.data_offset ? available - h.data_offset : 0;
+  throw dsh::error(-1, "volume", path,
+                   "truncated data: the header claims " + std::to_string(h.shape[0]) + " x " + std::to_string(h.shape[1]) +
+                       " x " + std::to_string(h.shape[2]) + " voxels of " + std::to_string(h.itemsize) + " bytes (" +
+                       std::to_string(h.data_bytes) + " bytes), but only " + std::to_string(have) + " follow the header");
 }
 
 inline float convert_one(const unsigned char* p, char kind, int itemsize) {
@@ -124,7 +187,10 @@ inline block_data crop(const unsigned char* data, const std::array<std::int64_t,
   return b;
 }
 
-inline std::string read_npz_member(const std::string& path) {
+// The .npy array inside a .npz archive, checked against its header: the
+// member is read in chunks, so memory follows the bytes really stored, not
+// the sizes the archive or the header claim.
+inline std::string read_npz_member(const std::string& path, npy_header* header = nullptr) {
   int err = 0;
   std::unique_ptr<zip_t, decltype(&zip_close)> z(zip_open(path.c_str(), ZIP_RDONLY, &err), &zip_close);
   if (!z) throw dsh::error(-1, "volume", path, "cannot open as a zip (.npz) archive");
@@ -137,14 +203,33 @@ inline std::string read_npz_member(const std::string& path) {
       }
   }
   if (index < 0) throw dsh::error(-1, "volume", path, "the .npz holds no .npy array");
-  zip_stat_t st;
-  zip_stat_index(z.get(), zip_uint64_t(index), 0, &st);
   std::unique_ptr<zip_file_t, decltype(&zip_fclose)> f(zip_fopen_index(z.get(), zip_uint64_t(index), 0), &zip_fclose);
   if (!f) throw dsh::error(-1, "volume", path, "cannot read its array");
-  std::string bytes(std::size_t(st.size), '\0');
-  if (zip_fread(f.get(), bytes.data(), st.size) != zip_int64_t(st.size)) throw dsh::error(-1, "volume", path, "truncated array");
+  std::string bytes;
+  // Reads until `want` bytes are in (or the member ends); false on a read error.
+  auto read_to = [&](std::uint64_t want) {
+    constexpr std::size_t chunk = std::size_t(1) << 20;
+    while (bytes.size() < want) {
+      const std::size_t old = bytes.size();
+      const std::size_t n = std::size_t(std::min<std::uint64_t>(chunk, want - old));
+      bytes.resize(old + n);
+      const zip_int64_t got = zip_fread(f.get(), bytes.data() + old, n);
+      if (got < 0) return false;
+      bytes.resize(old + std::size_t(got));
+      if (got == 0) break;
+    }
+    return true;
+  };
+  if (!read_to(4096)) throw dsh::error(-1, "volume", path, "cannot read its array (corrupt archive)");
+  const npy_header h = parse_npy_header(bytes, path);
+  if (!read_to(h.data_offset + h.data_bytes)) throw dsh::error(-1, "volume", path, "cannot read its array (corrupt archive)");
+  check_npy_size(h, bytes.size(), path);
+  if (header) *header = h;
   return bytes;
 }
+
+// NIfTI's own messages go to stderr on every rank; dsh-render reports one line.
+inline void quiet_nifti() { nifti_set_debug_level(0); }
 
 struct nifti_handle {
   nifti_image* image = nullptr;
@@ -167,6 +252,14 @@ inline void nifti_kind(int datatype, char& kind, int& itemsize, const std::strin
   }
 }
 
+// The size of a file in bytes (0 if it cannot be read: the callers then
+// report truncated data or fail to open it).
+inline std::uint64_t file_size(const std::string& path) {
+  std::error_code ec;
+  const std::uintmax_t n = std::filesystem::file_size(path, ec);
+  return ec ? 0 : std::uint64_t(n);
+}
+
 // The first 4 KiB of a .npy file (its header is at most that long here).
 inline std::string read_npy_head(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -182,10 +275,15 @@ inline std::string read_npy_head(const std::string& path) {
 inline volume_info read_info(const std::string& path) {
   volume_info v;
   if (detail::ends_with(path, ".npy")) {
-    v.shape = detail::parse_npy_header(detail::read_npy_head(path), path).shape;
+    const detail::npy_header h = detail::parse_npy_header(detail::read_npy_head(path), path);
+    detail::check_npy_size(h, detail::file_size(path), path);
+    v.shape = h.shape;
   } else if (detail::ends_with(path, ".npz")) {
-    v.shape = detail::parse_npy_header(detail::read_npz_member(path), path).shape;
+    detail::npy_header h;
+    (void)detail::read_npz_member(path, &h);
+    v.shape = h.shape;
   } else if (detail::ends_with(path, ".nii") || detail::ends_with(path, ".nii.gz")) {
+    detail::quiet_nifti();
     detail::nifti_handle h;
     h.image = nifti_image_read(path.c_str(), 0);
     if (!h.image) throw dsh::error(-1, "volume", path, "cannot read as NIfTI");
@@ -202,6 +300,8 @@ inline block_data read_block(const std::string& path, const std::array<std::int6
                              const std::array<std::int64_t, 3>& hi) {
   if (detail::ends_with(path, ".npy")) {
     const detail::npy_header h = detail::parse_npy_header(detail::read_npy_head(path), path);
+    // Before allocating: the file must hold what the header claims.
+    detail::check_npy_size(h, detail::file_size(path), path);
     const std::int64_t slice = h.shape[1] * h.shape[2] * h.itemsize;
     std::vector<unsigned char> slab(std::size_t((hi[0] - lo[0] + 1) * slice));
     std::ifstream in(path, std::ios::binary);
@@ -212,13 +312,12 @@ inline block_data read_block(const std::string& path, const std::array<std::int6
     return detail::crop(slab.data(), h.shape, h.kind, h.itemsize, lo, hi, lo[0]);
   }
   if (detail::ends_with(path, ".npz")) {
-    const std::string bytes = detail::read_npz_member(path);
-    const detail::npy_header h = detail::parse_npy_header(bytes, path);
-    if (bytes.size() < h.data_offset + std::size_t(h.shape[0] * h.shape[1] * h.shape[2] * h.itemsize))
-      throw dsh::error(-1, "volume", path, "truncated data");
+    detail::npy_header h;
+    const std::string bytes = detail::read_npz_member(path, &h);
     return detail::crop(reinterpret_cast<const unsigned char*>(bytes.data()) + h.data_offset, h.shape, h.kind,
                         h.itemsize, lo, hi);
   }
+  detail::quiet_nifti();
   detail::nifti_handle h;
   h.image = nifti_image_read(path.c_str(), 1);
   if (!h.image || !h.image->data) throw dsh::error(-1, "volume", path, "cannot read as NIfTI");
