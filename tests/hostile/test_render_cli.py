@@ -70,6 +70,7 @@ def test_render_bad_scenes(volume, tmp_path, changes, words):
     # Before: SIGSEGV.
     (json.dumps(GOOD_SCENE)[:-1] + ', "spacing": ' + "[" * 100000 + "]" * 100000 + "}", ["nested deeper than 64 levels"]),
     ('{"image": ' + "[" * 100000 + "]" * 100000 + "}", ["nested deeper than 64 levels"]),
+    ('{"camera": ' + '{"a": ' * 100000 + "1" + "}" * 100000 + "}", ["nested deeper than 64 levels", "(at camera.a.a"]),
 ])
 def test_render_bad_scene_text(volume, tmp_path, text, words):
     expect_error(render(volume / "v.npy", write(tmp_path / "s.json", text), tmp_path / "out", n=2), "dsh-render", *words)
