@@ -194,3 +194,28 @@ add_test(NAME "docs: the link checker catches broken links, anchors and machine 
 set_tests_properties("docs: every link in README and docs resolves to a tracked file"
                      "docs: the link checker catches broken links, anchors and machine wording"
                      PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
+
+# ======================================================================
+# --- hostile input (issue 10): tests/hostile, ctest label "hostile".
+# A seeded generator of hostile layouts, schedules, JSON, scenes and volumes
+# runs with a fixed seed here; DSH_HOSTILE_SOAK=N runs N times as many cases
+# (a soak, outside CI) and DSH_HOSTILE_SEED=S moves the seed. The scale cases
+# assert results only: their timeouts are what fails the old, per-pixel
+# validator (minutes) and their address-space limit its gigabytes.
+# ======================================================================
+file(GLOB DSH_HOSTILE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/hostile/*.cpp)
+add_executable(dsh-hostile ${DSH_HOSTILE_SOURCES} $<TARGET_OBJECTS:dsh_catch_main>)
+target_include_directories(dsh-hostile PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/hostile)
+target_link_libraries(dsh-hostile PRIVATE dsh_test_support)
+catch_discover_tests(dsh-hostile TEST_PREFIX "hostile: " PROPERTIES TIMEOUT 120 LABELS hostile)
+set(DSH_HOSTILE_PY_ENV "DSH_PLAN=$<TARGET_FILE:dsh-plan>")
+if(TARGET dsh-render)
+  list(APPEND DSH_HOSTILE_PY_ENV "DSH_RENDER=$<TARGET_FILE:dsh-render>" "MPIEXEC=${MPIEXEC_EXECUTABLE}")
+endif()
+if(TARGET dsh-plan)
+  add_test(NAME "hostile: dsh-plan and dsh-render on hostile files (seeded generator)"
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/hostile
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties("hostile: dsh-plan and dsh-render on hostile files (seeded generator)" PROPERTIES
+    TIMEOUT 900 LABELS hostile ENVIRONMENT "${DSH_HOSTILE_PY_ENV}")
+endif()
