@@ -113,7 +113,7 @@ TEST_CASE("hostile JSON layouts and schedules end in a result or one dsh::error"
         dsh::validate(base, s);
       } else {
         const dsh::layout l = dsh::layout_from_json(j);
-        for (dsh::method m : dsh::all_methods) dsh::validate(l, dsh::make_plan(m, l, {1, 1, {}}));
+        for (const dsh::strategy& m : dsh::strategies) dsh::validate(l, dsh::make_plan(m, l, {1, 1, {}}));
       }
       ++accepted;
     } catch (const dsh::error& e) {

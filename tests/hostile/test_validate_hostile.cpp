@@ -49,7 +49,7 @@ class address_space_limit {
 constexpr rlim_t one_gib = rlim_t(1) << 30;
 
 struct plan_case {
-  dsh::method method;
+  dsh::strategy method;
   int tx, ty;
 };
 
@@ -59,7 +59,7 @@ const std::vector<plan_case> every_method{{dsh::method::dsh_rf, 1, 1}, {dsh::met
                                           {dsh::method::tree, 1, 1}};
 
 std::string name_of(const plan_case& c) {
-  return std::string(dsh::to_string(c.method)) + " " + std::to_string(c.tx) + "x" + std::to_string(c.ty);
+  return std::string(c.method.name) + " " + std::to_string(c.tx) + "x" + std::to_string(c.ty);
 }
 
 std::string error_of(const dsh::layout& l, const dsh::schedule& s) {
@@ -156,7 +156,7 @@ TEST_CASE("a 5e8 x 1 screen validates in bounded memory (empty and full)", "[hos
     REQUIRE_NOTHROW(dsh::validate(empty, dsh::make_plan(c.method, empty, {c.tx, 1, {}})));
   }
   dsh::schedule s;
-  s.kind = dsh::method::tree;
+  s.method = "tree";
   s.ranks = 3;
   s.width = empty.width;
   s.height = 1;
@@ -188,7 +188,7 @@ TEST_CASE("a 46341 x 46341 screen (more than 2^31 pixels) with full-screen ranks
 // The generator's schedules, broken at random: the sweep and the per-pixel
 // oracle agree on every one, to the last character of the message.
 TEST_CASE("the sweep and the per-pixel oracle agree on hostile schedules", "[hostile][validate][oracle]") {
-  const std::vector<dsh::method> methods(std::begin(dsh::all_methods), std::end(dsh::all_methods));
+  const std::vector<dsh::strategy> methods(std::begin(dsh::strategies), std::end(dsh::strategies));
   int planned = 0, rejected = 0;
   const int count = dsh_hostile::cases(1500);
   for (int i = 0; i < count; ++i) {
@@ -196,8 +196,8 @@ TEST_CASE("the sweep and the per-pixel oracle agree on hostile schedules", "[hos
     INFO("DSH_HOSTILE_SEED=" << seed << " (case " << i << ")");
     dsh_hostile::rng r(seed);
     dsh::layout l = dsh_hostile::hostile_layout(r, 16, 40);
-    const dsh::method m = r.pick(methods);
-    const bool tiled = dsh::is_tiled(m);
+    const dsh::strategy m = r.pick(methods);
+    const bool tiled = m.tiled;
     const int tx = tiled ? r.in(1, std::min(l.width, 6)) : 1, ty = tiled ? r.in(1, std::min(l.height, 6)) : 1;
     if (tiled && r.chance(0.3)) dsh_hostile::add_tight(r, l, tx, ty);
     dsh::schedule s;
