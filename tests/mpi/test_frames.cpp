@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <utility>
 
 #include "../support/toys.hpp"
 #include "common.hpp"
@@ -170,6 +171,20 @@ int main(int argc, char** argv) {
               }
             });
           }
+    }
+
+    // 5a. Tile grids larger than the screen are clamped (the default 8x8 on a 1x1
+    // or 3x1 screen), for every tiled method; the stats say which tiling was used.
+    for (const auto& [w, h] : {std::pair{1, 1}, std::pair{3, 1}, std::pair{1, 5}}) {
+      const scene s = dsh_mpi_test::make_scene(71u, n, 8, false, -1, w, h);
+      for (const dsh::strategy& m : {dsh::method::dsh_rf, dsh::method::dsh_sf, dsh::method::direct}) {
+        dsh::mpi::compositor c(world, {.method = m, .result = dsh::mpi::result::gather(root), .width = w, .height = h,
+                                       .validate = true});
+        const dsh::mpi::frame g = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+        const std::string what = std::string(m.name) + " on " + std::to_string(w) + "x" + std::to_string(h);
+        check(g.stats.tile_columns == std::min(8, w) && g.stats.tile_rows == std::min(8, h), what + ": tiles not clamped");
+        if (me == root) check(g.final_image.as<dsh::rgba32f>() == in_process(c, s), what + ": differs from in-process");
+      }
     }
 
     // 5. A method and an operator that dsh does not ship, through the MPI engine.
