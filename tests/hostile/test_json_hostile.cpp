@@ -8,21 +8,12 @@
 
 #include "dsh/dsh.hpp"
 #include "dsh/json.hpp"
+#include "expect_error.hpp"
 #include "hostile.hpp"
 
 namespace {
 
-// The dsh::error a callable throws (fails the test if it throws nothing or something else).
-template <class F>
-dsh::error error_from(F&& f) {
-  try {
-    f();
-  } catch (const dsh::error& e) {
-    return e;
-  }
-  FAIL("expected a dsh::error");
-  return dsh::error("unreachable");
-}
+using dsh_hostile::error_from;
 
 }  // namespace
 

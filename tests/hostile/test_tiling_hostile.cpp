@@ -6,20 +6,11 @@
 #include <string>
 
 #include "dsh/dsh.hpp"
+#include "expect_error.hpp"
 
 namespace {
 
-// The dsh::error a callable throws (fails the test if it throws nothing or something else).
-template <class F>
-dsh::error error_from(F&& f) {
-  try {
-    f();
-  } catch (const dsh::error& e) {
-    return e;
-  }
-  FAIL("expected a dsh::error");
-  return dsh::error("unreachable");
-}
+using dsh_hostile::error_from;
 
 }  // namespace
 
