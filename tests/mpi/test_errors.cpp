@@ -11,46 +11,7 @@
 #include "common.hpp"
 #include "dsh/mpi/compositor.hpp"
 
-namespace {
-
-// Gathers every rank's message to rank 0 and checks they are all equal and
-// contain the expected words; returns true on every rank if so.
-bool same_error_everywhere(const std::string& msg, const std::vector<std::string>& words, MPI_Comm comm, const char* label) {
-  int me = 0, n = 1;
-  MPI_Comm_rank(comm, &me);
-  MPI_Comm_size(comm, &n);
-  int length = int(msg.size());
-  std::vector<int> lengths(static_cast<std::size_t>(n));
-  MPI_Gather(&length, 1, MPI_INT, lengths.data(), 1, MPI_INT, 0, comm);
-  std::vector<int> displs(static_cast<std::size_t>(n));
-  int total = 0;
-  for (int q = 0; q < n; ++q) {
-    displs[std::size_t(q)] = total;
-    total += lengths[std::size_t(q)];
-  }
-  std::vector<char> all(std::size_t(std::max(total, 1)));
-  MPI_Gatherv(msg.data(), length, MPI_CHAR, all.data(), lengths.data(), displs.data(), MPI_CHAR, 0, comm);
-  int ok = 1;
-  if (me == 0) {
-    for (int q = 0; q < n; ++q) {
-      const std::string other(all.data() + displs[std::size_t(q)], std::size_t(lengths[std::size_t(q)]));
-      if (other != msg) {
-        std::fprintf(stderr, "%s: rank %d says \"%s\" but rank 0 says \"%s\"\n", label, q, other.c_str(), msg.c_str());
-        ok = 0;
-      }
-    }
-    for (const std::string& w : words)
-      if (msg.find(w) == std::string::npos) {
-        std::fprintf(stderr, "%s: \"%s\" lacks \"%s\"\n", label, msg.c_str(), w.c_str());
-        ok = 0;
-      }
-    if (ok) std::printf("%s: every rank: %s\n", label, msg.c_str());
-  }
-  MPI_Bcast(&ok, 1, MPI_INT, 0, comm);
-  return ok == 1;
-}
-
-}  // namespace
+using dsh_mpi_test::same_error_everywhere;
 
 int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
