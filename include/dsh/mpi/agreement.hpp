@@ -1,14 +1,20 @@
 // dsh/mpi/agreement.hpp — every rank throws the same error, or none does.
 //
 // A rank that finds bad input holds its dsh::error back; the ranks then learn
-// who failed from a collective they make anyway (the frame records) or from
-// one MPI_Allreduce (agree), and the first failing rank's error is
-// broadcast, so every rank throws the same text and nobody waits for a
-// message that will never come.
+// who failed from a collective they make anyway (the frame records, the
+// frame statistics) or from one MPI_Allreduce (agree), and the first failing
+// rank's error is broadcast, so every rank throws the same text and nobody
+// waits for a message that will never come. Inside the exchange and the
+// gather a failed rank keeps its part of the schedule going (held_failure):
+// it still receives what it is sent and sends empty messages in place of its
+// own, so every rank reaches the next collective.
 #pragma once
 
 #include <mpi.h>
 
+#include <cstddef>
+#include <exception>
+#include <new>
 #include <optional>
 #include <string>
 
@@ -16,6 +22,47 @@
 #include "dsh/mpi/error.hpp"
 
 namespace dsh::mpi {
+
+// What a rank holds back while a collective step runs on: its own first
+// error, and whether a peer told it (with an empty message) that it failed.
+struct held_failure {
+  std::optional<error> own;
+  bool peer = false;
+  [[nodiscard]] bool any() const noexcept { return own.has_value() || peer; }
+};
+
+namespace detail {
+// The exception being handled, as rank me's error: out of memory or another
+// std::exception names me and the step (and bytes, when known); a dsh::error
+// without a rank gets `blame` (-1: it is about no rank).
+inline error current_error(int me, const char* step, std::size_t bytes = 0, int blame = -2) {
+  try {
+    throw;
+  } catch (const mpi_error&) {
+    throw;  // MPI itself failed: not something the other ranks can be told through MPI
+  } catch (const error& e) {
+    return error(e.rank() >= 0 ? e.rank() : blame == -2 ? me : blame, e.field(), e.value(), e.problem());
+  } catch (const std::bad_alloc&) {
+    return error(me, step, bytes ? std::to_string(bytes) + " bytes" : std::string(), "out of memory");
+  } catch (const std::exception& e) {
+    return error(me, step, "", e.what());
+  }
+}
+}  // namespace detail
+
+// Runs fn() unless this rank already failed; a dsh::error, std::bad_alloc or
+// other std::exception it throws is held in f (a dsh::error without a rank
+// is blamed on `blame`, by default me). MPI failures (dsh::mpi::mpi_error)
+// propagate.
+template <class Fn>
+void attempt(held_failure& f, int me, const char* step, Fn&& fn, int blame = -2) {
+  if (f.any()) return;
+  try {
+    fn();
+  } catch (...) {
+    f.own = detail::current_error(me, step, 0, blame);
+  }
+}
 
 // Collective: rank `offender`'s error (it must hold one) thrown on every rank.
 [[noreturn]] inline void throw_everywhere(MPI_Comm comm, int offender, const std::optional<error>& local) {
@@ -45,19 +92,28 @@ inline void agree(MPI_Comm comm, const std::optional<error>& local) {
   if (first < n) throw_everywhere(comm, first, local);
 }
 
-// Runs fn(); a dsh::error or std::bad_alloc it throws on any rank becomes the
-// same error on every rank (collective, one MPI_Allreduce).
+// Runs fn(); a dsh::error, std::bad_alloc or other std::exception it throws
+// on any rank becomes the same error on every rank (collective, one
+// MPI_Allreduce).
 template <class Fn>
 void agree_on(MPI_Comm comm, int me, const char* step, Fn&& fn) {
-  std::optional<error> local;
-  try {
+  held_failure f;
+  attempt(f, me, step, fn);
+  agree(comm, f.own);
+}
+
+// Allocations whose size every rank computes alike (metadata of all ranks):
+// from this many bytes on they are agreed on (one MPI_Allreduce, the same
+// decision on every rank); smaller ones are assumed to succeed.
+inline constexpr std::size_t agreed_allocation_bytes = std::size_t(16) << 20;
+
+template <class Fn>
+void allocate_agreed(MPI_Comm comm, int me, std::size_t bytes, const char* step, Fn&& fn) {
+  if (bytes < agreed_allocation_bytes) {
     fn();
-  } catch (const error& e) {
-    local = error(e.rank() >= 0 ? e.rank() : me, e.field(), e.value(), e.problem());
-  } catch (const std::bad_alloc&) {
-    local = error(me, step, "", "out of memory");
+    return;
   }
-  agree(comm, local);
+  agree_on(comm, me, step, fn);
 }
 
 }  // namespace dsh::mpi

@@ -3,7 +3,9 @@
 
 #include "dsh/dsh.hpp"
 #include "dsh/mpi/agreement.hpp"
+#include "dsh/mpi/auto_tiles.hpp"
 #include "dsh/mpi/calibration.hpp"
+#include "dsh/mpi/chunked.hpp"
 #include "dsh/mpi/communicator.hpp"
 #include "dsh/mpi/compositor.hpp"
 #include "dsh/mpi/error.hpp"

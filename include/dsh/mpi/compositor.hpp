@@ -13,15 +13,17 @@
 //     before any pixel moves (agreement.hpp);
 //  3. tight per-tile rects (metadata.hpp), planning (the strategy table,
 //     dsh/plan.hpp; dsh::deliver_to when gathering; validation if asked);
-//  4. the exchange engine (exchange.hpp) over this rank's working buffer;
-//  5. background and final format, gathered or kept (gather.hpp);
-//  6. statistics reduced over ranks (frame_stats.hpp).
+//  4. every large buffer of the frame, allocated at once and agreed on;
+//  5. the exchange engine (exchange.hpp) over this rank's working buffer;
+//  6. background and final format, gathered or kept (gather.hpp);
+//  7. statistics reduced over ranks (frame_stats.hpp), which also tell every
+//     rank whether any failed in steps 5-6 (the same error everywhere).
 #pragma once
 
 #include <mpi.h>
 
 #include <algorithm>
-#include <climits>
+#include <cstddef>
 #include <memory>
 #include <optional>
 #include <string>
@@ -30,16 +32,17 @@
 
 #include "dsh/any_image.hpp"
 #include "dsh/blend.hpp"
-#include "dsh/bounds.hpp"
 #include "dsh/cost_model.hpp"
 #include "dsh/deliver.hpp"
 #include "dsh/image.hpp"
 #include "dsh/layout.hpp"
 #include "dsh/mpi/agreement.hpp"
+#include "dsh/mpi/auto_tiles.hpp"
 #include "dsh/mpi/calibration.hpp"
 #include "dsh/mpi/communicator.hpp"
 #include "dsh/mpi/error.hpp"
 #include "dsh/mpi/exchange.hpp"
+#include "dsh/mpi/frame_buffers.hpp"
 #include "dsh/mpi/frame_stats.hpp"
 #include "dsh/mpi/gather.hpp"
 #include "dsh/mpi/metadata.hpp"
@@ -49,16 +52,9 @@
 #include "dsh/schedule.hpp"
 #include "dsh/strategy.hpp"
 #include "dsh/validate.hpp"
-#include "dsh/validate_pixels.hpp"
 #include "dsh/working_buffer.hpp"
 
 namespace dsh::mpi {
-
-struct frame {
-  any_image final_image;       // gather: the whole screen on the root (options.final_format), empty elsewhere
-  std::vector<any_image> owned;  // distributed: this rank's final regions (bounds = region)
-  frame_stats stats;
-};
 
 template <blend_policy Blend = over_blend>
 class basic_compositor {
@@ -79,7 +75,7 @@ class basic_compositor {
   [[nodiscard]] const layout& last_layout() const noexcept { return layout_; }
   [[nodiscard]] const schedule& last_schedule() const noexcept { return schedule_; }
   // Estimates of every candidate tiling when tiles are automatic (the latest).
-  [[nodiscard]] const std::vector<tiles_estimate>& last_tile_estimates() const noexcept { return estimates_; }
+  [[nodiscard]] const std::vector<tiles_estimate>& last_tile_estimates() const noexcept { return auto_.estimates; }
 
   // Collective: the cost model's parameters, measured on the first call
   // (dsh/mpi/calibration.hpp), then remembered.
@@ -108,18 +104,27 @@ class basic_compositor {
   void composite_into(image_view<P> local, int visibility_position, frame& f) {
     using In = std::remove_const_t<P>;
     const image_view<const In> view(local);
-    const double t0 = MPI_Wtime();
-    std::vector<tile_rect> my_tiles;
-    const frame_record mine = local_record(view, visibility_position, my_tiles);
-    const std::vector<frame_record> records = exchange_records(comm_->get(), mine);
-    agree_on_records(records);
-    plan_frame(view, records, my_tiles);
-    const double t1 = MPI_Wtime();
-    const traffic t = run_exchange(view);
-    const double t2 = MPI_Wtime();
-    finish(f);
-    const double t3 = MPI_Wtime();
-    f.stats = frame_statistics(t, t1 - t0, t2 - t1, t3 - t2, t3 - t0);
+    try {
+      const double t0 = MPI_Wtime();
+      std::vector<tile_rect> my_tiles;
+      const frame_record mine = local_record(view, visibility_position, my_tiles);
+      const std::vector<frame_record> records = exchange_records(comm_->get(), mine);
+      agree_on_records(records);
+      held_failure failure;  // local failures from here on, agreed in steps 4 and 7
+      plan_frame(view, records, my_tiles, failure);
+      prepare<In>(f, failure);
+      const double t1 = MPI_Wtime();
+      const traffic t = run_exchange(view, failure);
+      const double t2 = MPI_Wtime();
+      finish(f, failure);
+      const double t3 = MPI_Wtime();
+      f.stats = frame_statistics(t, t1 - t0, t2 - t1, t3 - t2, t3 - t0, failure);
+    } catch (...) {
+      // Every rank gets here alike (the errors above are collective): the
+      // next frame estimates tilings afresh on every rank.
+      auto_.reset();
+      throw;
+    }
   }
   template <pixel_format P>
   void composite_into(const image<P>& local, int visibility_position, frame& f) {
@@ -127,44 +132,12 @@ class basic_compositor {
   }
 
  private:
-  // The tiling a tiled strategy uses on this screen: the options' grid,
-  // clamped to one tile per pixel row and column.
-  [[nodiscard]] tiling fixed_tiling() const {
-    return tiling(options_.width, options_.height, std::min(options_.tiles.columns, options_.width),
-                  std::min(options_.tiles.rows, options_.height));
-  }
-  [[nodiscard]] bool fixed_tight_tiles() const {
-    return options_.method.tiled && !options_.tiles.automatic && options_.tight_tiles;
-  }
-
   // Step 1: this rank's record; errors are held back until everyone knows.
   template <class In>
   frame_record local_record(image_view<const In> view, int visibility_position, std::vector<tile_rect>& my_tiles) {
-    frame_record r;
-    r.visibility_position = visibility_position;
-    r.fingerprint = fingerprint_;
     local_error_.reset();
-    try {
-      if (options_error_) throw *options_error_;
-      const rect screen{0, 0, options_.width, options_.height};
-      if (!view.empty() && !screen.contains(view.bounds()))
-        throw error(rank(), "view bounds", to_string(view.bounds()),
-                    "outside the " + std::to_string(options_.width) + "x" + std::to_string(options_.height) + " screen");
-      if (options_.validate) validate_pixels(view, rank());
-      if (fixed_tight_tiles()) {
-        my_tiles = active_bounds_per_tile<Blend>(view, fixed_tiling());
-        for (const tile_rect& tr : my_tiles) r.active = unite(r.active, tr.bounds);
-      } else {
-        r.active = active_bounds<Blend>(view);
-      }
-    } catch (const error& e) {
-      local_error_ = error(e.rank() >= 0 ? e.rank() : rank(), e.field(), e.value(), e.problem());
-    } catch (const std::bad_alloc&) {
-      local_error_ = error(rank(), "bounds", "", "out of memory");
-    }
-    r.failed = local_error_ ? 1 : 0;
-    r.tile_rects = int(my_tiles.size());
-    return r;
+    return make_record<Blend>(options_, fingerprint_, options_error_, rank(), view, visibility_position, my_tiles,
+                              local_error_);
   }
 
   // Step 2: the same verdict on every rank.
@@ -177,105 +150,96 @@ class basic_compositor {
 
   // Step 3: the layout and the schedule, identical on every rank.
   template <class In>
-  void plan_frame(image_view<const In> view, const std::vector<frame_record>& records, std::vector<tile_rect>& my_tiles) {
+  void plan_frame(image_view<const In> view, const std::vector<frame_record>& records, std::vector<tile_rect>& my_tiles,
+                  held_failure& failure) {
     layout l = layout_from_records(records, options_.width, options_.height);
     plan_options po{1, 1, options_.k};
     if (options_.method.tiled) {
       tiling t;
       if (!options_.tiles.automatic) {
-        t = fixed_tiling();
+        t = fixed_tiling(options_);
         if (options_.tight_tiles) share_tight_rects(comm_->get(), l, records, my_tiles, t);
       } else {
-        // Estimating every candidate tiling means planning each: on the first
-        // frame and every auto_interval frames after, not every frame.
-        if (estimates_.empty() || ++frames_since_estimate_ >= options_.auto_interval) {
-          estimates_ = estimate_tilings(options_.method, l, measure_cost_model(), bytes_per_pixel(options_.wire), 32,
-                                        options_.k);
-          frames_since_estimate_ = 0;
-        }
-        const tiles_estimate best = best_tiles(estimates_);
-        t = tiling(l.width, l.height, best.columns, best.rows);
-        if (options_.tight_tiles) {
-          my_tiles = active_bounds_per_tile<Blend>(view, t);
-          std::vector<frame_record> counts = records;
-          std::vector<int> all(records.size());
-          const int count = int(my_tiles.size());
-          detail::check(MPI_Allgather(&count, 1, MPI_INT, all.data(), 1, MPI_INT, comm_->get()), "MPI_Allgather");
-          for (std::size_t q = 0; q < counts.size(); ++q) counts[q].tile_rects = all[q];
-          share_tight_rects(comm_->get(), l, counts, my_tiles, t);
-        }
+        const bool estimate = auto_.due(options_.auto_interval);
+        // Collective when measured, so outside anything that may fail locally.
+        const cost_model model = estimate ? measure_cost_model() : cost_model{};
+        t = auto_.choose<Blend>(comm_->get(), options_, l, view, records, model, estimate, my_tiles, failure);
       }
       po.tile_columns = t.columns();
       po.tile_rows = t.rows();
     }
-    // Planning, reshaping and checking fail (or not) alike on every rank: they
-    // see the same layout.
-    schedule s = make_plan(options_.method, l, po);
-    if (options_.result.gather && options_.deliver_to_root && options_.wire == format::rgba32f)
-      s = deliver_to(l, std::move(s), options_.result.root);
-    if (options_.validate) validate(l, s);
-    check_message_sizes(l, s, bytes_per_pixel(options_.wire), bytes_per_pixel(options_.final_format));
-    layout_ = std::move(l);
-    schedule_ = std::move(s);
+    // Planning, reshaping and checking reach the same verdict on every rank
+    // (they see the same layout); running out of memory is local. Both are
+    // held and agreed on in step 4.
+    attempt(failure, rank(), "planning", [&] {
+      schedule s = make_plan(options_.method, l, po);
+      if (options_.result.gather && options_.deliver_to_root && options_.wire == format::rgba32f)
+        s = deliver_to(l, std::move(s), options_.result.root);
+      if (options_.validate) validate(l, s);
+      check_piece_sizes(s, bytes_per_pixel(options_.wire), bytes_per_pixel(options_.final_format),
+                        options_.result.gather ? options_.result.root : -1);
+      layout_ = std::move(l);
+      schedule_ = std::move(s);
+    }, -1);
   }
 
-  // Step 4: this rank's buffer, then the exchange. A gathering root works in
-  // a whole-screen buffer that becomes the final image, so its own tiles are
-  // never copied. Float partials: only the pixels this rank receives into or
-  // owns are copied into the buffer; what it only sends goes out straight
-  // from the partial (plan_fill). Other formats: the whole buffer.
+  // Step 4: every large buffer of the frame at once (frame_buffers), then
+  // one MPI_Allreduce: a rank out of memory, or a failure held from step 3,
+  // is the same error on every rank before any pixel moves.
   template <class In>
-  traffic run_exchange(image_view<const In> view) {
+  void prepare(frame& f, held_failure& failure) {
+    attempt(failure, rank(), "buffers", [&] {
+      buffers_.template reserve<In, Blend>(options_, layout_, schedule_, rank(), size(), f);
+    });
+    agree(comm_->get(), failure.own);
+  }
+
+  // Step 5: the exchange. Float partials: only the pixels this rank receives
+  // into or owns are copied into the buffer; what it only sends goes out
+  // straight from the partial (plan_fill). Other formats: the whole buffer.
+  template <class In>
+  traffic run_exchange(image_view<const In> view, held_failure& failure) {
     const int me = rank();
-    const bool root_gathers = options_.result.gather && me == options_.result.root;
-    const rect buffer_rect = root_gathers ? layout_.screen() : buffer_hulls(layout_, schedule_)[std::size_t(me)];
-    // Allocation may fail on one rank only: agreed before anyone waits on it.
-    agree_on(comm_->get(), me, "working buffer", [&] { buffer_.reshape(buffer_rect); });
+    image<rgba32f>& buffer = buffers_.working;
+    const fill_plan& fill = buffers_.fill;
     std::optional<partial_source<rgba32f>> source;
     if constexpr (std::is_same_v<In, rgba32f>) {
-      fill_ = plan_fill(layout_, schedule_, me);
-      fill_working_buffer<rgba32f, In, Blend>(buffer_, layout_, buffer_rect, me, view, std::span<const rect>(fill_.regions));
+      fill_working_buffer<rgba32f, In, Blend>(buffer, layout_, buffer.bounds(), me, view, std::span<const rect>(fill.regions));
       const rect my_rect = intersect(layout_.rects[std::size_t(me)], view.bounds());
-      source = partial_source<rgba32f>{view.subview(my_rect), &fill_};
+      source = partial_source<rgba32f>{view.subview(my_rect), &fill};
     } else {
-      fill_working_buffer<rgba32f, In, Blend>(buffer_, layout_, buffer_rect, me, view);
+      fill_working_buffer<rgba32f, In, Blend>(buffer, layout_, buffer.bounds(), me, view);
     }
+    const exchange_options eo{options_.encoding, 7000, options_.max_message_bytes};
     return visit_format(options_.wire, [&]<class W>() {
-      return exchange<W, rgba32f, Blend>(comm_->get(), layout_, schedule_, buffer_, exchange_options{options_.encoding},
-                                         &workspace_, source ? &*source : nullptr);
+      return exchange<W, rgba32f, Blend>(comm_->get(), layout_, schedule_, buffer, eo, buffers_.exchange,
+                                         source ? &*source : nullptr, failure);
     });
   }
 
-  // Step 5: the result, in the final format, with the background.
-  void finish(frame& f) {
+  // Step 6: the result, in the final format, with the background.
+  void finish(frame& f, held_failure& failure) {
     visit_format(options_.final_format, [&]<class Final>() {
       if (options_.result.gather) {
         f.owned.clear();
-        gather<Final, Blend>(comm_->get(), layout_, schedule_, buffer_, options_.result.root, options_.encoding,
-                             options_.background, f.final_image, gather_);
+        gather<Final, Blend>(comm_->get(), layout_, schedule_, buffers_.working, options_.result.root,
+                             options_.encoding, options_.background, f.final_image, buffers_.gather, failure,
+                             options_.max_message_bytes);
       } else {
         f.final_image = any_image();
-        keep_owned<Final, Blend>(schedule_, rank(), buffer_, options_.background, f.owned, gather_);
+        attempt(failure, rank(), "result", [&] {
+          keep_owned<Final, Blend>(schedule_, rank(), buffers_.working, options_.background, f.owned, buffers_.gather);
+        });
       }
     });
   }
 
-  // Step 6.
-  frame_stats frame_statistics(const traffic& t, double plan_s, double exchange_s, double gather_s, double total_s) {
-    frame_stats st;
-    st.method = std::string(options_.method.name);
-    st.wire = std::string(to_string(options_.wire));
-    st.final_format = std::string(to_string(options_.final_format));
-    st.ranks = size();
-    st.stages = schedule_.stage_count();
-    st.tile_columns = schedule_.tile_columns;
-    st.tile_rows = schedule_.tile_rows;
-    st.local = t;
-    st.plan_seconds = plan_s;
-    st.exchange_seconds = exchange_s;
-    st.gather_seconds = gather_s;
-    st.total_seconds = total_s;
-    reduce_frame_stats(comm_->get(), st);
+  // Step 7 (throws on every rank if any rank holds a failure).
+  frame_stats frame_statistics(const traffic& t, double plan_s, double exchange_s, double gather_s, double total_s,
+                               const held_failure& failure) {
+    frame_stats st = local_frame_stats(options_.method.name, options_.wire, options_.final_format, size(), schedule_,
+                                       t, plan_s, exchange_s, gather_s, total_s);
+    reduce_frame_stats(comm_->get(), st, failure);
     return st;
   }
 
@@ -286,13 +250,9 @@ class basic_compositor {
   std::optional<error> local_error_;
   layout layout_;
   schedule schedule_;
-  std::vector<tiles_estimate> estimates_;
-  int frames_since_estimate_ = 0;
+  auto_tiles_state auto_;
   std::optional<cost_model> model_;
-  image<rgba32f> buffer_;  // the working buffer, reused from frame to frame
-  exchange_workspace workspace_;
-  gather_workspace gather_;
-  fill_plan fill_;  // this frame's, kept for its allocations
+  frame_buffers buffers_;
 };
 
 // The compositor with ordered premultiplied over.

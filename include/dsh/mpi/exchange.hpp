@@ -7,12 +7,19 @@
 // are applied in the schedule's canonical order whatever the arrival order,
 // which makes the result bitwise identical to the in-process engine's
 // (dsh/serial/execute.hpp) for the same schedule, options and blend policy.
+// A message of any size goes through, in chunks above the options' limit
+// (dsh/mpi/chunked.hpp). A rank that fails inside the exchange (a message
+// that does not parse, a dsh::error of the blend policy's input) keeps the
+// schedule going: it receives everything it is sent, sends empty messages
+// instead of its own and composites no more; the ranks then agree on the
+// failure (dsh/mpi/agreement.hpp), so every rank throws the same error.
 #pragma once
 
 #include <mpi.h>
 
 #include <algorithm>
-#include <climits>
+#include <cstddef>
+#include <span>
 #include <vector>
 
 #include "dsh/blend.hpp"
@@ -22,6 +29,8 @@
 #include "dsh/encoding.hpp"
 #include "dsh/image.hpp"
 #include "dsh/layout.hpp"
+#include "dsh/mpi/agreement.hpp"
+#include "dsh/mpi/chunked.hpp"
 #include "dsh/mpi/error.hpp"
 #include "dsh/schedule.hpp"
 #include "dsh/traffic.hpp"
@@ -33,6 +42,7 @@ namespace dsh::mpi {
 struct exchange_options {
   dsh::encoding encoding = dsh::encoding::active_runs;  // the most a piece may use
   int tag_base = 7000;                                  // tags tag_base + stage % 16000
+  std::size_t max_message_bytes = default_max_message_bytes;  // larger messages go in chunks of this size
 };
 
 // Message buffers kept between calls (so a frame allocates and zeroes nothing).
@@ -49,16 +59,60 @@ struct partial_source {
   const fill_plan* fill = nullptr;
 };
 
-// This rank's part of running s: `buffer` is its working buffer (it must
-// cover buffer_hulls(l, s)[rank]; with `source`, only the regions of
-// plan_fill need be filled); every rank of comm calls this with the same
-// layout and schedule. Returns this rank's traffic.
+namespace detail {
+// What building a message of these regions may take: its raw size, plus
+// what active runs can pass raw by within one row of a piece before the
+// writer falls back to raw (dsh/wire.hpp).
+template <pixel_format Wire>
+[[nodiscard]] std::size_t message_capacity(std::span<const rect> regions) {
+  int widest = 0;
+  for (const rect& r : regions) widest = std::max(widest, r.width());
+  return max_message_bytes<Wire>(regions) + (sizeof(Wire) + 4) * std::size_t(widest) + 32;
+}
+
+inline std::int64_t pixels_of(std::span<const rect> regions) {
+  std::int64_t pixels = 0;
+  for (const rect& r : regions) pixels += r.area();
+  return pixels;
+}
+}  // namespace detail
+
+// Sizes ws for this rank's part of s in wire format Wire, every receive and
+// send buffer of every stage: after it, the exchange allocates no message
+// buffer, so running out of memory can happen here, where the ranks agree
+// on it (the compositor together with its working buffer), not halfway.
+template <pixel_format Wire>
+void reserve_exchange(exchange_workspace& ws, const layout& l, const schedule& s, int me) {
+  std::vector<std::size_t> in, out;
+  auto grow = [](std::vector<std::size_t>& v, std::size_t slot, std::size_t bytes) {
+    if (v.size() <= slot) v.resize(slot + 1, 0);
+    v[slot] = std::max(v[slot], bytes);
+  };
+  for (const dsh::detail::stage_plan& st : dsh::detail::plan_execution(s, l.order).stages) {
+    std::size_t receive = 0, send = 0;
+    for (const dsh::detail::message_plan& mp : st.messages) {
+      if (mp.dst != me && mp.src != me) continue;
+      const std::vector<rect> regions = dsh::detail::message_regions(s, mp);
+      if (mp.dst == me) grow(in, receive++, max_message_bytes<Wire>(regions));
+      if (mp.src == me) grow(out, send++, detail::message_capacity<Wire>(regions));
+    }
+  }
+  if (ws.in.size() < in.size()) ws.in.resize(in.size());
+  if (ws.out.size() < out.size()) ws.out.resize(out.size());
+  for (std::size_t i = 0; i < in.size(); ++i) ws.in[i].reserve(in[i]);
+  for (std::size_t i = 0; i < out.size(); ++i) ws.out[i].reserve(out[i]);
+}
+
+// This rank's part of running s, holding its failures in `failure` instead
+// of throwing them: `buffer` is its working buffer (it must cover
+// buffer_hulls(l, s)[rank]; with `source`, only the regions of plan_fill
+// need be filled) and ws must be reserved for s (reserve_exchange). Every
+// rank of comm calls this with the same layout, schedule and options; the
+// caller must then agree on the failures (the compositor does so in its
+// frame statistics). Returns this rank's traffic.
 template <pixel_format Wire, pixel_format Accum, blend_policy Blend = over_blend>
-traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>& buffer,
-                 const exchange_options& o = {}, exchange_workspace* workspace = nullptr,
-                 const partial_source<Accum>* source = nullptr) {
-  exchange_workspace local;
-  exchange_workspace& ws = workspace ? *workspace : local;
+traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>& buffer, const exchange_options& o,
+                 exchange_workspace& ws, const partial_source<Accum>* source, held_failure& failure) {
   const fill_plan* fill = source ? source->fill : nullptr;
   const image_view<const Accum> partial = source ? source->partial : image_view<const Accum>{};
   int me = 0;
@@ -76,36 +130,39 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
     if (sends.empty() && receives.empty()) continue;
     const int tag = o.tag_base + st.stage % 16000;
 
-    // Receives first, sized for the largest encoding.
+    // Receives first, each bounded by the raw size of its regions.
     if (ws.in.size() < receives.size()) ws.in.resize(receives.size());
-    std::vector<byte_buffer>& in = ws.in;
-    std::vector<MPI_Request> in_req(receives.size(), MPI_REQUEST_NULL);
+    std::vector<std::vector<rect>> in_regions(receives.size());
+    chunked_receives in(comm, tag, o.max_message_bytes);
     for (std::size_t i = 0; i < receives.size(); ++i) {
       const dsh::detail::message_plan& mp = st.messages[std::size_t(receives[i])];
-      const std::vector<rect> regions = dsh::detail::message_regions(s, mp);
-      const std::size_t bytes = max_message_bytes<Wire>(regions);
-      if (bytes > std::size_t(INT_MAX)) throw error(mp.src, "message", std::to_string(bytes) + " bytes", "larger than MPI's int count");
-      in[i].resize(bytes);
-      detail::check(MPI_Irecv(in[i].data(), int(bytes), MPI_BYTE, mp.src, tag, comm, &in_req[i]), "MPI_Irecv");
+      in_regions[i] = dsh::detail::message_regions(s, mp);
+      const std::size_t bytes = max_message_bytes<Wire>(in_regions[i]);
+      ws.in[i].resize(bytes);  // within what reserve_exchange reserved
+      in.post(ws.in[i].data(), bytes, mp.src);
     }
-    // Sends: built from the buffer as it is at the start of the stage.
+    // Sends: built from the buffer as it is at the start of the stage; empty
+    // once this rank has failed.
     if (ws.out.size() < sends.size()) ws.out.resize(sends.size());
-    std::vector<byte_buffer>& out = ws.out;
-    std::vector<MPI_Request> out_req(sends.size(), MPI_REQUEST_NULL);
+    chunked_sends out(comm, tag, o.max_message_bytes);
     for (std::size_t i = 0; i < sends.size(); ++i) {
       const dsh::detail::message_plan& mp = st.messages[std::size_t(sends[i])];
-      const std::vector<rect> regions = dsh::detail::message_regions(s, mp);
-      if (fill != nullptr) {
-        build_message<Wire, Accum, Blend>(out[i], buffer.const_view(), partial, regions,
-                                          dsh::detail::message_flags(mp, fill->from_partial), o.encoding, scratch);
+      byte_buffer& msg = ws.out[i];
+      attempt(failure, me, "exchange", [&] {
+        const std::vector<rect> regions = dsh::detail::message_regions(s, mp);
+        if (fill != nullptr) {
+          build_message<Wire, Accum, Blend>(msg, buffer.const_view(), partial, regions,
+                                            dsh::detail::message_flags(mp, fill->from_partial), o.encoding, scratch);
+        } else {
+          build_message<Wire, Accum, Blend>(msg, buffer.const_view(), regions, o.encoding, scratch);
+        }
+        t.note_sent(detail::pixels_of(regions), std::int64_t(msg.size()));
+      });
+      if (failure.any()) {
+        out.post(nullptr, 0, mp.dst);
       } else {
-        build_message<Wire, Accum, Blend>(out[i], buffer.const_view(), regions, o.encoding, scratch);
+        out.post(msg.data(), msg.size(), mp.dst);
       }
-      if (out[i].size() > std::size_t(INT_MAX)) throw error(mp.dst, "message", std::to_string(out[i].size()) + " bytes", "larger than MPI's int count");
-      std::int64_t pixels = 0;
-      for (const rect& r : regions) pixels += r.area();
-      t.note_sent(pixels, std::int64_t(out[i].size()));
-      detail::check(MPI_Isend(out[i].data(), int(out[i].size()), MPI_BYTE, mp.dst, tag, comm, &out_req[i]), "MPI_Isend");
     }
 
     // This rank's pieces in canonical order; a piece waits for the earlier
@@ -125,9 +182,9 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
     std::vector<char> arrived(receives.size(), 0), applied(order.size(), 0);
     std::size_t remaining_pieces = order.size();
     auto progress = [&] {
-      for (bool changed = true; changed;) {
+      for (bool changed = true; changed && !failure.any();) {
         changed = false;
-        for (std::size_t j = 0; j < order.size(); ++j) {
+        for (std::size_t j = 0; j < order.size() && !failure.any(); ++j) {
           if (applied[j]) continue;
           const int ti = order[j];
           const int slot = slot_of_message[std::size_t(plan.message_of[std::size_t(ti)])];
@@ -136,40 +193,58 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
           for (int i : before[j]) ready = ready && applied[std::size_t(i)];
           if (!ready) continue;
           const task& tk = s.tasks[std::size_t(ti)];
-          composite_piece<Accum, Wire, Blend>(buffer.view(), parsed[std::size_t(slot)][std::size_t(plan.piece_of[std::size_t(ti)])],
-                                       tk.src_in_front);
+          attempt(failure, me, "exchange", [&] {  // a corrupt run is the sender's
+            composite_piece<Accum, Wire, Blend>(buffer.view(),
+                                                parsed[std::size_t(slot)][std::size_t(plan.piece_of[std::size_t(ti)])],
+                                                tk.src_in_front);
+          }, tk.src);
           applied[j] = 1;
           --remaining_pieces;
           changed = true;
         }
       }
     };
-    std::vector<int> indices(receives.size());
-    std::vector<MPI_Status> statuses(receives.size());
-    for (std::size_t done = 0; done < receives.size();) {
-      int completed = 0;
-      detail::check(MPI_Waitsome(int(in_req.size()), in_req.data(), &completed, indices.data(), statuses.data()),
-                    "MPI_Waitsome");
-      if (completed == MPI_UNDEFINED) break;
-      for (int c = 0; c < completed; ++c) {
-        const std::size_t index = std::size_t(indices[std::size_t(c)]);
-        int count = 0;
-        detail::check(MPI_Get_count(&statuses[std::size_t(c)], MPI_BYTE, &count), "MPI_Get_count");
-        const dsh::detail::message_plan& mp = st.messages[std::size_t(receives[index])];
-        const std::vector<rect> regions = dsh::detail::message_regions(s, mp);
-        in[index].resize(std::size_t(count));
-        parsed[index] = parse_message<Wire>(std::span<const std::byte>(in[index]), regions, mp.src);
-        arrived[index] = 1;
-        std::int64_t pixels = 0;
-        for (const rect& r : regions) pixels += r.area();
-        t.note_received(pixels, count);
+    auto arrive = [&](std::size_t slot, std::size_t bytes) {
+      const dsh::detail::message_plan& mp = st.messages[std::size_t(receives[slot])];
+      if (bytes == 0) {  // the sender failed
+        failure.peer = true;
+        return;
       }
-      done += std::size_t(completed);
-      progress();
-    }
-    if (remaining_pieces != 0) throw error("internal: pieces left unapplied after all messages arrived");
-    detail::check(MPI_Waitall(int(out_req.size()), out_req.data(), MPI_STATUSES_IGNORE), "MPI_Waitall");
+      t.note_received(detail::pixels_of(in_regions[slot]), std::int64_t(bytes));
+      attempt(failure, me, "exchange", [&] {
+        parsed[slot] = parse_message<Wire>(std::span<const std::byte>(ws.in[slot].data(), bytes), in_regions[slot], mp.src);
+        arrived[slot] = 1;
+      });
+    };
+    while (in.wait_some(arrive)) progress();
+    if (!failure.any() && remaining_pieces != 0)
+      failure.own = error(me, "exchange", "", "internal: pieces left unapplied after all messages arrived");
+    out.wait();
   }
+  return t;
+}
+
+// Collective: this rank's part of running s (as above), with errors made
+// collective: a failure on any rank — out of memory for its message buffers,
+// a message that does not parse — is thrown as the same dsh::error on every
+// rank (two one-int MPI_Allreduce per call: before the first message and
+// after the last). Returns this rank's traffic.
+template <pixel_format Wire, pixel_format Accum, blend_policy Blend = over_blend>
+traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>& buffer,
+                 const exchange_options& o = {}, exchange_workspace* workspace = nullptr,
+                 const partial_source<Accum>* source = nullptr) {
+  exchange_workspace local;
+  exchange_workspace& ws = workspace ? *workspace : local;
+  int me = 0;
+  detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
+  held_failure failure;
+  attempt(failure, me, "exchange buffers", [&] {
+    detail::check_chunk_limit(o.max_message_bytes);
+    reserve_exchange<Wire>(ws, l, s, me);
+  });
+  agree(comm, failure.own);
+  const traffic t = exchange<Wire, Accum, Blend>(comm, l, s, buffer, o, ws, source, failure);
+  agree(comm, failure.own);
   return t;
 }
 

@@ -1,5 +1,7 @@
 // dsh/mpi/frame_stats.hpp — one frame's statistics, reduced over ranks
-// (max and mean) with one MPI_Allreduce, and their JSON form.
+// (max and mean) with one MPI_Allreduce, and their JSON form. The same
+// MPI_Allreduce carries whether any rank failed during the exchange or the
+// gather, so that failure costs the success path nothing.
 #pragma once
 
 #include <mpi.h>
@@ -8,8 +10,12 @@
 #include <array>
 #include <cstdio>
 #include <string>
+#include <string_view>
 
+#include "dsh/mpi/agreement.hpp"
 #include "dsh/mpi/error.hpp"
+#include "dsh/pixel.hpp"
+#include "dsh/schedule.hpp"
 #include "dsh/stats.hpp"
 #include "dsh/traffic.hpp"
 
@@ -50,8 +56,28 @@ struct frame_stats {
   }
 };
 
+// This rank's figures for a frame that ran s (the summaries come from reduce_frame_stats).
+[[nodiscard]] inline frame_stats local_frame_stats(std::string_view method, format wire, format final_format, int ranks,
+                                                   const schedule& s, const traffic& t, double plan_s,
+                                                   double exchange_s, double gather_s, double total_s) {
+  frame_stats st;
+  st.method = std::string(method);
+  st.wire = std::string(to_string(wire));
+  st.final_format = std::string(to_string(final_format));
+  st.ranks = ranks;
+  st.stages = s.stage_count();
+  st.tile_columns = s.tile_columns;
+  st.tile_rows = s.tile_rows;
+  st.local = t;
+  st.plan_seconds = plan_s;
+  st.exchange_seconds = exchange_s;
+  st.gather_seconds = gather_s;
+  st.total_seconds = total_s;
+  return st;
+}
+
 namespace detail {
-inline constexpr int reduced_fields = 11;  // each reduced by max, then the same by sum
+inline constexpr int reduced_fields = 12;  // each reduced by max, then the same by sum
 
 // MPI user operation on blocks of 2 * reduced_fields doubles: max of the first half, sum of the second.
 inline void max_then_sum(void* in, void* inout, int* len, MPI_Datatype*) {
@@ -65,16 +91,21 @@ inline void max_then_sum(void* in, void* inout, int* len, MPI_Datatype*) {
 }  // namespace detail
 
 // Collective: fills st's summaries from every rank's traffic and seconds
-// (st's names, counts and this rank's figures must be set).
-inline void reduce_frame_stats(MPI_Comm comm, frame_stats& st) {
-  int n = 1;
+// (st's names, counts and this rank's figures must be set). If any rank
+// holds a failure of its own, the lowest such rank's error is thrown on
+// every rank instead (dsh/mpi/agreement.hpp).
+inline void reduce_frame_stats(MPI_Comm comm, frame_stats& st, const held_failure& failure = {}) {
+  int me = 0, n = 1;
+  detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
   detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
   constexpr int fields = detail::reduced_fields;
   const traffic& t = st.local;
+  // The last field, by max: n - (lowest failing rank), 0 if none failed.
   std::array<double, 2 * fields> v{double(t.bytes_sent), double(t.bytes_received), double(t.pixels_sent),
                                    double(t.pixels_received), double(t.messages_sent), double(t.messages_received),
                                    st.plan_seconds, st.exchange_seconds, st.gather_seconds,
-                                   st.plan_seconds + st.exchange_seconds, st.total_seconds};
+                                   st.plan_seconds + st.exchange_seconds, st.total_seconds,
+                                   failure.own ? double(n - me) : 0.0};
   for (int i = 0; i < fields; ++i) v[std::size_t(fields + i)] = v[std::size_t(i)];
   std::array<double, 2 * fields> r{};
   MPI_Op op = MPI_OP_NULL;
@@ -82,10 +113,11 @@ inline void reduce_frame_stats(MPI_Comm comm, frame_stats& st) {
   const int rc = MPI_Allreduce(v.data(), r.data(), 2 * fields, MPI_DOUBLE, op, comm);
   MPI_Op_free(&op);
   detail::check(rc, "MPI_Allreduce");
-  summary* out[fields] = {&st.bytes_sent, &st.bytes_received, &st.pixels_sent, &st.pixels_received,
+  if (const int first = n - int(r[std::size_t(fields - 1)]); first < n) throw_everywhere(comm, first, failure.own);
+  summary* out[fields - 1] = {&st.bytes_sent, &st.bytes_received, &st.pixels_sent, &st.pixels_received,
                           &st.messages_sent, &st.messages_received, &st.plan, &st.exchange, &st.gather,
                           &st.composite, &st.total};
-  for (int i = 0; i < fields; ++i) *out[i] = {r[std::size_t(i)], r[std::size_t(fields + i)] / double(n)};
+  for (int i = 0; i < fields - 1; ++i) *out[i] = {r[std::size_t(i)], r[std::size_t(fields + i)] / double(n)};
 }
 
 }  // namespace dsh::mpi

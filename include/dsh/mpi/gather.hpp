@@ -7,12 +7,15 @@
 // receives the others' into the final image and sets what no owner covers
 // to the background. With an rgba32f result the buffer itself becomes the
 // final image (swapped, not copied; the old image is the next frame's buffer).
+// Messages of any size go in chunks (dsh/mpi/chunked.hpp); a rank that
+// failed sends an empty message, and a failed root still receives every
+// message, so the ranks reach their next collective and agree there.
 #pragma once
 
 #include <mpi.h>
 
 #include <algorithm>
-#include <climits>
+#include <cstddef>
 #include <cstdint>
 #include <span>
 #include <utility>
@@ -25,7 +28,10 @@
 #include "dsh/encoding.hpp"
 #include "dsh/image.hpp"
 #include "dsh/layout.hpp"
+#include "dsh/mpi/agreement.hpp"
+#include "dsh/mpi/chunked.hpp"
 #include "dsh/mpi/error.hpp"
+#include "dsh/mpi/exchange.hpp"
 #include "dsh/schedule.hpp"
 #include "dsh/wire.hpp"
 
@@ -78,25 +84,63 @@ void fill_uncovered(image_view<P> img, const schedule& s, const P& value) {
 }
 }  // namespace detail
 
+namespace detail {
+inline std::vector<std::vector<rect>> regions_by_owner(const schedule& s, int n) {
+  std::vector<std::vector<rect>> regions(static_cast<std::size_t>(n));
+  for (const owner_region& o : s.owners) regions[std::size_t(o.owner)].push_back(o.region);
+  return regions;
+}
+}  // namespace detail
+
+// Sizes ws (and, on the root, out) for gathering s's owner regions in Final
+// to root: after it, the gather allocates nothing large (see reserve_exchange).
+template <pixel_format Final, blend_policy Blend = over_blend>
+void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, int me, int n, int root,
+                    const rgba32f& background, any_image& out) {
+  const std::vector<std::vector<rect>> regions = detail::regions_by_owner(s, n);
+  int widest = 0;
+  for (const owner_region& o : s.owners) widest = std::max(widest, o.region.width());
+  if (!Blend::is_identity(background)) ws.background_row.reserve(std::size_t(widest));
+  if (me != root) {
+    const std::vector<rect>& mine = regions[std::size_t(me)];
+    if (mine.empty()) return;
+    ws.message.reserve(detail::message_capacity<Final>(mine));
+    if (Blend::is_identity(background)) return;
+    rect largest{};
+    for (const rect& r : mine)
+      if (r.area() > largest.area()) largest = r;
+    if (largest.area() > ws.region.bounds().area()) ws.region.reshape(largest);
+    return;
+  }
+  if (ws.in.size() < std::size_t(n)) ws.in.resize(std::size_t(n));
+  for (int q = 0; q < n; ++q)
+    if (q != root && !regions[std::size_t(q)].empty()) ws.in[std::size_t(q)].reserve(max_message_bytes<Final>(regions[std::size_t(q)]));
+  if constexpr (!std::is_same_v<Final, rgba32f>) out.emplace<Final>().reshape(l.screen());
+}
+
 // Collective: gathers s's owner regions of every rank's `buffer` to `root`
 // as an image<Final> of the whole screen in `out` (root) or an empty image
-// (elsewhere). The root's buffer must cover the screen.
+// (elsewhere). The root's buffer must cover the screen; ws (and out) must be
+// reserved (reserve_gather). Failures are held in `failure`, for the caller
+// to agree on (the compositor does so in its frame statistics).
 template <pixel_format Final, blend_policy Blend = over_blend>
 void gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& buffer, int root, encoding enc,
-            const rgba32f& background, any_image& out, gather_workspace& ws, int tag = 6001) {
+            const rgba32f& background, any_image& out, gather_workspace& ws, held_failure& failure,
+            std::size_t chunk_limit = default_max_message_bytes, int tag = 6001) {
   int me = 0, n = 1;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
   detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
-  std::vector<std::vector<rect>> regions(static_cast<std::size_t>(n));
-  for (const owner_region& o : s.owners) regions[std::size_t(o.owner)].push_back(o.region);
+  const std::vector<std::vector<rect>> regions = detail::regions_by_owner(s, n);
   if (me != root) {
     out = any_image();
     const std::vector<rect>& mine = regions[std::size_t(me)];
     if (mine.empty()) return;
-    std::vector<Final> scratch;
-    if (Blend::is_identity(background)) {
-      build_message<Final, rgba32f, Blend>(ws.message, buffer.const_view(), mine, enc, scratch);
-    } else {
+    attempt(failure, me, "gather", [&] {
+      std::vector<Final> scratch;
+      if (Blend::is_identity(background)) {
+        build_message<Final, rgba32f, Blend>(ws.message, buffer.const_view(), mine, enc, scratch);
+        return;
+      }
       // An owner region may reach past this rank's buffer (pixels nobody
       // drew): those get the background too, so each piece goes through a
       // region-sized float copy.
@@ -108,56 +152,79 @@ void gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& b
         composite_background<Blend>(ws.region.view(), std::span<const rect>(&r, 1), background, ws.background_row);
         append_piece<Final, rgba32f, Blend>(ws.message, ws.region.const_view(), r, enc, scratch);
       }
+    });
+    chunked_sends send(comm, tag, chunk_limit);
+    if (failure.any()) {
+      send.post(nullptr, 0, root);
+    } else {
+      send.post(ws.message.data(), ws.message.size(), root);
     }
-    detail::check(MPI_Send(ws.message.data(), int(ws.message.size()), MPI_BYTE, root, tag, comm), "MPI_Send");
+    send.wait();
     return;
   }
-  composite_background<Blend>(buffer.view(), regions[std::size_t(me)], background, ws.background_row);  // the screen
   if (ws.in.size() < std::size_t(n)) ws.in.resize(std::size_t(n));
-  std::vector<MPI_Request> req;
+  chunked_receives in(comm, tag, chunk_limit);
   std::vector<int> from;
   for (int q = 0; q < n; ++q) {
     if (q == root || regions[std::size_t(q)].empty()) continue;
-    ws.in[std::size_t(q)].resize(max_message_bytes<Final>(regions[std::size_t(q)]));
-    req.emplace_back();
+    const std::size_t bytes = max_message_bytes<Final>(regions[std::size_t(q)]);
+    ws.in[std::size_t(q)].resize(bytes);  // within what reserve_gather reserved
+    in.post(ws.in[std::size_t(q)].data(), bytes, q);
     from.push_back(q);
-    detail::check(MPI_Irecv(ws.in[std::size_t(q)].data(), int(ws.in[std::size_t(q)].size()), MPI_BYTE, q, tag, comm,
-                            &req.back()),
-                  "MPI_Irecv");
   }
   // The final image: the buffer itself (float), or the root's regions rounded once.
   image_view<Final> screen;
-  if constexpr (std::is_same_v<Final, rgba32f>) {
-    screen = buffer.view();
-  } else {
-    image<Final>& img = out.emplace<Final>();
-    img.reshape(l.screen());
-    for (const rect& r : regions[std::size_t(me)]) copy_pixels(buffer.const_view().subview(intersect(r, buffer.bounds())), img.view());
-    screen = img.view();
-  }
-  detail::fill_uncovered<Final>(screen, s, convert<Final, rgba32f>(background));
-  // MPI_Waitsome, not Waitany: one call can complete many messages (and
-  // SimGrid's Waitany costs O(pending) per call, O(n^2) for a gather).
-  std::vector<int> indices(req.size());
-  std::vector<MPI_Status> statuses(req.size());
-  for (std::size_t done = 0; done < req.size();) {
-    int completed = 0;
-    detail::check(MPI_Waitsome(int(req.size()), req.data(), &completed, indices.data(), statuses.data()), "MPI_Waitsome");
-    if (completed == MPI_UNDEFINED) break;
-    for (int c = 0; c < completed; ++c) {
-      int count = 0;
-      detail::check(MPI_Get_count(&statuses[std::size_t(c)], MPI_BYTE, &count), "MPI_Get_count");
-      const int q = from[std::size_t(indices[std::size_t(c)])];
-      ws.in[std::size_t(q)].resize(std::size_t(count));
-      for (const piece_view& p : parse_message<Final>(std::span<const std::byte>(ws.in[std::size_t(q)]), regions[std::size_t(q)], q))
-        copy_piece<Final, Final, Blend>(screen, p);
+  attempt(failure, me, "gather", [&] {
+    composite_background<Blend>(buffer.view(), regions[std::size_t(me)], background, ws.background_row);  // the screen
+    if constexpr (std::is_same_v<Final, rgba32f>) {
+      screen = buffer.view();
+    } else {
+      image<Final>& img = out.emplace<Final>();
+      img.reshape(l.screen());
+      for (const rect& r : regions[std::size_t(me)])
+        copy_pixels(buffer.const_view().subview(intersect(r, buffer.bounds())), img.view());
+      screen = img.view();
     }
-    done += std::size_t(completed);
+    detail::fill_uncovered<Final>(screen, s, convert<Final, rgba32f>(background));
+  });
+  // Chunks complete as MPI_Waitsome reports them: one call can complete many
+  // messages (and SimGrid's Waitany costs O(pending) per call, O(n^2) for a gather).
+  while (in.wait_some([&](std::size_t slot, std::size_t bytes) {
+    const int q = from[slot];
+    if (bytes == 0) {  // rank q failed
+      failure.peer = true;
+      return;
+    }
+    attempt(failure, me, "gather", [&] {
+      const std::span<const std::byte> msg(ws.in[std::size_t(q)].data(), bytes);
+      for (const piece_view& p : parse_message<Final>(msg, regions[std::size_t(q)], q)) copy_piece<Final, Final, Blend>(screen, p);
+    });
+  })) {
   }
   if constexpr (std::is_same_v<Final, rgba32f>) {
     image<rgba32f>& img = out.emplace<rgba32f>();
     std::swap(buffer, img);
   }
+}
+
+// Collective: the gather above with its errors made collective (two one-int
+// MPI_Allreduce: after sizing the buffers and at the end), so a failure on
+// any rank is the same dsh::error on every rank.
+template <pixel_format Final, blend_policy Blend = over_blend>
+void gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& buffer, int root, encoding enc,
+            const rgba32f& background, any_image& out, gather_workspace& ws, int tag = 6001,
+            std::size_t chunk_limit = default_max_message_bytes) {
+  int me = 0, n = 1;
+  detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
+  detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
+  held_failure failure;
+  attempt(failure, me, "gather buffers", [&] {
+    detail::check_chunk_limit(chunk_limit);
+    reserve_gather<Final, Blend>(ws, l, s, me, n, root, background, out);
+  });
+  agree(comm, failure.own);
+  gather<Final, Blend>(comm, l, s, buffer, root, enc, background, out, ws, failure, chunk_limit, tag);
+  agree(comm, failure.own);
 }
 
 // This rank's owner regions of `buffer`, background composited, as images of

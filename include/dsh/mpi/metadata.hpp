@@ -1,16 +1,22 @@
 // dsh/mpi/metadata.hpp — what ranks tell each other before pixels move: the
 // frame records (one MPI_Allgather) and, for tiled methods, the tight
 // per-tile rects (one MPI_Allgatherv); from them, the layout every rank plans.
+// Their buffers have the same size on every rank; a large one (many ranks,
+// many tiles) is allocated under agreement first, so that a rank out of
+// memory does not leave the others in the collective (agreement.hpp).
 #pragma once
 
 #include <mpi.h>
 
 #include <algorithm>
+#include <climits>
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
 #include "dsh/layout.hpp"
+#include "dsh/mpi/agreement.hpp"
 #include "dsh/mpi/error.hpp"
 #include "dsh/mpi/record.hpp"
 #include "dsh/tiling.hpp"
@@ -19,14 +25,19 @@ namespace dsh::mpi {
 
 // Collective: every rank's record, in rank order.
 [[nodiscard]] inline std::vector<frame_record> exchange_records(MPI_Comm comm, const frame_record& mine) {
-  int n = 1;
+  int me = 0, n = 1;
+  detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
   detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
   const auto packed = mine.pack();
-  std::vector<int> all(std::size_t(n) * frame_record::ints);
+  const std::size_t ints = std::size_t(n) * frame_record::ints;
+  std::vector<int> all;
+  std::vector<frame_record> records;
+  allocate_agreed(comm, me, ints * sizeof(int) + std::size_t(n) * sizeof(frame_record), "frame records", [&] {
+    all.resize(ints);
+    records.reserve(std::size_t(n));
+  });
   detail::check(MPI_Allgather(packed.data(), frame_record::ints, MPI_INT, all.data(), frame_record::ints, MPI_INT, comm),
                 "MPI_Allgather");
-  std::vector<frame_record> records;
-  records.reserve(std::size_t(n));
   for (int q = 0; q < n; ++q) records.push_back(frame_record::unpack(all.data() + std::size_t(q) * frame_record::ints));
   return records;
 }
@@ -50,23 +61,30 @@ namespace dsh::mpi {
 inline void share_tight_rects(MPI_Comm comm, layout& l, const std::vector<frame_record>& records,
                               const std::vector<tile_rect>& mine, const tiling& t) {
   const int n = int(records.size());
+  int me = 0;
+  detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
   std::vector<int> counts(static_cast<std::size_t>(n)), displs(static_cast<std::size_t>(n));
-  int total = 0;
+  std::int64_t total = 0;
   for (int q = 0; q < n; ++q) {
     counts[std::size_t(q)] = 5 * records[std::size_t(q)].tile_rects;
-    displs[std::size_t(q)] = total;
+    displs[std::size_t(q)] = int(std::min<std::int64_t>(total, INT_MAX));
     total += counts[std::size_t(q)];
   }
-  std::vector<int> send;
-  send.reserve(mine.size() * 5);
+  if (total > INT_MAX)  // the same verdict on every rank: it follows from the records
+    throw error(-1, "tight tile rects", std::to_string(total / 5), "too many to share (more than 2^31 - 1 ints)");
+  std::vector<int> send, all;
+  allocate_agreed(comm, me, std::size_t(total) * sizeof(int) * 2, "tight tile rects", [&] {
+    send.reserve(mine.size() * 5);
+    all.resize(std::size_t(std::max<std::int64_t>(total, 1)));
+    l.tight.assign(std::size_t(n), {});
+    for (int q = 0; q < n; ++q) l.tight[std::size_t(q)].reserve(std::size_t(counts[std::size_t(q)] / 5));
+  });
   for (const tile_rect& tr : mine) send.insert(send.end(), {tr.tile, tr.bounds.x0, tr.bounds.y0, tr.bounds.x1, tr.bounds.y1});
-  std::vector<int> all(std::size_t(std::max(total, 1)));
   detail::check(MPI_Allgatherv(send.data(), int(send.size()), MPI_INT, all.data(), counts.data(), displs.data(), MPI_INT,
                                comm),
                 "MPI_Allgatherv");
   l.tight_columns = t.columns();
   l.tight_rows = t.rows();
-  l.tight.assign(std::size_t(n), {});
   for (int q = 0; q < n; ++q)
     for (int e = 0; e < counts[std::size_t(q)]; e += 5) {
       const int* v = all.data() + displs[std::size_t(q)] + e;

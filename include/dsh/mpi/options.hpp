@@ -8,12 +8,14 @@
 // of them every frame and names the first option that differs).
 #pragma once
 
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "dsh/encoding.hpp"
 #include "dsh/error.hpp"
+#include "dsh/mpi/chunked.hpp"
 #include "dsh/pixel.hpp"
 #include "dsh/plan.hpp"
 #include "dsh/strategy.hpp"
@@ -74,6 +76,10 @@ struct options {
   // it); for simulators where MPI_Comm_dup is expensive.
   bool duplicate_communicator = true;
   int auto_interval = 8;  // tiles = auto: re-estimate every this many frames
+  // A message larger than this goes as several MPI messages of at most this
+  // many bytes (dsh/mpi/chunked.hpp), so screens of any size composite;
+  // smaller ones go as one. 1024 .. 2^31 - 1 (MPI counts are ints).
+  std::size_t max_message_bytes = default_max_message_bytes;
 };
 
 // The problems with options that make compositing impossible, as the error
@@ -86,6 +92,9 @@ struct options {
   if (o.result.gather && (o.result.root < 0 || o.result.root >= ranks))
     return error(-1, "options.result.root", std::to_string(o.result.root), "outside 0.." + std::to_string(ranks - 1));
   if (o.auto_interval < 1) return error(-1, "options.auto_interval", std::to_string(o.auto_interval), "must be >= 1");
+  if (o.max_message_bytes < min_max_message_bytes || o.max_message_bytes > max_max_message_bytes)
+    return error(-1, "options.max_message_bytes", std::to_string(o.max_message_bytes),
+                 "must be " + std::to_string(min_max_message_bytes) + ".." + std::to_string(max_max_message_bytes));
   return std::nullopt;
 }
 

@@ -10,19 +10,27 @@
 
 #include <mpi.h>
 
+#include <algorithm>
 #include <array>
 #include <bit>
 #include <cstdint>
 #include <cstdio>
+#include <new>
+#include <optional>
 #include <span>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "dsh/blend.hpp"
+#include "dsh/bounds.hpp"
 #include "dsh/error.hpp"
+#include "dsh/image.hpp"
 #include "dsh/mpi/error.hpp"
 #include "dsh/mpi/options.hpp"
 #include "dsh/rect.hpp"
+#include "dsh/tiling.hpp"
+#include "dsh/validate_pixels.hpp"
 
 namespace dsh::mpi {
 
@@ -49,6 +57,49 @@ struct frame_record {
   }
 };
 
+// The tiling a tiled strategy uses with fixed tiles: the options' grid,
+// clamped to one tile per pixel row and column.
+[[nodiscard]] inline tiling fixed_tiling(const options& o) {
+  return tiling(o.width, o.height, std::min(o.tiles.columns, o.width), std::min(o.tiles.rows, o.height));
+}
+[[nodiscard]] inline bool fixed_tight_tiles(const options& o) noexcept {
+  return o.method.tiled && !o.tiles.automatic && o.tight_tiles;
+}
+
+// Rank me's record for a frame: its view checked against the screen (and its
+// pixels, with options.validate), the bounds of its active pixels — per
+// fixed tile into my_tiles with fixed tight tiles. A problem is held in
+// local_error (the record says failed) until every rank knows.
+template <blend_policy Blend, class In>
+[[nodiscard]] frame_record make_record(const options& o, std::uint32_t fingerprint, const std::optional<error>& options_error,
+                                       int me, image_view<const In> view, int visibility_position,
+                                       std::vector<tile_rect>& my_tiles, std::optional<error>& local_error) {
+  frame_record r;
+  r.visibility_position = visibility_position;
+  r.fingerprint = fingerprint;
+  try {
+    if (options_error) throw *options_error;
+    const rect screen{0, 0, o.width, o.height};
+    if (!view.empty() && !screen.contains(view.bounds()))
+      throw error(me, "view bounds", to_string(view.bounds()),
+                  "outside the " + std::to_string(o.width) + "x" + std::to_string(o.height) + " screen");
+    if (o.validate) validate_pixels(view, me);
+    if (fixed_tight_tiles(o)) {
+      my_tiles = active_bounds_per_tile<Blend>(view, fixed_tiling(o));
+      for (const tile_rect& tr : my_tiles) r.active = unite(r.active, tr.bounds);
+    } else {
+      r.active = active_bounds<Blend>(view);
+    }
+  } catch (const error& e) {
+    local_error = error(e.rank() >= 0 ? e.rank() : me, e.field(), e.value(), e.problem());
+  } catch (const std::bad_alloc&) {
+    local_error = error(me, "bounds", "", "out of memory");
+  }
+  r.failed = local_error ? 1 : 0;
+  r.tile_rects = int(my_tiles.size());
+  return r;
+}
+
 // Every option the ranks must agree on, as (name, canonical text).
 [[nodiscard]] inline std::vector<std::pair<std::string, std::string>> agreed_options(const options& o) {
   auto ints = [](const std::vector<int>& v) {
@@ -74,7 +125,8 @@ struct frame_record {
           {"validate", yes(o.validate)},
           {"tight_tiles", yes(o.tight_tiles)},
           {"deliver_to_root", yes(o.deliver_to_root)},
-          {"auto_interval", std::to_string(o.auto_interval)}};
+          {"auto_interval", std::to_string(o.auto_interval)},
+          {"max_message_bytes", std::to_string(o.max_message_bytes)}};
 }
 
 namespace detail {

@@ -1,0 +1,150 @@
+// dsh/mpi/chunked.hpp — messages of any size, although MPI counts are ints.
+//
+// A message of b bytes below the chunk limit c goes as one MPI message, as it
+// always did. A message of b >= c bytes goes as floor(b / c) chunks of
+// exactly c bytes and one final chunk shorter than c (possibly empty): in all
+// ceil((b + 1) / c) MPI messages with the same tag, which MPI's
+// non-overtaking rule delivers in order. The receiver posts one chunk at a
+// time and posts the next one while a chunk of exactly c bytes arrives. So
+// both ends need only agree on c (an option every rank checks, see
+// dsh/mpi/record.hpp) and the receiver's buffer bounds what it accepts.
+// An empty message is how a rank that failed says so (dsh/mpi/agreement.hpp):
+// every message dsh builds has at least a piece count.
+#pragma once
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <climits>
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "dsh/error.hpp"
+#include "dsh/mpi/error.hpp"
+
+namespace dsh::mpi {
+
+inline constexpr std::size_t default_max_message_bytes = std::size_t(1) << 30;  // 1 GiB
+inline constexpr std::size_t min_max_message_bytes = 1024;  // below this, one message becomes thousands
+inline constexpr std::size_t max_max_message_bytes = std::size_t(INT_MAX);
+
+namespace detail {
+inline void check_chunk_limit(std::size_t bytes) {
+  if (bytes < min_max_message_bytes || bytes > max_max_message_bytes)
+    throw error(-1, "max_message_bytes", std::to_string(bytes),
+                "must be " + std::to_string(min_max_message_bytes) + ".." + std::to_string(max_max_message_bytes));
+}
+}  // namespace detail
+
+// The sends of one stage (or one gather): every chunk of every message is
+// posted at once; wait() completes them all.
+class chunked_sends {
+ public:
+  chunked_sends(MPI_Comm comm, int tag, std::size_t limit) : comm_(comm), tag_(tag), limit_(limit) {
+    detail::check_chunk_limit(limit);
+  }
+  chunked_sends(const chunked_sends&) = delete;
+  chunked_sends& operator=(const chunked_sends&) = delete;
+
+  // Posts bytes [data, data + bytes) to dst; the memory must stay untouched until wait().
+  void post(const std::byte* data, std::size_t bytes, int dst) {
+    std::size_t at = 0;
+    for (;;) {
+      const std::size_t take = std::min(limit_, bytes - at);
+      requests_.emplace_back();
+      detail::check(MPI_Isend(data + at, int(take), MPI_BYTE, dst, tag_, comm_, &requests_.back()), "MPI_Isend");
+      at += take;
+      if (take < limit_) return;  // the final chunk: shorter than the limit, possibly empty
+    }
+  }
+  void wait() {
+    detail::check(MPI_Waitall(int(requests_.size()), requests_.data(), MPI_STATUSES_IGNORE), "MPI_Waitall");
+    requests_.clear();
+  }
+
+ private:
+  MPI_Comm comm_;
+  int tag_;
+  std::size_t limit_;
+  std::vector<MPI_Request> requests_;
+};
+
+// The receives of one stage (or one gather), each into a buffer that bounds
+// it; completed messages are reported as they arrive (MPI_Waitsome, so
+// compositing overlaps communication).
+class chunked_receives {
+ public:
+  chunked_receives(MPI_Comm comm, int tag, std::size_t limit) : comm_(comm), tag_(tag), limit_(limit) {
+    detail::check_chunk_limit(limit);
+  }
+  chunked_receives(const chunked_receives&) = delete;
+  chunked_receives& operator=(const chunked_receives&) = delete;
+
+  // Posts the first chunk of a message from src into [data, data + capacity);
+  // its slot is the number of posts before it.
+  void post(std::byte* data, std::size_t capacity, int src) {
+    slots_.push_back(slot{data, capacity, 0, src});
+    requests_.emplace_back();
+    ++pending_;
+    post_chunk(slots_.size() - 1);
+  }
+  [[nodiscard]] std::size_t pending() const noexcept { return pending_; }
+
+  // Blocks until at least one message is complete; calls done(slot, bytes)
+  // for each. Returns false when no message is pending.
+  template <class Done>
+  bool wait_some(Done&& done) {
+    if (pending_ == 0) return false;
+    indices_.resize(requests_.size());
+    statuses_.resize(requests_.size());
+    for (bool finished_one = false; !finished_one;) {
+      int completed = 0;
+      detail::check(MPI_Waitsome(int(requests_.size()), requests_.data(), &completed, indices_.data(), statuses_.data()),
+                    "MPI_Waitsome");
+      if (completed == MPI_UNDEFINED) return false;
+      for (int c = 0; c < completed; ++c) {
+        const std::size_t i = std::size_t(indices_[std::size_t(c)]);
+        int count = 0;
+        detail::check(MPI_Get_count(&statuses_[std::size_t(c)], MPI_BYTE, &count), "MPI_Get_count");
+        slot& s = slots_[i];
+        s.received += std::size_t(count);
+        if (std::size_t(count) == limit_) {
+          post_chunk(i);  // a full chunk: more follow (at least an empty one)
+          continue;
+        }
+        --pending_;
+        finished_one = true;
+        done(i, s.received);
+      }
+    }
+    return true;
+  }
+
+ private:
+  struct slot {
+    std::byte* data;
+    std::size_t capacity, received;
+    int src;
+  };
+  void post_chunk(std::size_t i) {
+    slot& s = slots_[i];
+    // Never more than the buffer holds: a longer message is an MPI error here
+    // (MPI_ERR_TRUNCATE), never an overrun.
+    const std::size_t room = s.capacity > s.received ? s.capacity - s.received : 0;
+    detail::check(MPI_Irecv(s.data == nullptr ? nullptr : s.data + s.received, int(std::min(limit_, room)), MPI_BYTE, s.src,
+                            tag_, comm_, &requests_[i]),
+                  "MPI_Irecv");
+  }
+
+  MPI_Comm comm_;
+  int tag_;
+  std::size_t limit_;
+  std::vector<slot> slots_;
+  std::vector<MPI_Request> requests_;
+  std::vector<int> indices_;
+  std::vector<MPI_Status> statuses_;
+  std::size_t pending_ = 0;
+};
+
+}  // namespace dsh::mpi

@@ -1,0 +1,68 @@
+// dsh/mpi/frame_buffers.hpp — what a compositor frame returns, and every
+// large buffer it works in: kept from frame to frame (a renderer that
+// composites frame after frame allocates only when sizes grow) and sized all
+// at once before any pixel moves, so that one agreement covers running out
+// of memory anywhere in the frame (dsh/mpi/compositor.hpp, step 4).
+#pragma once
+
+#include <cstddef>
+#include <type_traits>
+#include <vector>
+
+#include "dsh/any_image.hpp"
+#include "dsh/blend.hpp"
+#include "dsh/image.hpp"
+#include "dsh/layout.hpp"
+#include "dsh/mpi/agreement.hpp"
+#include "dsh/mpi/exchange.hpp"
+#include "dsh/mpi/frame_stats.hpp"
+#include "dsh/mpi/gather.hpp"
+#include "dsh/mpi/options.hpp"
+#include "dsh/schedule.hpp"
+#include "dsh/working_buffer.hpp"
+
+namespace dsh::mpi {
+
+struct frame {
+  any_image final_image;       // gather: the whole screen on the root (options.final_format), empty elsewhere
+  std::vector<any_image> owned;  // distributed: this rank's final regions (bounds = region)
+  frame_stats stats;
+};
+
+struct frame_buffers {
+  image<rgba32f> working;  // the working buffer
+  exchange_workspace exchange;
+  gather_workspace gather;
+  fill_plan fill;  // this frame's, kept for its allocations
+
+  // Sizes every buffer for rank me's part of running s and gathering (or
+  // keeping) its result: the working buffer (a gathering root's covers the
+  // screen and becomes the final image, so its own tiles are never copied),
+  // the exchange's and the gather's message buffers, and the root's final
+  // image in f. Throws the error rank me reports: the step that ran out of
+  // memory, with its size when known.
+  template <class In, blend_policy Blend>
+  void reserve(const options& o, const layout& l, const schedule& s, int me, int n, frame& f) {
+    const char* step = "working buffer";
+    std::size_t bytes = 0;
+    try {
+      const bool root_gathers = o.result.gather && me == o.result.root;
+      const rect r = root_gathers ? l.screen() : buffer_hulls(l, s)[std::size_t(me)];
+      bytes = std::size_t(r.area()) * sizeof(rgba32f);
+      working.reshape(r);
+      step = "exchange buffers";
+      bytes = 0;
+      if constexpr (std::is_same_v<In, rgba32f>) fill = plan_fill(l, s, me);
+      visit_format(o.wire, [&]<class W>() { reserve_exchange<W>(exchange, l, s, me); });
+      step = "gather buffers";
+      if (o.result.gather)
+        visit_format(o.final_format, [&]<class Final>() {
+          reserve_gather<Final, Blend>(gather, l, s, me, n, o.result.root, o.background, f.final_image);
+        });
+    } catch (...) {
+      throw detail::current_error(me, step, bytes);
+    }
+  }
+};
+
+}  // namespace dsh::mpi
