@@ -46,3 +46,52 @@ else()
                          ENVIRONMENT "${DSH_MPI_ENV}")
   endforeach()
 endif()
+
+# Hostile input to the MPI layer (issue 10): large messages in chunks, pieces
+# too large for the wire format, schedules that differ between ranks, a rank
+# that cannot allocate its buffers (under `ulimit -v`, via mpiexec's MPMD
+# syntax). Each case has a timeout: a hang fails.
+add_executable(dsh-test-mpi-hostile test_hostile.cpp)
+add_executable(dsh-test-mpi-large large_screen.cpp)
+foreach(t dsh-test-mpi-hostile dsh-test-mpi-large)
+  target_link_libraries(${t} PRIVATE dsh::mpi dsh_warnings)
+endforeach()
+if(NOT DSH_SMPI)
+  set(DSH_HOSTILE $<TARGET_FILE:dsh-test-mpi-hostile>)
+  foreach(np 1 2 3 5)
+    add_test(NAME "mpi hostile: messages in chunks, every method x wire x encoding n=${np}"
+             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS} ${DSH_HOSTILE} chunks)
+    add_test(NAME "mpi hostile: schedules differ between ranks, same error everywhere n=${np}"
+             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS} ${DSH_HOSTILE} mismatch)
+    set_tests_properties("mpi hostile: messages in chunks, every method x wire x encoding n=${np}"
+                         "mpi hostile: schedules differ between ranks, same error everywhere n=${np}"
+                         PROPERTIES TIMEOUT 300 LABELS "hostile;mpi" ENVIRONMENT "${DSH_MPI_ENV}")
+  endforeach()
+  # The 12000^2 run (2.3 GB messages) is too heavy for ctest; this runs the
+  # same program on a small screen with small chunks.
+  foreach(method tree dsh-rf)
+    add_test(NAME "mpi hostile: whole-screen messages in chunks (${method}, 1024^2, 64 KiB chunks) n=2"
+             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 ${MPIEXEC_PREFLAGS}
+                     $<TARGET_FILE:dsh-test-mpi-large> 1024 1024 ${method} 65536)
+    set_tests_properties("mpi hostile: whole-screen messages in chunks (${method}, 1024^2, 64 KiB chunks) n=2"
+                         PROPERTIES TIMEOUT 120 LABELS "hostile;mpi" ENVIRONMENT "${DSH_MPI_ENV}")
+  endforeach()
+  add_test(NAME "mpi hostile: a piece over 2^32 bytes, same error before any allocation n=2"
+           COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 ${MPIEXEC_PREFLAGS} ${DSH_HOSTILE} pieces)
+  # Rank 1 (the root) under an address-space limit. 16384^2: a 4 GiB working
+  # buffer, which 2 GiB cannot hold; 8192^2 with direct send over 3x1 tiles: the
+  # 1 GiB buffer fits in 1.6 GiB, the 0.7 GiB gather buffers besides it do not.
+  set(DSH_LIMITED sh -c "ulimit -v $1 && shift && exec \"$@\"" sh)
+  add_test(NAME "mpi hostile: working buffer out of memory on one rank (ulimit -v), n=3"
+           COMMAND ${MPIEXEC_EXECUTABLE} -n 1 ${DSH_HOSTILE} alloc 16384 16384 dsh-rf rgba32f "working buffer"
+                   : -n 1 ${DSH_LIMITED} 2097152 ${DSH_HOSTILE} alloc 16384 16384 dsh-rf rgba32f "working buffer"
+                   : -n 1 ${DSH_HOSTILE} alloc 16384 16384 dsh-rf rgba32f "working buffer")
+  add_test(NAME "mpi hostile: gather buffers out of memory on one rank (ulimit -v), n=3"
+           COMMAND ${MPIEXEC_EXECUTABLE} -n 1 ${DSH_HOSTILE} alloc 8192 8192 direct rgba16f "gather buffers"
+                   : -n 1 ${DSH_LIMITED} 1677722 ${DSH_HOSTILE} alloc 8192 8192 direct rgba16f "gather buffers"
+                   : -n 1 ${DSH_HOSTILE} alloc 8192 8192 direct rgba16f "gather buffers")
+  set_tests_properties("mpi hostile: a piece over 2^32 bytes, same error before any allocation n=2"
+                       "mpi hostile: working buffer out of memory on one rank (ulimit -v), n=3"
+                       "mpi hostile: gather buffers out of memory on one rank (ulimit -v), n=3"
+                       PROPERTIES TIMEOUT 120 LABELS "hostile;mpi" ENVIRONMENT "${DSH_MPI_ENV}")
+endif()
