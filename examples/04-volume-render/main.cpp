@@ -10,6 +10,8 @@
 // background), DIR/image.npy (float32 premultiplied RGBA) and DIR/stats.json.
 // With --orbit N it renders N views 15 degrees apart about the body (z) axis,
 // writes the first view's images and reports averages over all views.
+// Failures on one rank (a block or a partial image it cannot allocate) are
+// agreed on before compositing, so every rank stops with the same error.
 #include <mpi.h>
 
 #include <algorithm>
@@ -18,6 +20,8 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <new>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -121,6 +125,17 @@ void write_png(const std::string& path, const dsh::image<dsh::rgba32f>& img, con
     throw dsh::error(-1, "--out", path, std::string("cannot write PNG: ") + image.message);
 }
 
+// `step: out of memory`, or the exception's text: what a rank reports.
+std::string failure_text(const char* step) {
+  try {
+    throw;
+  } catch (const std::bad_alloc&) {
+    return std::string(step) + ": out of memory";
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+}
+
 // Collective: if any rank failed, all throw the lowest failing rank's message.
 void agree(const std::string& failure, int me, int n) {
   int first = failure.empty() ? n : me;
@@ -207,8 +222,8 @@ int run(int argc, char** argv, int me, int n) {
   std::string read_failure;
   try {
     data = read_block(volume_path, {e.lo[2], e.lo[1], e.lo[0]}, {e.hi[2], e.hi[1], e.hi[0]});
-  } catch (const std::exception& ex) {
-    read_failure = ex.what();
+  } catch (const std::exception&) {
+    read_failure = failure_text("volume block");
   }
   agree(read_failure, me, n);
   long long first_bad = std::numeric_limits<long long>::max();
@@ -231,7 +246,14 @@ int run(int argc, char** argv, int me, int n) {
   render_options ro;
   ro.skip_empty = !no_skip;
   ro.early_termination = early;
-  const block_renderer renderer(g, e, data, sc, ro);
+  std::optional<block_renderer> renderer;
+  std::string renderer_failure;
+  try {
+    renderer.emplace(g, e, data, sc, ro);
+  } catch (const std::exception&) {
+    renderer_failure = failure_text("empty-space cells");
+  }
+  agree(renderer_failure, me, n);
 
   dsh::mpi::options co;
   co.method = dsh::find_strategy(method, "--method");
@@ -261,12 +283,19 @@ int run(int argc, char** argv, int me, int n) {
     const int position = dsh::block_layout(blocks, cam).order[std::size_t(me)];
     MPI_Barrier(MPI_COMM_WORLD);
     const double t0 = MPI_Wtime();
-    const dsh::image<dsh::rgba32f> partial = renderer.render(cam, counters);
+    dsh::image<dsh::rgba32f> partial;
+    std::string render_failure;
+    try {
+      partial = renderer->render(cam, counters);
+    } catch (const std::exception&) {
+      render_failure = failure_text("partial image");
+    }
     const double t_rendered = MPI_Wtime();
     my_render_total += t_rendered - t0;
     // Wait for the slowest renderer here, so that the compositing time is
-    // compositing only (the frame time adds both).
-    MPI_Barrier(MPI_COMM_WORLD);
+    // compositing only (the frame time adds both); the same collective says
+    // whether any rank failed, so none is left waiting in the compositor.
+    agree(render_failure, me, n);
     const double t1 = MPI_Wtime();
     dsh::mpi::frame f = compositor.composite(partial, position);
     const double t2 = MPI_Wtime();

@@ -95,3 +95,14 @@ if(NOT DSH_SMPI)
                        "mpi hostile: gather buffers out of memory on one rank (ulimit -v), n=3"
                        PROPERTIES TIMEOUT 120 LABELS "hostile;mpi" ENVIRONMENT "${DSH_MPI_ENV}")
 endif()
+
+# dsh-render: a rank that cannot allocate its partial image (under `ulimit -v`)
+# stops every rank with the same error.
+if(TARGET dsh-render AND Python3_EXECUTABLE)
+  add_test(NAME "mpi hostile: dsh-render out of memory on one rank (pytest)"
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/test_render_hostile.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties("mpi hostile: dsh-render out of memory on one rank (pytest)"
+                       PROPERTIES TIMEOUT 300 LABELS "hostile;mpi"
+                       ENVIRONMENT "DSH_RENDER=$<TARGET_FILE:dsh-render>;MPIEXEC=${MPIEXEC_EXECUTABLE}")
+endif()
