@@ -3,7 +3,7 @@
 //
 //   mpiexec -n N build/bin/dsh-render --volume FILE --scene scene.json --method dsh-rf --tiles 8x8
 //           --wire rgba32f --out DIR [--grid BXxBYxBZ] [--orbit 24] [--early-termination 0.99]
-//           [--no-skip] [--threads T]
+//           [--no-skip] [--threads T] [--cost-model LATENCY,PER_BYTE,PER_PIXEL,PER_PIECE]
 //
 // Volume: .npy, .npz or NIfTI (.nii, .nii.gz). Each rank reads only its block
 // plus a one-voxel ghost layer. Writes DIR/image.png (8-bit over the
@@ -136,6 +136,26 @@ std::string failure_text(const char* step) {
   }
 }
 
+// "LATENCY,PER_BYTE,PER_PIXEL,PER_PIECE" (seconds; dsh/cost_model.hpp).
+dsh::cost_model parse_cost_model(const std::string& text) {
+  std::vector<double> v;
+  std::stringstream in(text);
+  for (std::string part; std::getline(in, part, ',');) {
+    try {
+      std::size_t used = 0;
+      v.push_back(std::stod(part, &used));
+      if (used != part.size()) throw std::invalid_argument(part);
+    } catch (const std::exception&) {
+      v.clear();
+      break;
+    }
+  }
+  if (v.size() != 4)
+    throw dsh::error(-1, "--cost-model", text,
+                     "expected 4 numbers separated by ',': seconds per message, per byte, per pixel, per piece");
+  return {v[0], v[1], v[2], v[3]};
+}
+
 // Collective: if any rank failed, all throw the lowest failing rank's message.
 void agree(const std::string& failure, int me, int n) {
   int first = failure.empty() ? n : me;
@@ -156,7 +176,8 @@ double median(std::vector<double> v) {
 
 int run(int argc, char** argv, int me, int n) {
   CLI::App app{"dsh-render: sort-last parallel volume rendering (segmented ray casting + dsh compositing)"};
-  std::string volume_path, scene_path, method = "dsh-rf", tiles = "8x8", wire = "rgba32f", out_dir = "out", grid_text, svg;
+  std::string volume_path, scene_path, method = "dsh-rf", tiles = "8x8", wire = "rgba32f", out_dir = "out", grid_text, svg,
+      cost_model_text;
   int orbit = 1, threads = 0;
   double early = 2.0;
   bool no_skip = false, validate = false;
@@ -173,6 +194,9 @@ int run(int argc, char** argv, int me, int n) {
   app.add_option("--svg", svg, "write the first view's compositing schedule as an SVG figure");
   app.add_flag("--validate", validate, "validate pixels and schedules (slower)");
   app.add_option("--threads", threads, "OpenMP threads for rendering (default: OMP_NUM_THREADS or all)");
+  app.add_option("--cost-model", cost_model_text,
+                 "with --tiles auto: pick the tiling with this cost model (seconds per message, per byte, per pixel, "
+                 "per piece) instead of measuring one, so identical runs pick identical tilings");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -263,6 +287,10 @@ int run(int argc, char** argv, int me, int n) {
   } else {
     const auto t = parse_ints(tiles, "--tiles", 2);
     co.tiles = {t[0], t[1]};
+  }
+  if (!cost_model_text.empty()) {
+    if (tiles != "auto") throw dsh::error(-1, "--cost-model", cost_model_text, "applies only with --tiles auto");
+    co.cost_model = parse_cost_model(cost_model_text);
   }
   co.validate = validate;
   co.width = sc.width;

@@ -50,7 +50,7 @@ endif()
 # Hostile input to the MPI layer (issue 10): large messages in chunks, pieces
 # too large for the wire format, schedules that differ between ranks, a rank
 # that cannot allocate its buffers (under `ulimit -v`, via mpiexec's MPMD
-# syntax). Each case has a timeout: a hang fails.
+# syntax), reproducible automatic tiles. Each case has a timeout: a hang fails.
 add_executable(dsh-test-mpi-hostile test_hostile.cpp)
 add_executable(dsh-test-mpi-large large_screen.cpp)
 foreach(t dsh-test-mpi-hostile dsh-test-mpi-large)
@@ -63,8 +63,11 @@ if(NOT DSH_SMPI)
              COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS} ${DSH_HOSTILE} chunks)
     add_test(NAME "mpi hostile: schedules differ between ranks, same error everywhere n=${np}"
              COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS} ${DSH_HOSTILE} mismatch)
+    add_test(NAME "mpi hostile: automatic tiles with a given cost model n=${np}"
+             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS} ${DSH_HOSTILE} cost-model)
     set_tests_properties("mpi hostile: messages in chunks, every method x wire x encoding n=${np}"
                          "mpi hostile: schedules differ between ranks, same error everywhere n=${np}"
+                         "mpi hostile: automatic tiles with a given cost model n=${np}"
                          PROPERTIES TIMEOUT 300 LABELS "hostile;mpi" ENVIRONMENT "${DSH_MPI_ENV}")
   endforeach()
   # The 12000^2 run (2.3 GB messages) is too heavy for ctest; this runs the

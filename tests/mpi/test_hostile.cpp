@@ -1,6 +1,7 @@
 // Hostile input to the MPI layer (issue 10): large messages, failures inside
-// the exchange and allocation failures. Every failure must be the same
-// dsh::error on every rank, never a hang (ctest puts a timeout on each case). One case per run:
+// the exchange, allocation failures and reproducible automatic tiles. Every
+// failure must be the same dsh::error on every rank, never a hang (ctest puts
+// a timeout on each case). One case per run:
 //   chunks      messages above options.max_message_bytes go in chunks: every
 //               method x wire x encoding bit for bit as the in-process
 //               engine, and the chunk protocol alone at its edge sizes
@@ -10,6 +11,8 @@
 //               compositor whose planner reads rank-dependent state): its
 //               messages fail to parse on the receiver, and every rank
 //               reports that receiver's error
+//   cost-model  tiles = auto with a given cost model: no calibration, the
+//               estimates are the model's, identical runs agree
 //   alloc W H METHOD WIRE STEP   run with rank 1 under `ulimit -v`: it cannot
 //               allocate STEP ("working buffer", "gather buffers") of a WxH
 //               frame gathered to it; every rank reports that
@@ -288,6 +291,50 @@ int mismatch(MPI_Comm comm, int me, int n) {
   return failures;
 }
 
+int cost_model(MPI_Comm comm, int me, int n, checker& check) {
+  const int root = n - 1;
+  const scene s = dsh_mpi_test::make_scene(9u, n, 96, false, -1, 96, 80);
+  const dsh::cost_model model{2e-6, 1e-10, 2e-9, 1e-7};
+  for (const bool tight : {false, true}) {
+    dsh::mpi::options o{.method = dsh::method::dsh_rf, .tiles = dsh::mpi::auto_tiles,
+                        .result = dsh::mpi::result::gather(root), .width = s.width, .height = s.height,
+                        .tight_tiles = tight};
+    o.cost_model = model;
+    dsh::mpi::compositor a(comm, o), b(comm, o);
+    const auto fa = a.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+    const auto fb = b.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+    const std::string what = tight ? "tight tiles: " : "rects: ";
+    check(fa.stats.tile_columns == fb.stats.tile_columns && fa.stats.tile_rows == fb.stats.tile_rows,
+          what + "two runs chose different tilings");
+    if (me == root) check(fa.final_image == fb.final_image, what + "two runs gave different images");
+    if (!tight) {  // the layout planned is the one estimated on: the estimates are the model's
+      const auto want = dsh::estimate_tilings(o.method, a.last_layout(), model, dsh::bytes_per_pixel(o.wire), 32, o.k);
+      bool same = want.size() == a.last_tile_estimates().size();
+      for (std::size_t i = 0; same && i < want.size(); ++i)
+        same = want[i].columns == a.last_tile_estimates()[i].columns && want[i].seconds == a.last_tile_estimates()[i].seconds;
+      check(same, "the estimates are not the given model's");
+      const auto best = dsh::best_tiles(want);
+      check(fa.stats.tile_columns == best.columns && fa.stats.tile_rows == best.rows, "the tiling is not the model's best");
+    }
+    if (me == root) std::printf("cost model: %schose %dx%d\n", what.c_str(), fa.stats.tile_columns, fa.stats.tile_rows);
+  }
+  int failures = 0;
+  auto expect = [&](const char* label, const dsh::mpi::options& o, const std::vector<std::string>& words) {
+    dsh::mpi::compositor c(comm, o);
+    const std::string msg = error_of([&] { (void)c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]); });
+    if (!same_error_everywhere(msg, words, comm, label)) ++failures;
+  };
+  dsh::mpi::options bad{.method = dsh::method::dsh_rf, .tiles = dsh::mpi::auto_tiles, .width = s.width, .height = s.height};
+  bad.cost_model = dsh::cost_model{1e-6, -1, 0, 0};
+  expect("negative cost model", bad, {"options.cost_model = -1", "finite and >= 0"});
+  if (n >= 2) {
+    dsh::mpi::options differs{.method = dsh::method::dsh_rf, .tiles = dsh::mpi::auto_tiles, .width = s.width, .height = s.height};
+    if (me == n - 1) differs.cost_model = model;
+    expect("cost model differs", differs, {"rank " + std::to_string(n - 1), "options.cost_model = ", "differs from rank 0's measured"});
+  }
+  return failures;
+}
+
 long vm_kib() {
   std::ifstream status("/proc/self/status");
   for (std::string line; std::getline(status, line);)
@@ -329,10 +376,12 @@ int main(int argc, char** argv) {
       failures = pieces(MPI_COMM_WORLD, me, n);
     } else if (what == "mismatch") {
       failures = mismatch(MPI_COMM_WORLD, me, n);
+    } else if (what == "cost-model") {
+      failures = cost_model(MPI_COMM_WORLD, me, n, check);
     } else if (what == "alloc" && argc == 7) {
       failures = alloc(MPI_COMM_WORLD, me, n, argv);
     } else {
-      if (me == 0) std::fprintf(stderr, "usage: test_hostile chunks|pieces|mismatch|alloc W H METHOD WIRE STEP\n");
+      if (me == 0) std::fprintf(stderr, "usage: test_hostile chunks|pieces|mismatch|cost-model|alloc W H METHOD WIRE STEP\n");
       failures = 1;
     }
   } catch (const std::exception& e) {

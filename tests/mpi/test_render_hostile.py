@@ -1,5 +1,8 @@
 """dsh-render under hostile conditions (issue 10), at 3 real ranks.
 
+* --tiles auto --cost-model: the tiling comes from the given model, not from
+  timings, so two identical runs choose the same tiling and write the same
+  image, bit for bit; a malformed model is one clear error.
 * A rank that cannot allocate its partial image (rank 1 under `ulimit -v`,
   through mpiexec's MPMD syntax) makes every rank stop with the same error
   instead of leaving the others waiting in the compositor.
@@ -17,6 +20,7 @@ DSH_RENDER = os.environ.get("DSH_RENDER", os.path.join(ROOT, "build", "bin", "ds
 MPIEXEC = os.environ.get("MPIEXEC", "mpiexec")
 ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
            OMPI_MCA_rmaps_base_oversubscribe="1", OMP_NUM_THREADS="1")
+MODEL = "2e-06,1e-10,2e-09,1e-07"
 
 
 def scene(path, width, height, zoom=1.2, azimuth=30, elevation=20):
@@ -38,6 +42,39 @@ def volume(tmp_path_factory):
 
 def run(args, timeout=120):
     return subprocess.run([MPIEXEC, *args], capture_output=True, text=True, env=ENV, timeout=timeout)
+
+
+def test_cost_model_makes_auto_tiles_reproducible(volume):
+    sc = scene(volume / "scene.json", 96, 80)
+    runs = []
+    for k in range(2):
+        out = volume / f"auto{k}"
+        r = run(["-n", "3", DSH_RENDER, "--volume", str(volume / "vol.npy"), "--scene", str(sc), "--tiles", "auto",
+                 "--cost-model", MODEL, "--out", str(out)])
+        assert r.returncode == 0, r.stderr
+        stats = json.load(open(out / "stats.json"))
+        runs.append(([frame["tiles"] for frame in stats["compositing"]], (out / "image.npy").read_bytes()))
+    assert runs[0][0] == runs[1][0], "the two runs chose different tilings"
+    assert runs[0][1] == runs[1][1], "the two runs wrote different images"
+
+
+@pytest.mark.parametrize("model, words", [("1e-6,2", "expected 4 numbers separated by ','"),
+                                          ("1e-6,x,0,0", "expected 4 numbers separated by ','"),
+                                          ("1e-6,-1,0,0", "options.cost_model = -1: every parameter must be finite")])
+def test_bad_cost_model_is_one_error(volume, model, words):
+    sc = scene(volume / "scene.json", 32, 24)
+    r = run(["-n", "3", DSH_RENDER, "--volume", str(volume / "vol.npy"), "--scene", str(sc), "--tiles", "auto",
+             "--cost-model", model, "--out", str(volume / "bad")])
+    assert r.returncode == 2
+    lines = [line for line in r.stderr.splitlines() if "dsh-render: error" in line]
+    assert len(lines) == 1 and words in lines[0], r.stderr
+
+
+def test_cost_model_needs_auto_tiles(volume):
+    sc = scene(volume / "scene.json", 32, 24)
+    r = run(["-n", "2", DSH_RENDER, "--volume", str(volume / "vol.npy"), "--scene", str(sc), "--tiles", "4x4",
+             "--cost-model", MODEL, "--out", str(volume / "bad")])
+    assert r.returncode == 2 and "--cost-model" in r.stderr and "applies only with --tiles auto" in r.stderr
 
 
 def test_partial_image_out_of_memory_on_one_rank(volume):

@@ -1,6 +1,8 @@
 // dsh/mpi/auto_tiles.hpp — tiles = auto: the tiling the cost model
 // recommends (dsh/cost_model.hpp), estimated on the first frame and every
 // auto_interval frames after, and every rank's tight per-tile rects for it.
+// With options.cost_model the model is given, not measured, so identical
+// runs choose identical tilings.
 #pragma once
 
 #include <mpi.h>

@@ -162,7 +162,7 @@ class basic_compositor {
       } else {
         const bool estimate = auto_.due(options_.auto_interval);
         // Collective when measured, so outside anything that may fail locally.
-        const cost_model model = estimate ? measure_cost_model() : cost_model{};
+        const cost_model model = !estimate ? cost_model{} : options_.cost_model ? *options_.cost_model : measure_cost_model();
         t = auto_.choose<Blend>(comm_->get(), options_, l, view, records, model, estimate, my_tiles, failure);
       }
       po.tile_columns = t.columns();

@@ -8,11 +8,13 @@
 // of them every frame and names the first option that differs).
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "dsh/cost_model.hpp"
 #include "dsh/encoding.hpp"
 #include "dsh/error.hpp"
 #include "dsh/mpi/chunked.hpp"
@@ -80,6 +82,10 @@ struct options {
   // many bytes (dsh/mpi/chunked.hpp), so screens of any size composite;
   // smaller ones go as one. 1024 .. 2^31 - 1 (MPI counts are ints).
   std::size_t max_message_bytes = default_max_message_bytes;
+  // tiles = auto: pick the tiling with this model instead of measuring one on
+  // the communicator (dsh/mpi/calibration.hpp), so that identical runs pick
+  // identical tilings. Unset: measured once per compositor.
+  std::optional<dsh::cost_model> cost_model;
 };
 
 // The problems with options that make compositing impossible, as the error
@@ -95,6 +101,11 @@ struct options {
   if (o.max_message_bytes < min_max_message_bytes || o.max_message_bytes > max_max_message_bytes)
     return error(-1, "options.max_message_bytes", std::to_string(o.max_message_bytes),
                  "must be " + std::to_string(min_max_message_bytes) + ".." + std::to_string(max_max_message_bytes));
+  if (const auto& m = o.cost_model) {
+    for (const double v : {m->latency, m->seconds_per_byte, m->seconds_per_pixel, m->seconds_per_piece})
+      if (!std::isfinite(v) || v < 0)
+        return error(-1, "options.cost_model", dsh::detail::to_text(v), "every parameter must be finite and >= 0");
+  }
   return std::nullopt;
 }
 

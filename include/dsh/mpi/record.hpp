@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <array>
 #include <bit>
+#include <charconv>
 #include <cstdint>
 #include <cstdio>
 #include <new>
@@ -111,6 +112,14 @@ template <blend_policy Blend, class In>
   char bg[96];
   std::snprintf(bg, sizeof bg, "%.9g,%.9g,%.9g,%.9g", double(o.background.r), double(o.background.g),
                 double(o.background.b), double(o.background.a));
+  std::string model = "measured";
+  if (const auto& m = o.cost_model) {  // shortest text that reads back as the same doubles
+    model.clear();
+    for (const double v : {m->latency, m->seconds_per_byte, m->seconds_per_pixel, m->seconds_per_piece}) {
+      char text[32];
+      model += (model.empty() ? "" : ",") + std::string(text, std::to_chars(text, text + sizeof text, v).ptr);
+    }
+  }
   return {{"method", std::string(o.method.name)},
           {"tiles", o.tiles.automatic ? std::string("auto")
                                       : std::to_string(o.tiles.columns) + "x" + std::to_string(o.tiles.rows)},
@@ -126,7 +135,8 @@ template <blend_policy Blend, class In>
           {"tight_tiles", yes(o.tight_tiles)},
           {"deliver_to_root", yes(o.deliver_to_root)},
           {"auto_interval", std::to_string(o.auto_interval)},
-          {"max_message_bytes", std::to_string(o.max_message_bytes)}};
+          {"max_message_bytes", std::to_string(o.max_message_bytes)},
+          {"cost_model", model}};
 }
 
 namespace detail {
