@@ -51,12 +51,13 @@ endif()
 # too large for the wire format, schedules that differ between ranks, a rank
 # that cannot allocate its buffers (under `ulimit -v`, via mpiexec's MPMD
 # syntax), reproducible automatic tiles. Each case has a timeout: a hang fails.
-add_executable(dsh-test-mpi-hostile test_hostile.cpp)
-add_executable(dsh-test-mpi-large large_screen.cpp)
-foreach(t dsh-test-mpi-hostile dsh-test-mpi-large)
-  target_link_libraries(${t} PRIVATE dsh::mpi dsh_warnings)
-endforeach()
+# Real processes only (address-space limits, zero pages, MPMD launches).
 if(NOT DSH_SMPI)
+  add_executable(dsh-test-mpi-hostile test_hostile.cpp)
+  add_executable(dsh-test-mpi-large large_screen.cpp)
+  foreach(t dsh-test-mpi-hostile dsh-test-mpi-large)
+    target_link_libraries(${t} PRIVATE dsh::mpi dsh_warnings)
+  endforeach()
   set(DSH_HOSTILE $<TARGET_FILE:dsh-test-mpi-hostile>)
   foreach(np 1 2 3 5)
     add_test(NAME "mpi hostile: messages in chunks, every method x wire x encoding n=${np}"
@@ -99,13 +100,13 @@ if(NOT DSH_SMPI)
                        PROPERTIES TIMEOUT 120 LABELS "hostile;mpi" ENVIRONMENT "${DSH_MPI_ENV}")
 endif()
 
-# dsh-render: a rank that cannot allocate its partial image (under `ulimit -v`)
-# stops every rank with the same error.
+# dsh-render: --cost-model makes --tiles auto reproducible; a rank that cannot
+# allocate its partial image (under `ulimit -v`) stops every rank with the same error.
 if(TARGET dsh-render AND Python3_EXECUTABLE)
-  add_test(NAME "mpi hostile: dsh-render out of memory on one rank (pytest)"
+  add_test(NAME "mpi hostile: dsh-render with a given cost model, and out of memory on one rank (pytest)"
            COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/test_render_hostile.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties("mpi hostile: dsh-render out of memory on one rank (pytest)"
+  set_tests_properties("mpi hostile: dsh-render with a given cost model, and out of memory on one rank (pytest)"
                        PROPERTIES TIMEOUT 300 LABELS "hostile;mpi"
                        ENVIRONMENT "DSH_RENDER=$<TARGET_FILE:dsh-render>;MPIEXEC=${MPIEXEC_EXECUTABLE}")
 endif()
