@@ -3,13 +3,15 @@
 //
 //   mpiexec -n N build/bin/dsh-render --volume FILE --scene scene.json --method dsh-rf --tiles 8x8
 //           --wire rgba32f --out DIR [--grid BXxBYxBZ] [--orbit 24] [--early-termination 0.99]
-//           [--no-skip] [--threads T]
+//           [--no-skip] [--threads T] [--cost-model LATENCY,PER_BYTE,PER_PIXEL,PER_PIECE]
 //
 // Volume: .npy, .npz or NIfTI (.nii, .nii.gz). Each rank reads only its block
 // plus a one-voxel ghost layer. Writes DIR/image.png (8-bit over the
 // background), DIR/image.npy (float32 premultiplied RGBA) and DIR/stats.json.
 // With --orbit N it renders N views 15 degrees apart about the body (z) axis,
 // writes the first view's images and reports averages over all views.
+// Failures on one rank (a block or a partial image it cannot allocate) are
+// agreed on before compositing, so every rank stops with the same error.
 #include <mpi.h>
 
 #include <algorithm>
@@ -19,6 +21,8 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <new>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <system_error>
@@ -126,6 +130,37 @@ void write_png(const std::string& path, const dsh::image<dsh::rgba32f>& img, con
     throw dsh::error(-1, "--out", path, std::string("cannot write PNG: ") + image.message);
 }
 
+// `step: out of memory`, or the exception's text: what a rank reports.
+std::string failure_text(const char* step) {
+  try {
+    throw;
+  } catch (const std::bad_alloc&) {
+    return std::string(step) + ": out of memory";
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+}
+
+// "LATENCY,PER_BYTE,PER_PIXEL,PER_PIECE" (seconds; dsh/cost_model.hpp).
+dsh::cost_model parse_cost_model(const std::string& text) {
+  std::vector<double> v;
+  std::stringstream in(text);
+  for (std::string part; std::getline(in, part, ',');) {
+    try {
+      std::size_t used = 0;
+      v.push_back(std::stod(part, &used));
+      if (used != part.size()) throw std::invalid_argument(part);
+    } catch (const std::exception&) {
+      v.clear();
+      break;
+    }
+  }
+  if (v.size() != 4)
+    throw dsh::error(-1, "--cost-model", text,
+                     "expected 4 numbers separated by ',': seconds per message, per byte, per pixel, per piece");
+  return {v[0], v[1], v[2], v[3]};
+}
+
 // Collective: if any rank failed, all throw the lowest failing rank's message.
 void agree(const std::string& failure, int me, int n) {
   int first = failure.empty() ? n : me;
@@ -146,7 +181,8 @@ double median(std::vector<double> v) {
 
 int run(int argc, char** argv, int me, int n) {
   CLI::App app{"dsh-render: sort-last parallel volume rendering (segmented ray casting + dsh compositing)"};
-  std::string volume_path, scene_path, method = "dsh-rf", tiles = "8x8", wire = "rgba32f", out_dir = "out", grid_text, svg;
+  std::string volume_path, scene_path, method = "dsh-rf", tiles = "8x8", wire = "rgba32f", out_dir = "out", grid_text, svg,
+      cost_model_text;
   int orbit = 1, threads = 0;
   double early = 2.0;
   bool no_skip = false, validate = false;
@@ -163,6 +199,9 @@ int run(int argc, char** argv, int me, int n) {
   app.add_option("--svg", svg, "write the first view's compositing schedule as an SVG figure");
   app.add_flag("--validate", validate, "validate pixels and schedules (slower)");
   app.add_option("--threads", threads, "OpenMP threads for rendering (default: OMP_NUM_THREADS or all)");
+  app.add_option("--cost-model", cost_model_text,
+                 "with --tiles auto: pick the tiling with this cost model (seconds per message, per byte, per pixel, "
+                 "per piece) instead of measuring one, so identical runs pick identical tilings");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -225,8 +264,8 @@ int run(int argc, char** argv, int me, int n) {
   std::string read_failure;
   try {
     data = read_block(volume_path, {e.lo[2], e.lo[1], e.lo[0]}, {e.hi[2], e.hi[1], e.hi[0]});
-  } catch (const std::exception& ex) {
-    read_failure = ex.what();
+  } catch (const std::exception&) {
+    read_failure = failure_text("volume block");
   }
   agree(read_failure, me, n);
   long long first_bad = std::numeric_limits<long long>::max();
@@ -249,7 +288,14 @@ int run(int argc, char** argv, int me, int n) {
   render_options ro;
   ro.skip_empty = !no_skip;
   ro.early_termination = early;
-  const block_renderer renderer(g, e, data, sc, ro);
+  std::optional<block_renderer> renderer;
+  std::string renderer_failure;
+  try {
+    renderer.emplace(g, e, data, sc, ro);
+  } catch (const std::exception&) {
+    renderer_failure = failure_text("empty-space cells");
+  }
+  agree(renderer_failure, me, n);
 
   dsh::mpi::options co;
   co.method = dsh::find_strategy(method, "--method");
@@ -259,6 +305,10 @@ int run(int argc, char** argv, int me, int n) {
   } else {
     const auto t = parse_ints(tiles, "--tiles", 2);
     co.tiles = {t[0], t[1]};
+  }
+  if (!cost_model_text.empty()) {
+    if (tiles != "auto") throw dsh::error(-1, "--cost-model", cost_model_text, "applies only with --tiles auto");
+    co.cost_model = parse_cost_model(cost_model_text);
   }
   co.validate = validate;
   co.width = sc.width;
@@ -279,12 +329,19 @@ int run(int argc, char** argv, int me, int n) {
     const int position = dsh::block_layout(blocks, cam).order[std::size_t(me)];
     MPI_Barrier(MPI_COMM_WORLD);
     const double t0 = MPI_Wtime();
-    const dsh::image<dsh::rgba32f> partial = renderer.render(cam, counters);
+    dsh::image<dsh::rgba32f> partial;
+    std::string render_failure;
+    try {
+      partial = renderer->render(cam, counters);
+    } catch (const std::exception&) {
+      render_failure = failure_text("partial image");
+    }
     const double t_rendered = MPI_Wtime();
     my_render_total += t_rendered - t0;
     // Wait for the slowest renderer here, so that the compositing time is
-    // compositing only (the frame time adds both).
-    MPI_Barrier(MPI_COMM_WORLD);
+    // compositing only (the frame time adds both); the same collective says
+    // whether any rank failed, so none is left waiting in the compositor.
+    agree(render_failure, me, n);
     const double t1 = MPI_Wtime();
     dsh::mpi::frame f = compositor.composite(partial, position);
     const double t2 = MPI_Wtime();

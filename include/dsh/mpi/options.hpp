@@ -8,12 +8,16 @@
 // of them every frame and names the first option that differs).
 #pragma once
 
+#include <cmath>
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "dsh/cost_model.hpp"
 #include "dsh/encoding.hpp"
 #include "dsh/error.hpp"
+#include "dsh/mpi/chunked.hpp"
 #include "dsh/pixel.hpp"
 #include "dsh/plan.hpp"
 #include "dsh/strategy.hpp"
@@ -74,6 +78,14 @@ struct options {
   // it); for simulators where MPI_Comm_dup is expensive.
   bool duplicate_communicator = true;
   int auto_interval = 8;  // tiles = auto: re-estimate every this many frames
+  // A message larger than this goes as several MPI messages of at most this
+  // many bytes (dsh/mpi/chunked.hpp), so screens of any size composite;
+  // smaller ones go as one. 1024 .. 2^31 - 1 (MPI counts are ints).
+  std::size_t max_message_bytes = default_max_message_bytes;
+  // tiles = auto: pick the tiling with this model instead of measuring one on
+  // the communicator (dsh/mpi/calibration.hpp), so that identical runs pick
+  // identical tilings. Unset: measured once per compositor.
+  std::optional<dsh::cost_model> cost_model;
 };
 
 // The problems with options that make compositing impossible, as the error
@@ -86,6 +98,14 @@ struct options {
   if (o.result.gather && (o.result.root < 0 || o.result.root >= ranks))
     return error(-1, "options.result.root", std::to_string(o.result.root), "outside 0.." + std::to_string(ranks - 1));
   if (o.auto_interval < 1) return error(-1, "options.auto_interval", std::to_string(o.auto_interval), "must be >= 1");
+  if (o.max_message_bytes < min_max_message_bytes || o.max_message_bytes > max_max_message_bytes)
+    return error(-1, "options.max_message_bytes", std::to_string(o.max_message_bytes),
+                 "must be " + std::to_string(min_max_message_bytes) + ".." + std::to_string(max_max_message_bytes));
+  if (const auto& m = o.cost_model) {
+    for (const double v : {m->latency, m->seconds_per_byte, m->seconds_per_pixel, m->seconds_per_piece})
+      if (!std::isfinite(v) || v < 0)
+        return error(-1, "options.cost_model", dsh::detail::to_text(v), "every parameter must be finite and >= 0");
+  }
   return std::nullopt;
 }
 
