@@ -9,6 +9,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cstdint>
 #include <span>
 #include <string>
 #include <vector>
@@ -117,6 +118,9 @@ struct tile_participants {
   [[nodiscard]] int count(int d) const noexcept { return offsets[std::size_t(d) + 1] - offsets[std::size_t(d)]; }
 };
 
+// The most (rank, tile) entries participants() builds (about 1.3 GB of them).
+inline constexpr std::int64_t max_participant_pairs = std::int64_t(1) << 26;
+
 // Requires a valid layout. If the layout has tight rects, their tiling must
 // be t (the error says which tiling each side has).
 [[nodiscard]] inline tile_participants participants(const layout& l, const tiling& t) {
@@ -129,6 +133,22 @@ struct tile_participants {
     throw error(-1, "tiles", std::to_string(t.columns()) + "x" + std::to_string(t.rows()),
                 "the layout's tight rects are for " + std::to_string(l.tight_columns) + "x" +
                     std::to_string(l.tight_rows) + " tiles");
+  // Entries are rank-tile pairs: count them from the rects (O(n)) before
+  // allocating, so full-screen ranks on a huge tile grid are an error, not
+  // gigabytes (1000 ranks x 2^20 tiles would be 10^9 entries).
+  std::int64_t pairs = 0;
+  for (int q = 0; q < n; ++q) {
+    if (l.has_tight()) {
+      pairs += std::int64_t(l.tight[std::size_t(q)].size());
+    } else if (!l.rects[std::size_t(q)].empty()) {
+      const tile_range tr = t.overlapping(l.rects[std::size_t(q)]);
+      pairs += std::int64_t(tr.i1 - tr.i0) * std::int64_t(tr.j1 - tr.j0);
+    }
+  }
+  if (pairs > max_participant_pairs)
+    throw error(-1, "tiles", std::to_string(t.columns()) + "x" + std::to_string(t.rows()),
+                std::to_string(pairs) + " rank-tile pairs for " + std::to_string(n) + " ranks; at most " +
+                    std::to_string(max_participant_pairs) + " (2^26): use fewer tiles");
   const std::vector<int> ranks = front_to_back(l);
   tile_participants p;
   p.offsets.assign(std::size_t(D) + 1, 0);

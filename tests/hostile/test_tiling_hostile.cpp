@@ -36,3 +36,23 @@ TEST_CASE("tile counts past int are one error naming tiles", "[hostile][tiling]"
   CHECK(most.count() == 1048576);
   CHECK(most.tile(most.count() - 1) == dsh::rect{1023, 1023, 1024, 1024});
 }
+
+TEST_CASE("full-screen ranks on a huge tile grid are one error, not gigabytes of rank-tile pairs", "[hostile][tiling]") {
+  dsh::layout l{.width = 1024, .height = 1024};
+  for (int q = 0; q < 1000; ++q) {
+    l.order.push_back(q);
+    l.rects.push_back(l.screen());
+  }
+  for (const dsh::strategy m : {dsh::method::dsh_rf, dsh::method::direct}) {
+    const dsh::error e = error_from([&] { (void)dsh::make_plan(m, l, {.tile_columns = 1024, .tile_rows = 1024}); });
+    CHECK(e.field() == "tiles");
+    CHECK(e.value() == "1024x1024");
+    CHECK_THAT(e.problem(), Catch::Contains("1048576000 rank-tile pairs for 1000 ranks; at most 67108864"));
+  }
+  // Just under the limit still plans (and validates): 64 ranks x 1024 tiles.
+  l.order.resize(64);
+  l.rects.resize(64);
+  const dsh::schedule s = dsh::make_plan(dsh::method::dsh_rf, l, {.tile_columns = 32, .tile_rows = 32});
+  CHECK(s.owners.size() == 1024);
+  CHECK_NOTHROW(dsh::validate(l, s));
+}
