@@ -37,21 +37,36 @@ if(NOT DSH_SMPI)  # SimGrid's <mpi.h> redefines exit(), which CLI11 cannot live 
   dsh_render_program(dsh-render main.cpp)
 endif()
 
-# The frame benchmark behind dsh-bench (examples/bench), and with IceT (from
-# Debian's paraview packages, unpacked by dsh-bench; DSH_ICET_ROOT = their usr/)
-# the same benchmark with IceT side by side.
+# The frame benchmark behind dsh-bench (examples/bench), and with IceT the same
+# benchmark with IceT side by side. DSH_ICET_ROOT is either an IceT install
+# prefix (IceT built from source by dsh-bench, with mpicc natively or smpicc
+# for SimGrid: include/IceT.h, lib/libIceTCore.so) or the unpacked usr/ of
+# Debian's paraview + paraview-dev.
 dsh_render_program(dsh-bench-frames ../bench/bench_frames.cpp)
-set(DSH_ICET_ROOT "" CACHE PATH "unpacked usr/ of Debian's paraview + paraview-dev (for dsh-bench-icet)")
+set(DSH_ICET_ROOT "" CACHE PATH "IceT install prefix, or unpacked usr/ of Debian's paraview + paraview-dev (for dsh-bench-icet)")
+if(NOT "${DSH_ICET_ROOT}" STREQUAL "${DSH_ICET_ROOT_FOUND}")  # a new root: look again
+  unset(ICET_INCLUDE_DIR CACHE)
+  unset(ICET_CONFIG_DIR CACHE)
+  unset(ICET_CORE CACHE)
+  unset(ICET_MPI CACHE)
+  set(DSH_ICET_ROOT_FOUND "${DSH_ICET_ROOT}" CACHE INTERNAL "")
+endif()
 if(DSH_ICET_ROOT)
-  find_path(ICET_INCLUDE_DIR IceT.h PATHS ${DSH_ICET_ROOT}/include/paraview-5.11/vtkicet/src/include NO_DEFAULT_PATH)
-  find_library(ICET_CORE vtkIceTCore-pv5.11 PATHS ${DSH_ICET_ROOT}/lib/x86_64-linux-gnu NO_DEFAULT_PATH)
-  find_library(ICET_MPI vtkIceTMPI-pv5.11 PATHS ${DSH_ICET_ROOT}/lib/x86_64-linux-gnu NO_DEFAULT_PATH)
-  if(ICET_INCLUDE_DIR AND ICET_CORE AND ICET_MPI)
+  find_path(ICET_INCLUDE_DIR IceT.h PATHS ${DSH_ICET_ROOT}/include ${DSH_ICET_ROOT}/include/paraview-5.11/vtkicet/src/include
+            NO_DEFAULT_PATH)
+  find_path(ICET_CONFIG_DIR IceTConfig.h PATHS ${DSH_ICET_ROOT}/include ${DSH_ICET_ROOT}/include/paraview-5.11/vtkicet
+            NO_DEFAULT_PATH)
+  find_library(ICET_CORE NAMES IceTCore vtkIceTCore-pv5.11 PATHS ${DSH_ICET_ROOT}/lib ${DSH_ICET_ROOT}/lib/x86_64-linux-gnu
+               NO_DEFAULT_PATH)
+  find_library(ICET_MPI NAMES IceTMPI vtkIceTMPI-pv5.11 PATHS ${DSH_ICET_ROOT}/lib ${DSH_ICET_ROOT}/lib/x86_64-linux-gnu
+               NO_DEFAULT_PATH)
+  if(ICET_INCLUDE_DIR AND ICET_CONFIG_DIR AND ICET_CORE AND ICET_MPI)
     dsh_render_program(dsh-bench-icet ../bench/bench_frames.cpp)
     target_compile_definitions(dsh-bench-icet PRIVATE DSH_WITH_ICET)
     target_link_libraries(dsh-bench-icet PRIVATE ${ICET_MPI} ${ICET_CORE})
-    target_include_directories(dsh-bench-icet SYSTEM PRIVATE ${ICET_INCLUDE_DIR} ${DSH_ICET_ROOT}/include/paraview-5.11/vtkicet)
-    set_target_properties(dsh-bench-icet PROPERTIES BUILD_RPATH ${DSH_ICET_ROOT}/lib/x86_64-linux-gnu)
+    target_include_directories(dsh-bench-icet SYSTEM PRIVATE ${ICET_INCLUDE_DIR} ${ICET_CONFIG_DIR})
+    get_filename_component(icet_lib_dir ${ICET_CORE} DIRECTORY)
+    set_target_properties(dsh-bench-icet PROPERTIES BUILD_RPATH ${icet_lib_dir})
   else()
     message(WARNING "DSH_ICET_ROOT=${DSH_ICET_ROOT}: IceT headers or libraries not found; no dsh-bench-icet")
   endif()

@@ -5,18 +5,27 @@
 // identical partial images with IceT, alternating with dsh frame by frame.
 //
 //   mpiexec -n N dsh-bench-frames --volume CT.npy --scene scene.json --views 24 --reps 1
-//        --configs "dsh-rf,8x8,rgba32f,runs;bswap,-,rgba32f,runs,distributed;..." --csv out.csv
-//        [--grids all|BXxBYxBZ] [--early-termination T] [--save-view0 DIR] [--icet]
+//        --configs "dsh-rf,8x8,rgba32f,runs;bswap,-,rgba32f,runs,distributed;dsh-rf,8x8,rgba8,runs,gather,rgba8;..."
+//        --csv out.csv [--grids all|BXxBYxBZ] [--early-termination T] [--save-view0 DIR]
+//        [--icet] [--icet-strategies bswap,radixk,radixkr,tree,automatic] [--icet-colors float,ubyte]
+//        [--calibrate FILE.json] [--no-dup]
 //
+// A config is method,tiles,wire,encoding[,gather|distributed[,final format]].
 // Per view: every rank renders its block (timed; a barrier follows), then
 // every configuration composites the same partial images in turn, the
-// starting configuration rotating from view to view. One CSV row per
-// composited frame: the maxima (and means) over ranks from the compositor's
-// statistics. Times are MPI_Wtime (simulated time under SimGrid).
+// starting configuration rotating from view to view, then each IceT
+// configuration. One CSV row per composited frame: the maxima (and means)
+// over ranks from the compositor's statistics, the view's active pixels
+// (summed and max over ranks, and of the composite) for the alpha-beta-gamma
+// floor, and for gathered images the max abs difference from dsh's gathered
+// rgba32f image of the same frame (the first such config), IceT's included.
+// Times are MPI_Wtime (simulated time under SimGrid).
 #include <mpi.h>
 
 #include <algorithm>
+#include <bit>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -29,12 +38,14 @@
 #ifdef DSH_WITH_ICET
 #include <IceT.h>
 #include <IceTMPI.h>
+#include <sys/mman.h>
 #endif
 
 #include "../04-volume-render/raycast.hpp"
 #include "../04-volume-render/scene.hpp"
 #include "../04-volume-render/volume_io.hpp"
 #include "dsh/mpi/compositor.hpp"
+#include "dsh/over.hpp"
 #include "dsh/scene/order.hpp"
 #include "split.hpp"
 
@@ -71,22 +82,164 @@ struct config {
   dsh::format wire;
   bool runs;
   bool gather = true;  // result::gather(0) (dsh::deliver_to reshapes tiled schedules), or result::distributed()
+  dsh::format final_format = dsh::format::rgba32f;
 };
+
+// A gathered image as float RGBA, top-down rows, the whole screen (zeros
+// outside its bounds).
+std::vector<float> to_float_screen(const dsh::any_image& img, int width, int height) {
+  std::vector<float> out(std::size_t(width) * std::size_t(height) * 4, 0.0f);
+  img.visit([&](const auto& im) {
+    const dsh::rect r = dsh::intersect(im.bounds(), dsh::rect{0, 0, width, height});
+    for (int y = r.y0; y < r.y1; ++y)
+      for (int x = r.x0; x < r.x1; ++x) {
+        const dsh::rgba32f p = dsh::decode(im.at(x, y));
+        float* q = &out[(std::size_t(y) * std::size_t(width) + std::size_t(x)) * 4];
+        q[0] = p.r;
+        q[1] = p.g;
+        q[2] = p.b;
+        q[3] = p.a;
+      }
+  });
+  return out;
+}
+
+double max_abs_difference(const std::vector<float>& a, const std::vector<float>& b) {
+  if (a.size() != b.size() || a.empty()) return std::nan("");
+  double m = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, double(std::fabs(a[i] - b[i])));
+  return m;
+}
+
+// Active pixels (alpha > 0) of this view: summed and max over ranks, and of the
+// composite (the union, from a bit mask OR-reduced to rank 0). Outside every
+// timed region.
+struct active_counts {
+  double sum = 0, max = 0, composite = 0;
+};
+
+active_counts count_active(const dsh::image<dsh::rgba32f>& partial, int width, int height, MPI_Comm comm) {
+  const std::size_t bits = std::size_t(width) * std::size_t(height);
+  std::vector<unsigned char> mask((bits + 7) / 8, 0), all;
+  double mine = 0;
+  const dsh::rect r = dsh::intersect(partial.bounds(), dsh::rect{0, 0, width, height});
+  for (int y = r.y0; y < r.y1; ++y)
+    for (int x = r.x0; x < r.x1; ++x)
+      if (partial.at(x, y).a > 0) {
+        const std::size_t i = std::size_t(y) * std::size_t(width) + std::size_t(x);
+        mask[i / 8] = static_cast<unsigned char>(mask[i / 8] | (1u << (i % 8)));
+        mine += 1;
+      }
+  int me = 0;
+  MPI_Comm_rank(comm, &me);
+  if (me == 0) all.resize(mask.size());
+  MPI_Reduce(mask.data(), me == 0 ? all.data() : nullptr, int(mask.size()), MPI_UNSIGNED_CHAR, MPI_BOR, 0, comm);
+  active_counts c;
+  MPI_Reduce(&mine, &c.sum, 1, MPI_DOUBLE, MPI_SUM, 0, comm);
+  MPI_Reduce(&mine, &c.max, 1, MPI_DOUBLE, MPI_MAX, 0, comm);
+  if (me == 0)
+    for (unsigned char b : all) c.composite += double(std::popcount(static_cast<unsigned int>(b)));
+  return c;
+}
 
 struct row_writer {
   std::FILE* f = nullptr;
   void header() {
     std::fprintf(f, "library,ranks,grid,view,rep,config,method,tiles_requested,tiles,wire,encoding,early_termination,"
                     "render_s,plan_s,exchange_s,gather_s,composite_s,total_s,bytes_sent_max,bytes_sent_mean,pixels_sent_max,"
-                    "pixels_sent_mean,pixels_received_max,messages_max,stages,result\n");
+                    "pixels_sent_mean,pixels_received_max,messages_max,stages,result,final_format,width,height,"
+                    "active_sum,active_max,active_composite,diff_vs_dsh\n");
   }
 };
+
+// Alpha, beta and gamma for the floor (analyze.py): a ping-pong between ranks
+// 0 and 1 and a timing of the rgba32f over kernel on rank 0, each the minimum
+// over many single repetitions, so that a rank descheduled by other load on
+// the machine does not count (dsh::mpi::calibrate_cost_model averages).
+// Broadcast from rank 0; MPI_Wtime, so simulated time under SimGrid.
+std::array<double, 3> calibrate_floor(MPI_Comm comm) {
+  int me = 0, n = 1;
+  MPI_Comm_rank(comm, &me);
+  MPI_Comm_size(comm, &n);
+  std::array<double, 3> m{0, 0, 0};
+  if (n >= 2 && me < 2) {
+    auto round_trip = [&](std::vector<char>& buf) {
+      const int bytes = int(buf.size()), tag = 5901;
+      const double start = MPI_Wtime();
+      if (me == 0) {
+        MPI_Send(buf.data(), bytes, MPI_BYTE, 1, tag, comm);
+        MPI_Recv(buf.data(), bytes, MPI_BYTE, 1, tag, comm, MPI_STATUS_IGNORE);
+      } else {
+        MPI_Recv(buf.data(), bytes, MPI_BYTE, 0, tag, comm, MPI_STATUS_IGNORE);
+        MPI_Send(buf.data(), bytes, MPI_BYTE, 0, tag, comm);
+      }
+      return MPI_Wtime() - start;
+    };
+    std::vector<char> small(8), big(std::size_t(1) << 20);
+    double best_small = 1e300, best_big = 1e300;
+    for (int i = 0; i < 200; ++i) best_small = std::min(best_small, round_trip(small));
+    for (int i = 0; i < 20; ++i) best_big = std::min(best_big, round_trip(big));
+    m[0] = best_small / 2;
+    m[1] = std::max(0.0, (best_big / 2 - m[0]) / double(big.size()));
+  }
+  if (me == 0) {
+    std::vector<dsh::rgba32f> back(65536, dsh::rgba32f{0.1f, 0.1f, 0.1f, 0.5f});
+    const std::vector<dsh::rgba32f> front(65536, dsh::rgba32f{0.2f, 0.1f, 0.0f, 0.4f});
+    double best = 1e300;
+    for (int rep = 0; rep < 20; ++rep) {
+      std::fill(back.begin(), back.end(), dsh::rgba32f{0.1f, 0.1f, 0.1f, 0.5f});
+      const double start = MPI_Wtime();
+      dsh::over_into_back<dsh::rgba32f, dsh::rgba32f>(front, back);
+      best = std::min(best, MPI_Wtime() - start);
+    }
+    m[2] = best / double(back.size());
+  }
+  MPI_Bcast(m.data(), 3, MPI_DOUBLE, 0, comm);
+  return m;
+}
 
 #ifdef DSH_WITH_ICET
 struct icet_config {
   std::string name;
   IceTEnum strategy;
   IceTEnum color;
+};
+
+// A whole-screen buffer for IceT (which takes the full tile, rows bottom-up),
+// zero-filled lazily: an anonymous mapping gets zero pages that cost no
+// memory until written, and only the rank's rect is written and read (IceT is
+// given that rect as its valid-pixels viewport). At 1024 simulated ranks in
+// one process a touched 512x512 float screen per rank would be 4 GiB.
+template <class T>
+class lazy_screen {
+ public:
+  lazy_screen() = default;
+  lazy_screen(const lazy_screen&) = delete;
+  lazy_screen& operator=(const lazy_screen&) = delete;
+  ~lazy_screen() { release(); }
+  // Zeroes what the previous frame wrote and returns the buffer.
+  T* reset(std::size_t count, std::size_t dirty_begin, std::size_t dirty_end) {
+    if (count != count_) {
+      release();
+      void* p = mmap(nullptr, count * sizeof(T), PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+      if (p == MAP_FAILED) throw dsh::error(-1, "IceT buffer", std::to_string(count), "out of memory");
+      data_ = static_cast<T*>(p);
+      count_ = count;
+    } else if (dirty_end > dirty_begin) {
+      std::fill(data_ + dirty_begin, data_ + dirty_end, T(0));
+    }
+    return data_;
+  }
+  [[nodiscard]] T* data() const noexcept { return data_; }
+
+ private:
+  void release() noexcept {
+    if (data_) munmap(data_, count_ * sizeof(T));
+    data_ = nullptr;
+    count_ = 0;
+  }
+  T* data_ = nullptr;
+  std::size_t count_ = 0;
 };
 #endif
 
@@ -97,7 +250,8 @@ int main(int argc, char** argv) {
   int me = 0, n = 1;
   MPI_Comm_rank(MPI_COMM_WORLD, &me);
   MPI_Comm_size(MPI_COMM_WORLD, &n);
-  std::string volume_path, scene_path, configs_text, csv_path, grids_text = "all", save_dir;
+  std::string volume_path, scene_path, configs_text, csv_path, grids_text = "all", save_dir, calibrate_path;
+  std::string icet_strategies = "bswap,radixk,radixkr,tree,automatic", icet_colors = "float,ubyte";
   int views = 24, reps = 1;
   double early = 2.0;
   bool with_icet = false, duplicate = true;
@@ -115,6 +269,9 @@ int main(int argc, char** argv) {
     else if (a == "--early-termination") early = std::stod(next());
     else if (a == "--save-view0") save_dir = next();
     else if (a == "--icet") with_icet = true;
+    else if (a == "--icet-strategies") icet_strategies = next();
+    else if (a == "--icet-colors") icet_colors = next();
+    else if (a == "--calibrate") calibrate_path = next();
     else if (a == "--no-dup") duplicate = false;  // SimGrid: MPI_Comm_dup costs ~38 s of real time at 1024 ranks
     else {
       if (me == 0) std::fprintf(stderr, "dsh-bench-frames: unknown option %s\n", a.c_str());
@@ -136,12 +293,14 @@ int main(int argc, char** argv) {
     std::vector<config> configs;
     for (const std::string& c : split(configs_text, ';')) {
       const auto f = split(c, ',');
-      if (f.size() != 4 && f.size() != 5) throw dsh::error(-1, "--configs", c, "expected method,tiles,wire,runs|raw[,gather|distributed]");
+      if (f.size() < 4 || f.size() > 6)
+        throw dsh::error(-1, "--configs", c, "expected method,tiles,wire,runs|raw[,gather|distributed[,final format]]");
       if (f[3] != "runs" && f[3] != "raw") throw dsh::error(-1, "--configs", c, "encoding must be runs or raw");
-      if (f.size() == 5 && f[4] != "gather" && f[4] != "distributed")
+      if (f.size() >= 5 && f[4] != "gather" && f[4] != "distributed")
         throw dsh::error(-1, "--configs", c, "result must be gather or distributed");
       configs.push_back({c, dsh::find_strategy(f[0], "--configs"), f[1], dsh::parse_format(f[2], "--configs"), f[3] == "runs",
-                         f.size() == 4 || f[4] == "gather"});
+                         f.size() == 4 || f[4] == "gather",
+                         f.size() == 6 ? dsh::parse_format(f[5], "--configs") : dsh::format::rgba32f});
     }
     std::vector<std::unique_ptr<dsh::mpi::compositor>> comps;
     std::vector<dsh::mpi::frame> frames(configs.size());  // reused: as a renderer compositing frame after frame
@@ -151,6 +310,7 @@ int main(int argc, char** argv) {
       o.wire = c.wire;
       o.encoding = c.runs ? dsh::encoding::active_runs : dsh::encoding::raw;
       o.result = c.gather ? dsh::mpi::result::gather(0) : dsh::mpi::result::distributed();
+      o.final_format = c.final_format;
       o.validate = false;
       o.width = sc.width;
       o.height = sc.height;
@@ -168,8 +328,12 @@ int main(int argc, char** argv) {
     IceTCommunicator icet_comm = nullptr;
     IceTContext icet_context = nullptr;
     if (with_icet) {
+      const auto real0 = std::chrono::steady_clock::now();
       icet_comm = icetCreateMPICommunicator(MPI_COMM_WORLD);
       icet_context = icetCreateContext(icet_comm);
+      if (trace && me == 0)
+        std::fprintf(stderr, "trace: IceT context created in %.2f s real\n",
+                     std::chrono::duration<double>(std::chrono::steady_clock::now() - real0).count());
       icetResetTiles();
       icetAddTile(0, 0, sc.width, sc.height, 0);
       icetStrategy(ICET_STRATEGY_SEQUENTIAL);
@@ -177,16 +341,45 @@ int main(int argc, char** argv) {
       icetSetDepthFormat(ICET_IMAGE_DEPTH_NONE);
       icetEnable(ICET_ORDERED_COMPOSITE);
       icetDisable(ICET_INTERLACE_IMAGES);
-      for (IceTEnum color : {ICET_IMAGE_COLOR_RGBA_FLOAT, ICET_IMAGE_COLOR_RGBA_UBYTE}) {
-        const std::string suffix = color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "float" : "ubyte";
-        icet_configs.push_back({"icet-bswap", ICET_SINGLE_IMAGE_STRATEGY_BSWAP, color});
-        icet_configs.push_back({"icet-radixk", ICET_SINGLE_IMAGE_STRATEGY_RADIXK, color});
-        icet_configs.push_back({"icet-radixkr", ICET_SINGLE_IMAGE_STRATEGY_RADIXKR, color});
-        icet_configs.push_back({"icet-tree", ICET_SINGLE_IMAGE_STRATEGY_TREE, color});
-        icet_configs.push_back({"icet-automatic", ICET_SINGLE_IMAGE_STRATEGY_AUTOMATIC, color});
+      for (const std::string& color : split(icet_colors, ',')) {
+        if (color != "float" && color != "ubyte") throw dsh::error(-1, "--icet-colors", color, "expected float or ubyte");
+        const IceTEnum c = color == "float" ? ICET_IMAGE_COLOR_RGBA_FLOAT : ICET_IMAGE_COLOR_RGBA_UBYTE;
+        for (const std::string& st : split(icet_strategies, ',')) {
+          IceTEnum e = ICET_SINGLE_IMAGE_STRATEGY_AUTOMATIC;
+          if (st == "bswap") e = ICET_SINGLE_IMAGE_STRATEGY_BSWAP;
+          else if (st == "radixk") e = ICET_SINGLE_IMAGE_STRATEGY_RADIXK;
+          else if (st == "radixkr") e = ICET_SINGLE_IMAGE_STRATEGY_RADIXKR;
+          else if (st == "tree") e = ICET_SINGLE_IMAGE_STRATEGY_TREE;
+          else if (st != "automatic")
+            throw dsh::error(-1, "--icet-strategies", st, "expected bswap, radixk, radixkr, tree or automatic");
+          icet_configs.push_back({"icet-" + st, e, c});
+        }
       }
     }
+    lazy_screen<float> icet_float;
+    lazy_screen<unsigned char> icet_ubyte;
+    std::size_t dirty_begin = 0, dirty_end = 0;  // the rows of the screen the last view wrote, in floats
 #endif
+    if (!calibrate_path.empty()) {  // the floor's alpha and beta (real MPI) and gamma (analyze.py)
+      const std::array<double, 3> m = calibrate_floor(MPI_COMM_WORLD);
+      if (me == 0) {
+        std::ofstream cal(calibrate_path);
+        char buf[256];
+        std::snprintf(buf, sizeof buf, "{\"latency_s\": %.6g, \"seconds_per_byte\": %.6g, \"seconds_per_pixel\": %.6g}\n",
+                      m[0], m[1], m[2]);
+        cal << buf;
+      }
+    }
+    // The first gathered config with an rgba32f result: the image every
+    // other gathered image (IceT's too) is compared with.
+    std::size_t reference = configs.size();
+    for (std::size_t c = 0; c < configs.size(); ++c)
+      if (configs[c].gather && configs[c].final_format == dsh::format::rgba32f) {
+        reference = c;
+        break;
+      }
+    std::vector<double> worst_diff(configs.size(), 0.0);
+    std::vector<std::pair<std::string, double>> icet_worst;
 
     row_writer out;
     if (me == 0) {
@@ -199,6 +392,7 @@ int main(int argc, char** argv) {
     std::snprintf(early_buf, sizeof early_buf, "%g", early);
     const std::string early_text = early <= 1 ? std::string(early_buf) : std::string("off");
 
+    if (trace && me == 0) std::fprintf(stderr, "trace: set up; rendering\n");
     const std::vector<std::array<int, 3>> grids = grids_for(n, grids_text);
     for (std::size_t gi = 0; gi < grids.size(); ++gi) {
       const std::array<int, 3>& b = grids[gi];
@@ -231,20 +425,33 @@ int main(int argc, char** argv) {
         if (trace && me == 0)
           std::fprintf(stderr, "trace: view %d rendered in %.2f s real\n", v,
                        std::chrono::duration<double>(std::chrono::steady_clock::now() - real0).count());
+        const active_counts active = count_active(partial, sc.width, sc.height, MPI_COMM_WORLD);
 #ifdef DSH_WITH_ICET
-        std::vector<float> full;
         std::vector<IceTInt> front_to_back;
-        if (with_icet) {  // IceT wants the whole tile, rows bottom-up
-          full.assign(std::size_t(sc.width) * std::size_t(sc.height) * 4, 0.0f);
-          const dsh::rect r = partial.bounds();
+        IceTInt valid_viewport[4] = {0, 0, 0, 0};  // x, y (from the bottom), width, height
+        if (with_icet) {  // IceT wants the whole tile, rows bottom-up: the rank's rect is written, the rest stays zero
+          const std::size_t screen = std::size_t(sc.width) * std::size_t(sc.height) * 4;
+          float* full = icet_float.reset(screen, dirty_begin, dirty_end);
+          unsigned char* bytes = icet_ubyte.reset(screen, dirty_begin, dirty_end);
+          const dsh::rect r = dsh::intersect(partial.bounds(), dsh::rect{0, 0, sc.width, sc.height});
+          dirty_begin = dirty_end = 0;
+          if (!r.empty()) {
+            dirty_begin = std::size_t(sc.height - r.y1) * std::size_t(sc.width) * 4;
+            dirty_end = std::size_t(sc.height - r.y0) * std::size_t(sc.width) * 4;
+            valid_viewport[0] = r.x0;
+            valid_viewport[1] = sc.height - r.y1;
+            valid_viewport[2] = r.width();
+            valid_viewport[3] = r.height();
+          }
           for (int y = r.y0; y < r.y1; ++y)
             for (int x = r.x0; x < r.x1; ++x) {
               const dsh::rgba32f p = partial.at(x, y);
-              float* q = &full[(std::size_t(sc.height - 1 - y) * std::size_t(sc.width) + std::size_t(x)) * 4];
-              q[0] = p.r;
-              q[1] = p.g;
-              q[2] = p.b;
-              q[3] = p.a;
+              const std::size_t i = (std::size_t(sc.height - 1 - y) * std::size_t(sc.width) + std::size_t(x)) * 4;
+              full[i] = p.r;
+              full[i + 1] = p.g;
+              full[i + 2] = p.b;
+              full[i + 3] = p.a;
+              for (std::size_t k = 0; k < 4; ++k) bytes[i + k] = dsh::pixel_traits<dsh::rgba8>::encode(full[i + k]);
             }
           front_to_back.resize(std::size_t(n));
           for (int q = 0; q < n; ++q) front_to_back[std::size_t(bl.order[std::size_t(q)])] = q;
@@ -252,7 +459,7 @@ int main(int argc, char** argv) {
 #endif
         for (int rep = 0; rep < reps; ++rep) {
           const std::size_t start = std::size_t(v * reps + rep) % std::max<std::size_t>(configs.size(), 1);
-          for (std::size_t k = 0; k < configs.size(); ++k) {
+          for (std::size_t k = 0; k < configs.size(); ++k) {  // composite; rows are written below
             const std::size_t c = (start + k) % configs.size();
             MPI_Barrier(MPI_COMM_WORLD);
             dsh::mpi::frame& f = frames[c];
@@ -261,22 +468,38 @@ int main(int argc, char** argv) {
             if (trace && me == 0)
               std::fprintf(stderr, "trace: %s composited in %.2f s real\n", configs[c].text.c_str(),
                            std::chrono::duration<double>(std::chrono::steady_clock::now() - real1).count());
+          }
+          // Each frame keeps its image and statistics until the config's next
+          // frame: compare the gathered images with the reference, write rows.
+          std::vector<float> ref;
+          if (me == 0 && reference < configs.size())
+            ref = to_float_screen(frames[reference].final_image, sc.width, sc.height);
+          for (std::size_t k = 0; k < configs.size(); ++k) {
+            const std::size_t c = (start + k) % configs.size();
+            dsh::mpi::frame& f = frames[c];
             const auto& s = f.stats;
             if (me == 0) {
-              std::fprintf(out.f, "dsh,%d,%s,%d,%d,%zu,%s,%s,%dx%d,%s,%s,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%.0f,%d,%s\n",
+              double diff = std::nan("");
+              if (configs[c].gather && !ref.empty()) {
+                diff = c == reference ? 0.0 : max_abs_difference(to_float_screen(f.final_image, sc.width, sc.height), ref);
+                worst_diff[c] = std::max(worst_diff[c], diff);
+              }
+              std::fprintf(out.f, "dsh,%d,%s,%d,%d,%zu,%s,%s,%dx%d,%s,%s,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%.0f,%d,%s,"
+                           "%s,%d,%d,%.0f,%.0f,%.0f,%.3g\n",
                            n, grid_text.c_str(), v, rep, c, std::string(configs[c].method.name).c_str(),
                            configs[c].tiles.c_str(), s.tile_columns, s.tile_rows, std::string(dsh::to_string(configs[c].wire)).c_str(),
                            configs[c].runs ? "runs" : "raw", early_text.c_str(), render_s, s.plan.max, s.exchange.max,
                            s.gather.max, s.composite.max, s.total.max, s.bytes_sent.max, s.bytes_sent.mean, s.pixels_sent.max,
                            s.pixels_sent.mean, s.pixels_received.max, std::max(s.messages_sent.max, s.messages_received.max),
-                           s.stages, configs[c].gather ? "gather" : "distributed");
+                           s.stages, configs[c].gather ? "gather" : "distributed",
+                           configs[c].gather ? std::string(dsh::to_string(configs[c].final_format)).c_str() : "-", sc.width,
+                           sc.height, active.sum, active.max, active.composite, diff);
               if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0 && configs[c].gather) {
                 std::string name = configs[c].text;
                 std::replace(name.begin(), name.end(), ',', '_');
                 std::ofstream img(save_dir + "/" + name + ".f32", std::ios::binary);
-                const auto& final_image = f.final_image.as<dsh::rgba32f>();
-                img.write(reinterpret_cast<const char*>(final_image.pixels().data()),
-                          std::streamsize(final_image.pixels().size_bytes()));
+                const std::vector<float> rgba = to_float_screen(f.final_image, sc.width, sc.height);
+                img.write(reinterpret_cast<const char*>(rgba.data()), std::streamsize(rgba.size() * sizeof(float)));
               }
             }
           }
@@ -287,17 +510,18 @@ int main(int argc, char** argv) {
             icetCompositeOrder(front_to_back.data());
             const IceTFloat background[4] = {0, 0, 0, 0};
             const IceTDouble identity[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
-            std::vector<unsigned char> bytes;
-            const void* buffer = full.data();
-            if (ic.color == ICET_IMAGE_COLOR_RGBA_UBYTE) {  // the same partial, rounded to 8 bits
-              bytes.resize(full.size());
-              for (std::size_t i = 0; i < full.size(); ++i) bytes[i] = dsh::pixel_traits<dsh::rgba8>::encode(full[i]);
-              buffer = bytes.data();
-            }
+            // the same partial, in float or rounded to 8 bits
+            const void* buffer = ic.color == ICET_IMAGE_COLOR_RGBA_UBYTE ? static_cast<const void*>(icet_ubyte.data())
+                                                                         : static_cast<const void*>(icet_float.data());
             MPI_Barrier(MPI_COMM_WORLD);
+            const auto real1 = std::chrono::steady_clock::now();
             const double c0 = MPI_Wtime();
-            IceTImage image = icetCompositeImage(buffer, nullptr, nullptr, identity, identity, background);
+            IceTImage image = icetCompositeImage(buffer, nullptr, valid_viewport, identity, identity, background);
             double seconds = MPI_Wtime() - c0;
+            if (trace && me == 0)
+              std::fprintf(stderr, "trace: %s %s composited in %.2f s real\n", ic.name.c_str(),
+                           ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "float" : "ubyte",
+                           std::chrono::duration<double>(std::chrono::steady_clock::now() - real1).count());
             IceTInt sent = 0;
             icetGetIntegerv(ICET_BYTES_SENT, &sent);
             double bytes_sent = double(sent), bytes_max = 0, bytes_sum = 0;
@@ -306,24 +530,31 @@ int main(int argc, char** argv) {
             MPI_Allreduce(&bytes_sent, &bytes_sum, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
             const std::string wire = ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "float" : "ubyte";
             if (me == 0) {
-              std::fprintf(out.f, "icet,%d,%s,%d,%d,-1,%s,-,1x1,%s,active-pixels,%s,%.9g,0,%.9g,0,%.9g,%.9g,%.0f,%.1f,0,0,0,0,0,gather\n", n,
-                           grid_text.c_str(), v, rep, ic.name.c_str(), wire.c_str(), early_text.c_str(), render_s, seconds,
-                           seconds, seconds, bytes_max, bytes_sum / n);
+              const IceTSizeType w = icetImageGetWidth(image), h = icetImageGetHeight(image);
+              std::vector<float> bottom_up(std::size_t(w) * std::size_t(h) * 4), rgba(bottom_up.size());
+              if (ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT) {
+                icetImageCopyColorf(image, bottom_up.data(), ICET_IMAGE_COLOR_RGBA_FLOAT);
+              } else {
+                std::vector<IceTUByte> u(bottom_up.size());
+                icetImageCopyColorub(image, u.data(), ICET_IMAGE_COLOR_RGBA_UBYTE);
+                for (std::size_t i = 0; i < u.size(); ++i) bottom_up[i] = float(u[i]) / 255.0f;
+              }
+              for (IceTSizeType y = 0; y < h; ++y)  // back to top-down rows
+                std::copy_n(&bottom_up[std::size_t(h - 1 - y) * std::size_t(w) * 4], std::size_t(w) * 4,
+                            &rgba[std::size_t(y) * std::size_t(w) * 4]);
+              const double diff = max_abs_difference(rgba, ref);
+              auto worst = std::find_if(icet_worst.begin(), icet_worst.end(),
+                                        [&](const auto& entry) { return entry.first == ic.name + " " + wire; });
+              if (worst == icet_worst.end()) worst = icet_worst.insert(icet_worst.end(), {ic.name + " " + wire, 0.0});
+              if (!std::isnan(diff)) worst->second = std::max(worst->second, diff);
+              std::fprintf(out.f, "icet,%d,%s,%d,%d,-1,%s,-,1x1,%s,active-pixels,%s,%.9g,0,%.9g,0,%.9g,%.9g,%.0f,%.1f,0,0,0,0,0,gather,"
+                           "%s,%d,%d,%.0f,%.0f,%.0f,%.3g\n", n, grid_text.c_str(), v, rep, ic.name.c_str(), wire.c_str(),
+                           early_text.c_str(), render_s, seconds, seconds, seconds, bytes_max, bytes_sum / n,
+                           ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "rgba32f" : "rgba8", sc.width, sc.height, active.sum,
+                           active.max, active.composite, diff);
               if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0) {
                 std::ofstream img(save_dir + "/" + ic.name + "_" + wire + ".f32", std::ios::binary);
-                const IceTSizeType w = icetImageGetWidth(image), h = icetImageGetHeight(image);
-                std::vector<float> rgba(std::size_t(w) * std::size_t(h) * 4);
-                if (ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT) {
-                  icetImageCopyColorf(image, rgba.data(), ICET_IMAGE_COLOR_RGBA_FLOAT);
-                } else {
-                  std::vector<IceTUByte> u(rgba.size());
-                  icetImageCopyColorub(image, u.data(), ICET_IMAGE_COLOR_RGBA_UBYTE);
-                  for (std::size_t i = 0; i < u.size(); ++i) rgba[i] = float(u[i]) / 255.0f;
-                }
-                // back to top-down rows
-                for (IceTSizeType y = 0; y < h; ++y)
-                  img.write(reinterpret_cast<const char*>(&rgba[std::size_t(h - 1 - y) * std::size_t(w) * 4]),
-                            std::streamsize(std::size_t(w) * 16));
+                img.write(reinterpret_cast<const char*>(rgba.data()), std::streamsize(rgba.size() * sizeof(float)));
               }
             }
           }
@@ -331,7 +562,16 @@ int main(int argc, char** argv) {
         }
       }
     }
-    if (me == 0) std::fclose(out.f);
+    if (me == 0) {
+      std::fclose(out.f);
+      if (reference < configs.size()) {  // the correctness check, in the run's output
+        std::printf("check: max abs difference from %s's gathered image, over every frame:", configs[reference].text.c_str());
+        for (std::size_t c = 0; c < configs.size(); ++c)
+          if (configs[c].gather && c != reference) std::printf(" %s %.3g;", configs[c].text.c_str(), worst_diff[c]);
+        for (const auto& [name, d] : icet_worst) std::printf(" %s %.3g;", name.c_str(), d);
+        std::printf("\n");
+      }
+    }
 #ifdef DSH_WITH_ICET
     if (with_icet) {
       icetDestroyContext(icet_context);
