@@ -1,176 +1,369 @@
 #!/usr/bin/env python3
-"""Tables and plots from dsh-bench's frame CSVs (run by dsh_bench.py).
+"""Tables, summaries and plots from dsh-bench's frame CSVs (run by dsh_bench.py).
+
+    python3 examples/bench/analyze.py --results DIR [--mode full|quick]
+
+Reads DIR/runs.json (every run: its CSV, platform, ranks, image size, calibration) and writes
+into DIR: markdown tables, summary CSVs (one row per configuration and run, medians over
+frames), PNG plots, and README.md with the headline figures.
 
 Definitions used throughout:
-  compositing time = plan + exchange, with the result left distributed (every rank holds
-                     its final regions; as in the paper, whose DSH and binary swap both end
-                     with the image distributed): the D sweeps, Tables 2-3, auto-D, bounds,
-  total            = plan + exchange + gather, with the result gathered to rank 0 (what
-                     IceT's icetCompositeImage does for one tile, so IceT is compared on
-                     this; for tiled methods dsh::deliver_to moves tiles to rank 0 inside
-                     the exchange): the IceT side by side and the error table,
+  compositing time = plan + exchange, the result left distributed (every rank holds its final
+                     regions, as in the paper): the D sweeps, Tables 2-3, auto-D,
+  total            = plan + exchange + gather to rank 0, what IceT's icetCompositeImage does
+                     for one tile: the dsh-IceT tables and the error table,
+  floor            = the alpha-beta-gamma floor of the frame (below),
   frame time       = render (max over ranks) + compositing; fps = 1 / frame time.
-Times are medians over views and repetitions (and block grids), with min-max ranges
-where they matter; every figure is the max over ranks of that frame.
+Times are medians over frames (views, repetitions, block grids), each frame's time the max
+over ranks. Ratios "A / B" are A's median time over B's, from the same run (same frames).
+
+The alpha-beta-gamma floor of a frame of p ranks, for a wire of b bytes per pixel and a
+result of b_f bytes per pixel:
+    ceil(log2 p) * alpha + N (p - 1) / p * (b * beta + gamma) + [gathered] A (p - 1) / p * b_f * beta
+with A the active pixels (alpha > 0) of the composite and N = (sum over ranks of each partial
+image's active pixels - A) / (p - 1). When every partial covers the same A pixels, N = A and
+this is the literature's floor; in general N (p - 1) / p is the average over ranks of the
+pixels that must be received and composited (a pixel covered by c ranks needs c - 1 transfers
+and overs), so the compositing term is a true lower bound on the busiest rank. The gather
+term is what one port must take in when the other ranks hold (p - 1) / p of the image; the sum
+is the model's floor (a perfect overlap of compositing and gather could at best reach the
+larger term). alpha (latency, host to host) and beta (seconds per byte) come from the
+platform file for SimGrid (the link's latency twice, as SimGrid charges both ends; SimGrid's
+default MPI factors, which make messages slower than the links alone, are left on) and from
+the run's ping-pong calibration for real MPI; gamma from the run's own timing of the rgba32f
+over kernel (dsh::mpi::calibrate_cost_model; under SimGrid simulated time, so x 15 on the
+paper cluster).
 """
 import argparse
 import collections
 import csv
+import json
 import math
 import os
+import re
 import statistics as st
 import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, os.path.join(ROOT, "reference"))
+PLATFORMS = os.path.join(HERE, "platforms")
+PLATFORM_FILES = {"paper": "paper-myrinet2000.xml", "modern": "modern-100g.xml"}
+LABEL = {"paper": "SimGrid, paper cluster (Myrinet-2000, 2 Gb/s, 7 us; compute x 15)",
+         "modern": "SimGrid, modern cluster (100 Gb/s, 1 us; compute as measured)",
+         "real": "real Open MPI, one 2-core VM (n > 2 oversubscribed)"}
+BYTES = {"rgba32f": 16, "rgba16f": 8, "rgba8": 4, "float": 16, "ubyte": 4}
+NUM = ("render_s", "plan_s", "exchange_s", "gather_s", "composite_s", "total_s", "bytes_sent_max", "bytes_sent_mean",
+       "pixels_sent_max", "pixels_sent_mean", "pixels_received_max", "messages_max", "active_sum", "active_max",
+       "active_composite", "diff_vs_dsh")
 
-# Network: examples/bench/platforms/make_platforms.py. Compositing one pixel: 1.10 ns on
-# this machine (build/bin/dsh-bench-core: over_into_back rgba32f), x 15 on the paper's
-# Pentium III-class nodes as simulated.
-OVER_NS = 1.10e-9
-PAPER = {"latency": 7e-6, "bandwidth": 2e9 / 8, "per_pixel": 15 * OVER_NS}
-MODERN = {"latency": 1e-6, "bandwidth": 100e9 / 8, "per_pixel": OVER_NS}
+
+def platform_network(name):
+    """alpha (s, host to host) and beta (s/byte) of a SimGrid cluster file."""
+    text = open(os.path.join(PLATFORMS, PLATFORM_FILES[name])).read()
+    units = {"Gbps": 1e9, "Mbps": 1e6, "kbps": 1e3, "bps": 1.0, "us": 1e-6, "ms": 1e-3, "ns": 1e-9, "s": 1.0}
+
+    def value(attr):
+        v, u = re.search(r'\b%s="([0-9.]+)([A-Za-z]+)"' % attr, text).groups()
+        return float(v) * units[u]
+    return 2 * value("lat"), 8.0 / value("bw")
 
 
-def load(paths):
+def load(res):
+    manifest = json.load(open(os.path.join(res, "runs.json")))
     rows = []
-    for p in paths:
-        if not os.path.exists(p):
+    for name, m in manifest.items():
+        path = os.path.join(res, m["csv"])
+        if not os.path.exists(path) or m["platform"] == "error":
             continue
-        origin = os.path.basename(p).split("-")[0]  # real, paper, modern, error
-        for r in csv.DictReader(open(p)):
-            r["origin"] = origin
-            for k in ("render_s", "plan_s", "exchange_s", "gather_s", "composite_s", "total_s", "bytes_sent_max", "bytes_sent_mean",
-                      "pixels_sent_max", "pixels_sent_mean", "pixels_received_max", "messages_max"):
-                r[k] = float(r[k])
+        cal_path = os.path.join(res, m.get("calibration") or "")
+        cal = json.load(open(cal_path)) if m.get("calibration") and os.path.exists(cal_path) else {}
+        if m["platform"] in PLATFORM_FILES:
+            alpha, beta = platform_network(m["platform"])
+        else:
+            alpha, beta = cal.get("latency_s", float("nan")), cal.get("seconds_per_byte", float("nan"))
+        gamma = cal.get("seconds_per_pixel", float("nan"))
+        for r in csv.DictReader(open(path)):
+            for k in NUM:
+                r[k] = float(r[k]) if r.get(k) not in (None, "", "nan", "-") else float("nan")
             r["ranks"] = int(r["ranks"])
-            r["result"] = r.get("result") or "gather"
             r["stages"] = int(r["stages"])
-            # composite_s (plan + exchange) and total_s (+ gather) are each the max over
-            # ranks of that rank's own sum, as IceT's time is the max over ranks of its call.
             r["d"] = eval(r["tiles"].replace("x", "*")) if r["tiles"] else 1
+            r.update(run=name, platform=m["platform"], size=m["size"], dataset=m.get("dataset", "ct-body"), alpha=alpha,
+                     beta=beta, gamma=gamma)
+            r["floor_s"] = floor(r)
+            r["measured_s"] = r["total_s"] if r["result"] == "gather" else r["composite_s"]
+            r["ratio"] = r["measured_s"] / r["floor_s"] if r["floor_s"] > 0 else float("nan")
             rows.append(r)
-    return rows
+    return manifest, rows
+
+
+def floor(r):
+    p = r["ranks"]
+    A, S = r["active_composite"], r["active_sum"]
+    per_rank = max(S - A, 0.0) / p  # = N (p - 1) / p
+    t = math.ceil(math.log2(p)) * r["alpha"] + per_rank * (BYTES[r["wire"]] * r["beta"] + r["gamma"])
+    if r["result"] == "gather":
+        t += A * (p - 1) / p * BYTES[r["final_format"]] * r["beta"]
+    return t
 
 
 def med(rows, key):
-    v = [r[key] for r in rows]
+    v = [r[key] for r in rows if not math.isnan(r[key])]
     return st.median(v) if v else float("nan")
 
 
-def key_of(r):
+def config_key(r):
+    """What a row measured: library, method, tiles, wire, encoding, result, final format."""
     if r["library"] == "icet":
-        return (r["method"], r["wire"])
+        return ("icet", r["method"], "-", r["wire"], "active", "gather", r["final_format"])
     tiles = "auto" if r["tiles_requested"] == "auto" else (r["tiles"] if r["method"] in ("dsh-rf", "dsh-sf", "direct") else "-")
-    return (r["method"], tiles, r["wire"], r["encoding"])
+    return ("dsh", r["method"], tiles, r["wire"], r["encoding"], r["result"], r["final_format"])
 
 
-def distributed(rows):
-    return [r for r in rows if r["library"] == "dsh" and r["result"] == "distributed"]
+def label(k):
+    lib, method, tiles, wire, enc, result, final = k
+    if lib == "icet":
+        return "IceT %s %s" % (method.replace("icet-", ""), wire)
+    fmt = wire if final in ("-", wire) else "%s wire, %s result" % (wire, final)
+    return "%s%s %s%s" % (method, "" if tiles == "-" else " " + tiles, fmt, "" if enc == "runs" else " " + enc)
 
 
-def gathered(rows):
-    return [r for r in rows if r["result"] == "gather"]
-
-
-def group(rows):
+def group(rows, key=config_key):
     g = collections.defaultdict(list)
     for r in rows:
-        g[key_of(r)].append(r)
+        g[key(r)].append(r)
     return g
 
 
-def fmt_ms(x):
-    return "%.3f" % (x * 1e3)
+def ms(x):
+    return "%.3f" % (x * 1e3) if not math.isnan(x) else "-"
 
 
-def dsh_best(g, method="dsh-rf", wire="rgba32f", enc="runs", key="composite_s"):
-    cands = [(med(v, key), k) for k, v in g.items() if k[0] == method and k[1] != "auto" and k[2] == wire and k[3] == enc]
+def sig(x, digits=3):
+    return ("%%.%dg" % digits) % x if not math.isnan(x) else "-"
+
+
+def best(g, pred, key="measured_s"):
+    cands = [(med(v, key), k) for k, v in g.items() if pred(k) and k[2] != "auto"]
+    cands = [c for c in cands if not math.isnan(c[0])]
     return min(cands) if cands else (float("nan"), None)
+
+
+def is_dsh_float(k):
+    return k[0] == "dsh" and k[5] == "gather" and k[6] == "rgba32f" and k[3] == "rgba32f" and k[4] == "runs"
+
+
+def is_dsh_8bit(k):
+    return k[0] == "dsh" and k[5] == "gather" and k[6] == "rgba8"
+
+
+def is_icet(color):
+    return lambda k: k[0] == "icet" and k[3] == color
 
 
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--results", required=True)
-    p.add_argument("--oracle")
     p.add_argument("--mode", default="full")
-    p.add_argument("--csv", nargs="*", default=[])
-    p.add_argument("--error-csv", nargs="*", default=[])
     a = p.parse_args()
     res = a.results
-    rows = load(a.csv)
-    by_origin_n = collections.defaultdict(list)
-    for r in rows:
-        by_origin_n[(r["origin"], r["ranks"])].append(r)
-    out = {}  # name -> markdown text
-    headline = []
+    manifest, rows = load(res)
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    # --- Figure 7 / Table 3 / Table 2 / Auto-D on each platform ---------------------------
-    for origin, label, platform in (("paper", "SimGrid, paper cluster (Myrinet-2000, 2 Gb/s; compute x 15)", PAPER),
-                                    ("modern", "SimGrid, modern cluster (100 Gb/s, 1 us)", MODERN),
-                                    ("real", "real Open MPI on this 2-core machine (n > 2 oversubscribed)", None)):
-        ns = sorted(n for (o, n) in by_origin_n if o == origin)
+    out = {}  # table name -> markdown
+    headline = []  # rows of the headline table
+    summary = []
+
+    by = collections.defaultdict(list)  # (platform, size, dataset, n) -> rows
+    for r in rows:
+        by[(r["platform"], r["size"], r["dataset"], r["ranks"])].append(r)
+
+    # --- summary.csv: one row per configuration and run ------------------------------------
+    for (plat, size, ds, n), rs in sorted(by.items()):
+        for run, rr in sorted(group(rs, lambda r: r["run"]).items()):
+            for k, v in sorted(group(rr).items()):
+                summary.append(dict(platform=plat, size=size, dataset=ds, ranks=n, run=run, library=k[0], method=k[1], tiles=k[2],
+                                    wire=k[3], encoding=k[4], result=k[5], final_format=k[6], frames=len(v),
+                                    time_ms=med(v, "measured_s") * 1e3, time_min_ms=min(x["measured_s"] for x in v) * 1e3,
+                                    time_max_ms=max(x["measured_s"] for x in v) * 1e3, plan_ms=med(v, "plan_s") * 1e3,
+                                    exchange_ms=med(v, "exchange_s") * 1e3, gather_ms=med(v, "gather_s") * 1e3,
+                                    floor_ms=med(v, "floor_s") * 1e3, ratio_to_floor=med(v, "ratio"),
+                                    bytes_sent_max=med(v, "bytes_sent_max"), pixels_sent_max=med(v, "pixels_sent_max"),
+                                    messages_max=med(v, "messages_max"), stages=med(v, "stages") if k[0] == "dsh" else float("nan"),
+                                    tiles_used=v[0]["tiles"], active_composite=med(v, "active_composite"),
+                                    active_sum=med(v, "active_sum"),
+                                    max_diff_vs_dsh=max((x["diff_vs_dsh"] for x in v if not math.isnan(x["diff_vs_dsh"])),
+                                                        default=float("nan")),
+                                    alpha_s=v[0]["alpha"], beta_s_per_byte=v[0]["beta"], gamma_s_per_pixel=v[0]["gamma"]))
+    if summary:
+        with open(os.path.join(res, "summary.csv"), "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(summary[0]))
+            w.writeheader()
+            for s in summary:
+                w.writerow({k: (("%.6g" % v) if isinstance(v, float) else v) for k, v in s.items()})
+
+    # --- dsh against IceT: every gathered configuration, per platform and size -------------
+    head_rows = []
+    for plat in ("real", "paper", "modern"):
+        for size in sorted({k[1] for k in by if k[0] == plat}, key=lambda s: eval(s.replace("x", "*"))):
+            for ds in sorted({k[2] for k in by if k[0] == plat and k[1] == size}):
+                lines = []
+                series = collections.defaultdict(list)  # plot label -> [(n, ms)]
+                floors = {"float": [], "8-bit": []}
+                for n in sorted(k[3] for k in by if k[:3] == (plat, size, ds)):
+                    g = group([r for r in by[(plat, size, ds, n)] if r["result"] == "gather"])
+                    if not g:
+                        continue
+                    nframes = max(len(v) for v in g.values())
+                    lines += ["", "### n = %d%s" % (n, " (oversubscribed: %d ranks on 2 cores)" % n if plat == "real" and n > 2 else ""),
+                              "", "Total time to rank 0, median (min-max) over %d frames; floor and ratio as defined in the README; "
+                              "max abs difference from dsh-rf 8x8's rgba32f image over every frame." % nframes, "",
+                              "| library | configuration | total ms | dsh: plan / exchange / gather ms | floor ms | ÷ floor | "
+                              "bytes sent max/rank | max abs diff |", "|---|---|---|---|---|---|---|---|"]
+                    for k, v in sorted(g.items(), key=lambda kv: med(kv[1], "measured_s")):
+                        phases = "-" if k[0] == "icet" else " / ".join(ms(med(v, f)) for f in ("plan_s", "exchange_s", "gather_s"))
+                        lines.append("| %s | %s | %s (%s-%s) | %s | %s | %s | %.0f | %s |" % (
+                            "IceT" if k[0] == "icet" else "dsh", label(k), ms(med(v, "measured_s")),
+                            ms(min(x["measured_s"] for x in v)), ms(max(x["measured_s"] for x in v)), phases, ms(med(v, "floor_s")),
+                            sig(med(v, "ratio")), med(v, "bytes_sent_max"),
+                            sig(max((x["diff_vs_dsh"] for x in v if not math.isnan(x["diff_vs_dsh"])), default=float("nan")), 2)))
+                        if k[0] == "icet":
+                            series[("IceT " + k[1].replace("icet-", ""), k[3])].append((n, med(v, "measured_s") * 1e3))
+                    for m in ("dsh-rf", "dsh-sf", "bswap", "radixk", "tree", "direct"):
+                        t, k = best(g, lambda k_, m=m: is_dsh_float(k_) and k_[1] == m)
+                        if k:
+                            series[("dsh " + m, "float")].append((n, t * 1e3))
+                    t, k = best(g, is_dsh_8bit)
+                    if k:
+                        series[("dsh best 8-bit result", "ubyte")].append((n, t * 1e3))
+                    fl = [v for k, v in g.items() if is_dsh_float(k)]
+                    if fl:
+                        floors["float"].append((n, med(fl[0], "floor_s") * 1e3))
+                    f8 = [v for k, v in g.items() if k[0] == "icet" and k[3] == "ubyte"]
+                    if f8:
+                        floors["8-bit"].append((n, med(f8[0], "floor_s") * 1e3))
+                    # headline: best of each side, same run
+                    dsh_f, kd = best(g, is_dsh_float)
+                    ice_f, ki = best(g, is_icet("float"))
+                    dsh_8, kd8 = best(g, is_dsh_8bit)
+                    ice_8, ki8 = best(g, is_icet("ubyte"))
+                    if kd and ki:
+                        head_rows.append(dict(platform=plat, size=size, dataset=ds, ranks=n, dsh_float=label(kd), dsh_float_ms=dsh_f * 1e3,
+                                              icet_float=label(ki), icet_float_ms=ice_f * 1e3, icet_over_dsh_float=ice_f / dsh_f,
+                                              floor_float_ms=med(g[kd], "floor_s") * 1e3,
+                                              dsh_8bit=label(kd8) if kd8 else "-", dsh_8bit_ms=dsh_8 * 1e3,
+                                              icet_ubyte=label(ki8) if ki8 else "-", icet_ubyte_ms=ice_8 * 1e3,
+                                              icet_over_dsh_8bit=ice_8 / dsh_8 if kd8 and ki8 else float("nan"),
+                                              floor_8bit_ms=med(g[ki8], "floor_s") * 1e3 if ki8 else float("nan"),
+                                              frames=len(g[kd])))
+                if not lines:
+                    continue
+                tag = "%s-%s%s" % (plat, size, "" if ds == "ct-body" else "-" + ds)
+                out["versus-" + tag] = ("dsh and IceT on the identical partial images, same run, same frames — %s, %s, %s\n" % (
+                    LABEL[plat], size, ds) + "\n".join(lines))
+                if len({n for s_ in series.values() for n, _ in s_}) >= 2:
+                    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), sharey=True)
+                    for ax, colour, fkey in ((axes[0], "float", "float"), (axes[1], "ubyte", "8-bit")):
+                        for (name, c), pts in sorted(series.items()):
+                            if c != colour:
+                                continue
+                            pts.sort()
+                            ax.plot(*zip(*pts), ("s--" if name.startswith("IceT") else "o-"), label=name, lw=1.2, ms=4)
+                        if floors[fkey]:
+                            ax.plot(*zip(*sorted(floors[fkey])), "k:", lw=1.5, label="α-β-γ floor")
+                        ax.set_xscale("log", base=2)
+                        ax.set_yscale("log")
+                        ax.set_xlabel("n (ranks)")
+                        ax.set_title("%s result (total to rank 0)" % ("float" if colour == "float" else "8-bit"), fontsize=9)
+                        ax.legend(fontsize=6.5, ncol=2)
+                        ax.grid(True, which="both", lw=0.3, alpha=0.5)
+                    axes[0].set_ylabel("time per frame, ms (median)")
+                    fig.suptitle("Time vs n, dsh and IceT: %s, %s" % (LABEL[plat], size), fontsize=9)
+                    fig.tight_layout()
+                    fig.savefig(os.path.join(res, "time-vs-n-%s.png" % tag), dpi=100)
+                    plt.close(fig)
+    if head_rows:
+        with open(os.path.join(res, "summary-headline.csv"), "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(head_rows[0]))
+            w.writeheader()
+            for h in head_rows:
+                w.writerow({k: (("%.6g" % v) if isinstance(v, float) else v) for k, v in h.items()})
+        t = ["| platform | size | n | dsh best, float result | ms | IceT best float | ms | IceT ÷ dsh | floor ms | "
+             "dsh best, 8-bit result | ms | IceT best ubyte | ms | IceT ÷ dsh | frames |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        for h in head_rows:
+            t.append("| %s | %s | %d | %s | %.3f | %s | %.3f | **%.2f** | %.3f | %s | %s | %s | %s | **%s** | %d |" % (
+                h["platform"], h["size"], h["ranks"], h["dsh_float"], h["dsh_float_ms"], h["icet_float"], h["icet_float_ms"],
+                h["icet_over_dsh_float"], h["floor_float_ms"], h["dsh_8bit"], ms(h["dsh_8bit_ms"] / 1e3), h["icet_ubyte"],
+                ms(h["icet_ubyte_ms"] / 1e3), sig(h["icet_over_dsh_8bit"]), h["frames"]))
+        out["headline"] = ("dsh against IceT, best configuration of each, measured in the same run on the same frames "
+                           "(total time to rank 0; IceT ÷ dsh > 1: dsh faster, < 1: IceT faster)\n\n" + "\n".join(t))
+        headline = head_rows
+
+    # --- Paper's tables and figures from the D sweeps (result distributed) -----------------
+    for plat in ("paper", "modern", "real"):
+        ns = sorted(k[3] for k in by if k[0] == plat and k[1] == "512x512" and k[2] == "ct-body")
+        dist = {n: [r for r in by[(plat, "512x512", "ct-body", n)] if r["library"] == "dsh" and r["result"] == "distributed"] for n in ns}
+        ns = [n for n in ns if dist[n]]
         if not ns:
             continue
         t2 = ["| n | r_BS % | r_DSH % | f_BS fps | f_DSH fps | speed-up % | DSH D_m | T_BS ms | T_DSH ms (range) | T_radixk ms | T_direct ms |",
               "|---|---|---|---|---|---|---|---|---|---|---|"]
-        t3_ds = sorted({r["d"] for r in distributed(rows) if r["origin"] == origin and r["method"] in ("dsh-rf", "dsh-sf")
-                        and r["tiles_requested"] != "auto"})
-        t3 = ["| n | S_BS | " + " | ".join("D=%d RF | D=%d SF" % (d, d) for d in t3_ds) + " |",
-              "|---|---|" + "---|---|" * len(t3_ds)]
+        t3_ds = sorted({r["d"] for n in ns for r in dist[n] if r["method"] in ("dsh-rf", "dsh-sf") and r["tiles_requested"] != "auto"})
+        t3 = ["| n | S_BS | " + " | ".join("D=%d RF | D=%d SF" % (d, d) for d in t3_ds) + " |", "|---|---|" + "---|---|" * len(t3_ds)]
         ad = ["| n | auto-D picks | D_m (measured best) | T at auto ms | T at D_m ms | time lost % | first frame ms (calibration) |",
               "|---|---|---|---|---|---|---|"]
-        lb = ["| n | method | exchange ms | lower bound ms | ratio |", "|---|---|---|---|---|"]
+        lb = ["| n | method | compositing ms | exchange ms | schedule bound ms | exchange ÷ schedule bound | α-β-γ floor ms | "
+              "compositing ÷ floor |", "|---|---|---|---|---|---|---|---|"]
         fig, ax = plt.subplots(figsize=(7, 4.5))
         pix = {"dsh": [], "bs": []}
         for n in ns:
-            g = group(distributed(by_origin_n[(origin, n)]))
-            bs = g.get(("bswap", "-", "rgba32f", "runs"), [])
-            best_t, best_k = dsh_best(g)
+            g = group(dist[n])
+            bs = g.get(("dsh", "bswap", "-", "rgba32f", "runs", "distributed", "-"), [])
+            best_t, best_k = best(g, lambda k: k[1] == "dsh-rf" and k[3] == "rgba32f" and k[4] == "runs", key="composite_s")
             if not bs or best_k is None:
                 continue
             dsh_rows = g[best_k]
             T_bs, T_dsh = med(bs, "composite_s"), best_t
             R = med(bs, "render_s")
             f_bs, f_dsh = 1 / (R + T_bs), 1 / (R + T_dsh)
-            rk = g.get(("radixk", "-", "rgba32f", "runs"), [])
-            dr = [v for k, v in g.items() if k[0] == "direct" and k[2] == "rgba32f" and k[3] == "runs"]
+            rk = g.get(("dsh", "radixk", "-", "rgba32f", "runs", "distributed", "-"), [])
+            dr = [v for k, v in g.items() if k[1] == "direct" and k[3] == "rgba32f" and k[4] == "runs"]
             t2.append("| %d | %.1f | %.1f | %.2f | %.2f | %.1f | %d | %s | %s (%s-%s) | %s | %s |" % (
                 n, 100 * T_bs / (R + T_bs), 100 * T_dsh / (R + T_dsh), f_bs, f_dsh, 100 * (f_dsh - f_bs) / f_bs, dsh_rows[0]["d"],
-                fmt_ms(T_bs), fmt_ms(T_dsh), fmt_ms(min(r["composite_s"] for r in dsh_rows)),
-                fmt_ms(max(r["composite_s"] for r in dsh_rows)), fmt_ms(med(rk, "composite_s")) if rk else "-",
-                fmt_ms(med(dr[0], "composite_s")) if dr else "-"))
+                ms(T_bs), ms(T_dsh), ms(min(r["composite_s"] for r in dsh_rows)), ms(max(r["composite_s"] for r in dsh_rows)),
+                ms(med(rk, "composite_s")) if rk else "-", ms(med(dr[0], "composite_s")) if dr else "-"))
             cells = []
             for d in t3_ds:
                 for m in ("dsh-rf", "dsh-sf"):
-                    v = [r for k, rs in g.items() if k[0] == m and k[2] == "rgba32f" and k[3] == "runs" and k[1] != "auto" for r in rs if r["d"] == d]
+                    v = [r for k, rs in g.items() if k[1] == m and k[3] == "rgba32f" and k[4] == "runs" and k[2] != "auto" for r in rs
+                         if r["d"] == d]
                     cells.append("%g" % med(v, "stages") if v else "-")
             t3.append("| %d | %g | %s |" % (n, med(bs, "stages"), " | ".join(cells)))
-            auto = g.get(("dsh-rf", "auto", "rgba32f", "runs"), [])
+            auto = g.get(("dsh", "dsh-rf", "auto", "rgba32f", "runs", "distributed", "-"), [])
             if auto:
                 picks = collections.Counter(r["d"] for r in auto).most_common()
-                # The first frame of each run calibrates the cost model (ping-pong, over
-                # kernel timing) once per communicator: reported apart, not in the median.
+                # the first frame of each run calibrates the cost model: reported apart
                 first = [r for r in auto if int(r["view"]) == 0 and int(r["rep"]) == 0]
                 steady = [r for r in auto if not (int(r["view"]) == 0 and int(r["rep"]) == 0)] or auto
                 T_auto = med(steady, "composite_s")
                 ad.append("| %d | %s | %d | %s | %s | %.1f | %s |" % (
-                    n, ", ".join("D=%d (%d views)" % pk for pk in picks), dsh_rows[0]["d"], fmt_ms(T_auto), fmt_ms(T_dsh),
-                    100 * (T_auto - T_dsh) / T_dsh, fmt_ms(med(first, "composite_s")) if first else "-"))
-            if platform:
-                for name, rs in (("dsh-rf D=%d" % dsh_rows[0]["d"], dsh_rows), ("bswap", bs)):
-                    bound = (med(rs, "messages_max") * platform["latency"] + med(rs, "bytes_sent_max") / platform["bandwidth"]
-                             + med(rs, "pixels_received_max") * platform["per_pixel"])
-                    lb.append("| %d | %s | %s | %s | %.1f |" % (n, name, fmt_ms(med(rs, "exchange_s")), fmt_ms(bound),
-                                                               med(rs, "exchange_s") / bound if bound > 0 else float("nan")))
-            # Figure 7: time vs D
+                    n, ", ".join("D=%d (%d frames)" % pk for pk in picks), dsh_rows[0]["d"], ms(T_auto), ms(T_dsh),
+                    100 * (T_auto - T_dsh) / T_dsh, ms(med(first, "composite_s")) if first else "-"))
+            for name, rs in (("dsh-rf D=%d" % dsh_rows[0]["d"], dsh_rows), ("bswap", bs)):
+                a_, b_, c_ = rs[0]["alpha"], rs[0]["beta"], rs[0]["gamma"]
+                bound = (med(rs, "messages_max") * a_ + med(rs, "bytes_sent_max") * b_ + med(rs, "pixels_received_max") * c_)
+                lb.append("| %d | %s | %s | %s | %s | %s | %s | %s |" % (
+                    n, name, ms(med(rs, "composite_s")), ms(med(rs, "exchange_s")), ms(bound),
+                    sig(med(rs, "exchange_s") / bound) if bound > 0 else "-", ms(med(rs, "floor_s")), sig(med(rs, "ratio"))))
             xs, ys = [], []
-            for d in sorted({r["d"] for k, rs in g.items() if k[0] == "dsh-rf" and k[1] != "auto" for r in rs}):
-                v = [r for k, rs in g.items() if k[0] == "dsh-rf" and k[1] != "auto" and k[2] == "rgba32f" and k[3] == "runs" for r in rs if r["d"] == d]
+            for d in sorted({r["d"] for k, rs in g.items() if k[1] == "dsh-rf" and k[2] != "auto" for r in rs}):
+                v = [r for k, rs in g.items() if k[1] == "dsh-rf" and k[2] != "auto" and k[3] == "rgba32f" and k[4] == "runs" for r in rs
+                     if r["d"] == d]
                 if v:
                     xs.append(d)
                     ys.append(med(v, "composite_s") * 1e3)
@@ -178,23 +371,16 @@ def main():
             ax.axhline(T_bs * 1e3, color=line.get_color(), ls=":", lw=1)
             pix["dsh"].append((n, med(dsh_rows, "pixels_sent_max")))
             pix["bs"].append((n, med(bs, "pixels_sent_max")))
-            if origin == "paper" and n == 64:
-                headline.append(("64 simulated ranks, paper cluster: binary swap / DSH-RF at D_m=%d compositing time" % dsh_rows[0]["d"],
-                                 "%.2fx (%.2f vs %.2f ms; goal >= 2x, paper: up to 2.2x)" % (T_bs / T_dsh, T_bs * 1e3, T_dsh * 1e3)))
-                headline.append(("64 simulated ranks, paper cluster: max pixels sent per rank, DSH-RF / binary swap",
-                                 "%.2f (goal <= 0.25, paper: 0.22)" % (med(dsh_rows, "pixels_sent_max") / med(bs, "pixels_sent_max"))))
-                if rk:
-                    headline.append(("64 simulated ranks, paper cluster: radix-k / DSH-RF compositing time",
-                                     "%.2fx (%.2f vs %.2f ms; goal > 1)" % (med(rk, "composite_s") / T_dsh, med(rk, "composite_s") * 1e3, T_dsh * 1e3)))
         ax.set_xscale("log", base=2)
+        ax.set_yscale("log")
         ax.set_xlabel("D (tiles)")
         ax.set_ylabel("compositing time, ms (dotted: binary swap)")
-        ax.set_title("Time vs D (Fig. 7 shape): " + label, fontsize=9)
+        ax.set_title("Time vs D (Fig. 7 shape): " + LABEL[plat] + ", 512x512", fontsize=9)
         ax.legend(fontsize=7)
         fig.tight_layout()
-        fig.savefig(os.path.join(res, "fig7-%s.png" % origin), dpi=110)
+        fig.savefig(os.path.join(res, "time-vs-D-%s.png" % plat), dpi=100)
         plt.close(fig)
-        if pix["dsh"]:
+        if len(pix["dsh"]) >= 2:
             fig, ax = plt.subplots(figsize=(6, 4))
             ax.plot(*zip(*pix["bs"]), "s-", label="binary swap")
             ax.plot(*zip(*pix["dsh"]), "o-", label="DSH-RF at D_m")
@@ -202,121 +388,96 @@ def main():
             ax.set_yscale("log")
             ax.set_xlabel("n (ranks)")
             ax.set_ylabel("max pixels sent per rank")
-            ax.set_title("Pixels per rank vs n (Fig. 8 shape): " + label, fontsize=9)
+            ax.set_title("Pixels per rank vs n (Fig. 8 shape): " + LABEL[plat] + ", 512x512", fontsize=9)
             ax.legend()
             fig.tight_layout()
-            fig.savefig(os.path.join(res, "fig8-%s.png" % origin), dpi=110)
+            fig.savefig(os.path.join(res, "pixels-vs-n-%s.png" % plat), dpi=100)
             plt.close(fig)
-        out["table2-%s" % origin] = "Table 2 shape — %s\n\n" % label + "\n".join(t2)
-        out["table3-%s" % origin] = "Table 3 shape (compositing stages, median over views) — %s\n\n" % label + "\n".join(t3)
-        out["autod-%s" % origin] = "Auto-D (cost model) against the measured best D — %s\n\n" % label + "\n".join(ad)
-        if platform:
-            out["bound-%s" % origin] = ("Exchange time against the cost model's lower bound for the same bytes, messages and "
-                                        "pixels (max messages x latency + max bytes / bandwidth + max pixels received x "
-                                        "compositing time per pixel) — %s\n\n" % label + "\n".join(lb))
+        out["table2-%s" % plat] = "Table 2 shape (result distributed) — %s, 512x512\n\n" % LABEL[plat] + "\n".join(t2)
+        out["table3-%s" % plat] = "Table 3 shape (compositing stages, median over frames) — %s, 512x512\n\n" % LABEL[plat] + "\n".join(t3)
+        out["autod-%s" % plat] = "Auto-D (cost model) against the measured best D — %s, 512x512\n\n" % LABEL[plat] + "\n".join(ad)
+        out["bounds-%s" % plat] = (
+            "Against the bounds — %s, 512x512, result distributed. Schedule bound: the exchange's own max messages x alpha "
+            "+ max bytes x beta + max pixels received x gamma. α-β-γ floor: as defined in the README.\n\n" % LABEL[plat] + "\n".join(lb))
 
-    # --- IceT side by side (real MPI) -----------------------------------------------------
-    icet_lines = []
-    for n in sorted(n for (o, n) in by_origin_n if o == "real"):
-        g = group(gathered(by_origin_n[("real", n)]))
-        ic = {k: v for k, v in g.items() if len(k) == 2}
-        if not ic:
-            continue
-        note = " (oversubscribed: %d ranks on 2 cores)" % n if n > 2 else ""
-        icet_lines += ["", "n = %d%s — total = compositing + gather to rank 0, median (min-max) over %d frames each" % (
-            n, note, len(next(iter(ic.values())))), "", "| library | method | format | total ms | bytes sent max/rank |", "|---|---|---|---|---|"]
-        entries = []
-        for k, v in g.items():
-            if len(k) == 2:
-                entries.append(("IceT", k[0], k[1], v))
-            elif k[3] == "runs" and k[1] != "auto":
-                entries.append(("dsh", k[0] + ("" if k[1] == "-" else " " + k[1]), k[2], v))
-        for lib, m, w, v in sorted(entries, key=lambda e: med(e[3], "total_s")):
-            icet_lines.append("| %s | %s | %s | %s (%s-%s) | %.0f |" % (lib, m, w, fmt_ms(med(v, "total_s")), fmt_ms(min(r["total_s"] for r in v)),
-                                                                  fmt_ms(max(r["total_s"] for r in v)), med(v, "bytes_sent_max")))
-        best_icet = min((med(v, "total_s"), k) for k, v in ic.items() if k[1] == "float")
-        best_dsh = min((med(v, "total_s"), k) for k, v in g.items() if len(k) == 4 and k[2] == "rgba32f" and k[3] == "runs" and k[1] != "auto")
-        headline.append(("n = %d real%s: IceT best float (%s) / dsh best rgba32f (%s), total time" % (n, note, best_icet[1][0], " ".join(best_dsh[1][:2])),
-                         "%.2fx (%.3f vs %.3f ms; goal >= 1.5x)" % (best_icet[0] / best_dsh[0], best_icet[0] * 1e3, best_dsh[0] * 1e3)))
-        nar = [(med(v, "total_s"), k) for k, v in g.items() if len(k) == 4 and k[2] != "rgba32f" and k[1] != "auto"]
-        ub = [(med(v, "total_s"), k) for k, v in ic.items() if k[1] == "ubyte"]
-        if nar and ub:
-            b, u = min(nar), min(ub)
-            icet_lines.append("")
-            icet_lines.append("Narrow formats, separately: dsh best %s %s %.3f ms vs IceT best ubyte (%s) %.3f ms: %.2fx" % (
-                " ".join(b[1][:2]), b[1][2], b[0] * 1e3, u[1][0], u[0] * 1e3, u[0] / b[0]))
-    if icet_lines:
-        out["icet"] = "dsh and IceT on the identical partial images, in the same mpiexec run, alternating frame by frame\n" + "\n".join(icet_lines)
-
-    # --- Speed against error -----------------------------------------------------------------
+    # --- Speed against error ---------------------------------------------------------------
     import numpy as np
 
-    if a.oracle and os.path.exists(a.oracle):
+    oracle_path = os.path.join(res, "cache", "oracle-view0.npy")
+    err = [m for m in manifest.values() if m["platform"] == "error" and os.path.exists(os.path.join(res, m["csv"]))]
+    if err and os.path.exists(oracle_path):
         import compare
 
-        oracle = np.load(a.oracle)
+        oracle = np.load(oracle_path)
         h, w = oracle.shape[:2]
-        erows = gathered(load(a.error_csv))
-        pts = []
-        lines = ["| configuration | early termination | bytes sent max/rank | total ms (to rank 0) | frame ms | max abs error | PSNR dB | 8-bit pixels differing |",
-                 "|---|---|---|---|---|---|---|---|"]
+        erows = []
+        for m in err:
+            for r in csv.DictReader(open(os.path.join(res, m["csv"]))):
+                r["total_s"], r["render_s"], r["bytes_sent_max"] = float(r["total_s"]), float(r["render_s"]), float(r["bytes_sent_max"])
+                r["tiles_requested"] = r["tiles_requested"]
+                erows.append(r)
+        lines = ["| configuration | early termination | bytes sent max/rank | total ms (to rank 0) | frame ms | max abs error | PSNR dB | "
+                 "8-bit pixels differing |", "|---|---|---|---|---|---|---|---|"]
         eg = collections.defaultdict(list)
         for r in erows:
-            eg[(key_of(r), r["early_termination"])].append(r)
-        for (r_key, ert), rs in sorted(eg.items(), key=lambda kv: str(kv[0])):
-            if len(r_key) == 2:
-                name = "%s_%s.f32" % r_key
-                label = "IceT %s %s" % r_key
+            eg[(r["library"], r["config"], r["method"], r["tiles_requested"], r["wire"], r["encoding"], r["final_format"],
+                r["early_termination"])].append(r)
+        pts = []
+        for (lib, cfg, method, tiles, wire, enc, final, ert), rs in sorted(eg.items()):
+            if lib == "icet":
+                name, lbl = "%s_%s.f32" % (method, wire), "IceT %s %s" % (method.replace("icet-", ""), wire)
             else:
-                # dsh-bench-frames names the file after the config string, commas as underscores
-                name = "%s_%s_%s_%s_%s.f32" % (r_key[0], r_key[1], r_key[2], r_key[3], rs[0]["result"])
-                label = "%s %s %s %s" % r_key
+                parts = [method, tiles, wire, enc, "gather"] + ([final] if final not in ("rgba32f", "-") else [])
+                name = "_".join(parts) + ".f32"
+                lbl = "%s %s %s%s %s" % (method, tiles, wire, "" if final in ("rgba32f", "-") else "→" + final, enc)
             path = os.path.join(res, "view0", "ert-" + ert, name)
             if not os.path.exists(path):
                 continue
             img = np.fromfile(path, dtype=np.float32).reshape(h, w, 4)
             c = compare.compare(img, oracle)
-            comp = med(rs, "total_s")
-            frame = med(rs, "render_s") + comp
-            lines.append("| %s | %s | %.0f | %s | %s | %.2e | %.1f | %d |" % (label, ert, med(rs, "bytes_sent_max"), fmt_ms(comp), fmt_ms(frame),
-                                                                    c["max_abs_error"], c["psnr_db"], c["pixels_8bit_differ"]))
-            pts.append((label + ("" if ert == "off" else " ERT " + ert), comp, c["max_abs_error"], med(rs, "bytes_sent_max")))
+            comp = st.median(r["total_s"] for r in rs)
+            frame = st.median(r["render_s"] for r in rs) + comp
+            lines.append("| %s | %s | %.0f | %s | %s | %.2e | %.1f | %d |" % (lbl, ert, st.median(r["bytes_sent_max"] for r in rs), ms(comp),
+                                                                       ms(frame), c["max_abs_error"], c["psnr_db"], c["pixels_8bit_differ"]))
+            pts.append((lbl + ("" if ert == "off" else " ERT " + ert), comp, c["max_abs_error"], st.median(r["bytes_sent_max"] for r in rs)))
         out["error"] = ("Speed against error: view 0 at n = 4 (real MPI, oversubscribed), against the NumPy oracle (float64)\n\n"
                         + "\n".join(lines))
         if pts:
             fig, ax = plt.subplots(figsize=(7.5, 4.8))
-            for lbl, t, e, b in pts:
-                ax.scatter(max(e, 1e-9), t * 1e3, s=20 + b / 2e4)
-                ax.annotate(lbl, (max(e, 1e-9), t * 1e3), fontsize=6)
-            front = sorted(pts, key=lambda p_: p_[2])
-            best = float("inf")
-            pareto = []
-            for lbl, t, e, b in front:
-                if t < best:
-                    pareto.append((max(e, 1e-9), t * 1e3))
-                    best = t
+            for lbl, t_, e, b in pts:
+                ax.scatter(max(e, 1e-9), t_ * 1e3, s=20 + b / 2e4)
+                ax.annotate(lbl, (max(e, 1e-9), t_ * 1e3), fontsize=6)
+            front, best_t, pareto = sorted(pts, key=lambda p_: p_[2]), float("inf"), []
+            for lbl, t_, e, b in front:
+                if t_ < best_t:
+                    pareto.append((max(e, 1e-9), t_ * 1e3))
+                    best_t = t_
             ax.plot(*zip(*pareto), "k--", lw=0.8, label="Pareto front")
             ax.set_xscale("log")
             ax.set_xlabel("max abs error vs oracle")
             ax.set_ylabel("total time to rank 0, ms (marker: bytes)")
-            ax.set_title("Speed against error (n = 4, view 0)", fontsize=9)
+            ax.set_title("Speed against error (n = 4, view 0, real MPI)", fontsize=9)
             ax.legend(fontsize=7)
             fig.tight_layout()
-            fig.savefig(os.path.join(res, "pareto.png"), dpi=110)
+            fig.savefig(os.path.join(res, "speed-vs-error.png"), dpi=100)
             plt.close(fig)
 
-    # --- write ---------------------------------------------------------------------------------
+    # --- write -------------------------------------------------------------------------------
+    for old in os.listdir(res):  # tables of an earlier analysis that this one did not write
+        if old.endswith(".md") and old != "README.md" and old[:-3] not in out:
+            os.remove(os.path.join(res, old))
     for name, text in out.items():
-        open(os.path.join(res, name + ".md"), "w").write(text + "\n")
+        open(os.path.join(res, name + ".md"), "w").write("# " + text.split("\n", 1)[0] + "\n" + text.split("\n", 1)[1] + "\n")
+    pngs = sorted(x for x in os.listdir(res) if x.endswith(".png"))
     with open(os.path.join(res, "README.md"), "w") as f:
         f.write("# dsh-bench results (%s mode)\n\n" % a.mode)
-        f.write(__doc__.split("\n", 1)[1] + "\n")
-        f.write("## Headline figures (as measured)\n\n| figure | value |\n|---|---|\n")
-        for k, v in headline:
-            f.write("| %s | %s |\n" % (k, v))
-        for name in sorted(out):
-            f.write("\n## %s\n\n%s\n" % (name, out[name]))
-        f.write("\nPlots: " + ", ".join(sorted(x for x in os.listdir(res) if x.endswith(".png"))) + "\n")
+        f.write("Definitions (from `examples/bench/analyze.py`):\n\n```\n" + __doc__.split("Definitions used throughout:\n", 1)[1] + "```\n\n")
+        if "headline" in out:
+            f.write("## Headline: dsh against IceT\n\n" + out["headline"] + "\n\n")
+        f.write("## Tables\n\n" + "".join("- [%s](%s.md)\n" % (n, n) for n in sorted(out)) + "\n")
+        f.write("## Plots\n\n" + "".join("- [%s](%s)\n" % (x, x) for x in pngs) + "\n")
+        f.write("Summaries: [summary.csv](summary.csv) (every configuration of every run, medians)"
+                + (", [summary-headline.csv](summary-headline.csv)" if headline else "") + ".\n")
 
 
 if __name__ == "__main__":

@@ -1,49 +1,72 @@
 #!/usr/bin/env python3
-"""dsh-bench: the paper's experiments reproduced, IceT side by side, SimGrid to 1024 ranks, speed against error.
+"""dsh-bench: the paper's experiments reproduced, IceT side by side to 1024 simulated ranks, speed against error.
 
 One command; figures, never pass/fail.
 
-    build/bin/dsh-bench [--quick] [--results DIR] [--ct FILE] [--no-icet] [--no-smpi]
+    build/bin/dsh-bench [--quick] [--results DIR] [--ct FILE] [--icet-src FILE|DIR] [--no-icet]
+                        [--no-smpi] [--only PHASES] [--reuse] [--sizes] [--snapshot [DIR]]
 
-Input: the real 269x512x512 whole-body CT in ../shared/data (stops with a clear
-message if it is missing). Partial images: dsh-render's ray caster at 512x512, views
-15 degrees apart around the body axis, block grids with at most a factor 2 between
-axes (every such assignment of the factors to the axes, as the paper did).
+Input: the real 269x512x512 whole-body CT in ../shared/data (stops with a clear message if
+it is missing). Partial images: dsh-render's ray caster, views 15 degrees apart around the
+body axis, block grids with at most a factor 2 between axes. Every view is rendered once
+and every configuration, dsh's and IceT's, composites the same partial images in turn.
 
-Runs (each a subprocess, progress printed):
-  real   Open MPI here, n = 2 and 4 (n = 4 shares 2 cores: oversubscribed), every method,
-         D = 1 ... 1024, wire formats and encodings; with IceT (Debian's paraview,
-         extracted, not installed) in the same mpiexec run, alternating frame by frame;
-         n = 8 (oversubscribed) for the IceT comparison.
-  paper  SimGrid, the paper's cluster (Myrinet-2000, 2 Gb/s, Pentium III-class compute:
-         measured compute x 15), n = 8 ... 1024.
-  modern SimGrid, 100 Gb/s, 1 us, compute as measured, n = 64, 256, 1024.
-  error  view 0 of every wire format / encoding and early-termination threshold against
-         the NumPy oracle.
-The D sweeps and the SimGrid runs leave the image distributed (compositing time, as in the
-paper); the IceT side by side and the error runs gather it to rank 0 (total time, as IceT's
-icetCompositeImage does), with dsh's gather reshaping (dsh::deliver_to).
-Compute under SimGrid is measured (smpi/simulate-computation) and communication simulated.
-Writes RESULTS/*.csv (raw frames), RESULTS/*.md (tables) and RESULTS/*.png (plots),
-and RESULTS/README.md with the headline figures.
+IceT: built from source (--icet-src, default ../shared/third_party/icet-088aa5a.tar.gz when
+present) with mpicc for real MPI and smpicc for SimGrid, once, into .cache/icet/ (see
+icet_build.py: the SimGrid build shares dsh's communicator instead of duplicating it). When
+the source is absent it says so and skips IceT under SimGrid; real MPI then falls back to
+Debian's paraview packages (apt-get download, unpacked, not installed).
+
+Phases (--only takes a comma list; default all but "sizes", which --sizes adds):
+  real    Open MPI, n = 2 and 4 (n = 4 oversubscribed on 2 cores): every method, D = 1..1024,
+          wire formats and encodings, and IceT in the same mpiexec run, alternating frame by
+          frame; n = 8 (oversubscribed) dsh against IceT.
+  paper   SimGrid, the paper's cluster (Myrinet-2000, 2 Gb/s, compute measured x 15),
+          n = 8 ... 1024: a D sweep with the image left distributed (the paper's protocol),
+          and, in a second run on the same views, dsh gathered to rank 0 against IceT's
+          strategies (bswap, radixk, radixkr, tree, automatic; float and ubyte).
+  modern  the same on a 100 Gb/s, 1 us cluster, compute as measured.
+  sizes   1920x1080 and 2048x2048 at n = 64, 256, 1024 on both clusters, dsh against IceT.
+  error   view 0 of every wire format, encoding and early-termination threshold against the
+          NumPy oracle (n = 4, real MPI).
+Compute under SimGrid is measured (smpi/simulate-computation) for both libraries alike, and
+communication simulated. Every run also calibrates (ping-pong, over kernel) for the
+alpha-beta-gamma floor (analyze.py).
+
+Writes RESULTS/*.csv (raw frames, git-ignored), RESULTS/runs.json (every run's command,
+commit, date and wall time), tables, summaries and plots (analyze.py), and with --snapshot
+copies the small part (tables, summary CSVs, plots, a README with date, machine type and
+commit) to DIR (default docs/benchmarks) for committing.
 """
 import argparse
+import datetime
 import glob
 import json
 import os
+import platform as pyplatform
+import shlex
 import shutil
 import subprocess
 import sys
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import icet_build  # noqa: E402
+
 ROOT = os.path.dirname(os.path.dirname(HERE))
 BUILD = os.path.join(ROOT, "build")
 BUILD_SMPI = os.path.join(ROOT, "build-smpi")
 PLATFORMS = os.path.join(HERE, "platforms")
 DEFAULT_CT = os.path.normpath(os.path.join(ROOT, "..", "shared", "data", "ct_whole_body_269x512x512_int16.npz"))
+DEFAULT_ICET = os.path.normpath(os.path.join(ROOT, "..", "shared", "third_party", "icet-088aa5a.tar.gz"))
+ICET_CACHE = os.path.join(ROOT, ".cache", "icet")
 MPI_ENV = dict(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMPI_MCA_rmaps_base_oversubscribe="1",
                PRTE_MCA_rmaps_default_mapping_policy=":oversubscribe", OMP_NUM_THREADS="1")
+PHASES = ["real", "paper", "modern", "sizes", "error"]
+CLUSTERS = {"paper": ("paper-myrinet2000.xml", "hosts-paper.txt", True),
+            "modern": ("modern-100g.xml", "hosts-modern.txt", True)}
+GRID = {8: "2x2x2", 16: "2x2x4", 32: "2x4x4", 64: "4x4x4", 128: "4x4x8", 256: "8x8x4", 512: "8x8x8", 1024: "8x8x16"}
 
 SCENE = {"image": [512, 512], "camera": {"projection": "orthographic", "azimuth": 0, "elevation": 10, "zoom": 1.0},
          "transfer_function": {"range": [-1024, 3071], "points": [
@@ -64,30 +87,48 @@ def run(cmd, env=None, cwd=None, log=None):
     r = subprocess.run(cmd, env=e, cwd=cwd, capture_output=True, text=True)
     if log:
         with open(log, "a") as f:
-            f.write("$ %s\n%s%s(%.1f s, exit %d)\n" % (" ".join(cmd), r.stdout, r.stderr, time.time() - t0, r.returncode))
+            f.write("$ %s%s\n%s%s(%.1f s, exit %d)\n" % ("".join("%s=%s " % kv for kv in (env or {}).items()), " ".join(cmd),
+                                                      r.stdout, r.stderr, time.time() - t0, r.returncode))
     if r.returncode != 0:
-        raise RuntimeError("command failed (%d): %s\n%s" % (r.returncode, " ".join(cmd), r.stderr[-3000:]))
+        raise RuntimeError("command failed (%d): %s\n%s" % (r.returncode, " ".join(cmd), (r.stdout + r.stderr)[-3000:]))
     return r
 
 
-def configs(methods_d, wires=(("rgba32f", "runs"),), extra=(), result="distributed"):
-    """Config strings for dsh-bench-frames. result: "distributed" (the image ends spread over
-    the ranks, as in the paper: compositing time) or "gather" (to rank 0, as IceT: total time)."""
+def git(*args):
+    try:
+        return subprocess.run(["git", "-C", ROOT, *args], capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return ""
+
+
+def commit_measured():
+    """HEAD's short hash, with "+dirty" when tracked files differ from it."""
+    head = git("rev-parse", "--short", "HEAD") or "unknown"
+    return head + ("+dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
+
+
+def machine_type():
+    """For example "2-core Debian 12 x86-64 VM" (cores, OS, architecture, virtual or not)."""
+    os_name = pyplatform.system()
+    try:
+        rel = dict(line.rstrip("\n").split("=", 1) for line in open("/etc/os-release") if "=" in line)
+        os_name = "%s %s" % (rel.get("NAME", "").strip('"').split()[0], rel.get("VERSION_ID", "").strip('"'))
+    except OSError:
+        pass
+    try:
+        virtual = " hypervisor" in open("/proc/cpuinfo").read()
+    except OSError:
+        virtual = False
+    return "%d-core %s %s%s" % (os.cpu_count() or 1, os_name, pyplatform.machine().replace("_", "-"), " VM" if virtual else "")
+
+
+def configs(items, wires=(("rgba32f", "runs"),), result="distributed", final=None):
+    """Config strings for dsh-bench-frames: method,tiles,wire,encoding,result[,final format]."""
     out = []
-    for m, tiles in methods_d:
+    for m, tiles in items:
         for w, enc in wires:
-            out.append("%s,%s,%s,%s,%s" % (m, tiles, w, enc, result))
-    return ";".join(out + list(extra))
-
-
-def icet_rivals(quick):
-    """dsh configurations gathered to rank 0, for the side-by-side with IceT (which gathers)."""
-    items = [("dsh-rf", "1x1"), ("dsh-rf", "2x2"), ("dsh-rf", "8x8"), ("dsh-sf", "2x2"), ("bswap", "-"), ("radixk", "-"),
-             ("tree", "-"), ("direct", "8x8")]
-    if quick:
-        items = [("dsh-rf", "2x2"), ("dsh-rf", "8x8"), ("bswap", "-")]
-    narrow = [("rgba16f", "runs"), ("rgba8", "runs")]
-    return configs(items, result="gather") + ";" + configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8")], narrow, result="gather")
+            out.append("%s,%s,%s,%s,%s%s" % (m, tiles, w, enc, result, "," + final if final else ""))
+    return ";".join(out)
 
 
 def d_sweep(ds, n):
@@ -101,9 +142,231 @@ def d_sweep(ds, n):
     return items
 
 
-def ensure_icet(cache, log):
-    """IceT from Debian's paraview + paraview-dev, unpacked (not installed); its usr/ or None."""
-    root = os.path.join(cache, "icet")
+def versus(n, quick):
+    """dsh gathered to rank 0, as icetCompositeImage does; the first is the reference image of the
+    correctness check (every gathered image, IceT's too, is compared with it)."""
+    big = 32 if n >= 128 else 16
+    direct = 8 if n <= 64 else 32
+    floats = [("dsh-rf", "8x8"), ("dsh-rf", "2x2"), ("dsh-rf", "%dx%d" % (big, big)), ("dsh-sf", "8x8"), ("bswap", "-"),
+              ("radixk", "-"), ("tree", "-"), ("direct", "%dx%d" % (direct, direct))]
+    if quick:
+        floats = [("dsh-rf", "8x8"), ("dsh-rf", "2x2"), ("bswap", "-"), ("radixk", "-")]
+    eight = [configs([("dsh-rf", "8x8")], result="gather", final="rgba8"),
+             configs([("dsh-rf", "8x8"), ("bswap", "-")], [("rgba8", "runs")], result="gather", final="rgba8")]
+    if not quick:
+        eight.append(configs([("dsh-rf", "8x8")], [("rgba16f", "runs")], result="gather", final="rgba8"))
+    return ";".join([configs(floats, result="gather")] + eight)
+
+
+def plan_runs(a, have_icet_real, have_icet_smpi):
+    """Every run as a dict: name, platform, n, binary, args (without --csv/--calibrate), size, dataset."""
+    q = a.quick
+    runs = []
+    ct, scene = a.ct_npy, a.scene_path
+
+    def add(name, plat, n, binary, views, reps, grids, cfg, icet, size="512x512", extra=()):
+        scene_file = scene if size == "512x512" else a.scene_for(size)
+        args = ["--volume", ct, "--scene", scene_file, "--views", str(views), "--reps", str(reps), "--grids", grids,
+                "--configs", cfg] + (["--icet"] if icet else []) + list(extra)
+        runs.append(dict(name=name, platform=plat, n=n, binary=binary, args=args, size=size, dataset="ct-body"))
+
+    if "real" in a.only:
+        ds = [16, 64] if q else [1, 4, 16, 64, 256, 1024]
+        wires = [("rgba32f", "runs"), ("rgba32f", "raw"), ("rgba16f", "runs"), ("rgba16f", "raw"), ("rgba8", "runs"), ("rgba8", "raw")]
+        for n in [2, 4]:
+            sweep = configs(d_sweep(ds, n))
+            formats = configs([("dsh-rf", "8x8"), ("bswap", "-"), ("radixk", "-")], wires[1:] if not q else [wires[2]])
+            cfg = ";".join([versus(n, q), sweep, formats])
+            add("real-512x512-n%d" % n, "real", n, "icet" if have_icet_real else "frames", 4 if q else 24, 2 if q else 5, "all",
+                cfg, have_icet_real)
+        if have_icet_real and not q:
+            add("real-512x512-n8", "real", 8, "icet", 24, 5, "2x2x2", versus(8, False), True)
+    for plat in ("paper", "modern"):
+        if plat not in a.only or not a.smpi:
+            continue
+        for n in ([64] if q else [8, 16, 32, 64, 128, 256, 1024]):
+            big = n >= 128
+            views = 2 if q else (8 if big else 24)
+            grids = GRID[n] if (q or big) else "all"
+            sweep_ds = [16, 64, 256] if q else ([64, 256, 1024] if big else [1, 4, 16, 64, 256, 1024])
+            items = d_sweep(sweep_ds, n)
+            if big:  # SF only at D = 256, to stay in the time budget
+                items = [it for it in items if not (it[0] == "dsh-sf" and it[1] != "16x16")]
+            add("%s-512x512-n%d-sweep" % (plat, n), plat, n, "frames", views, 1, grids, configs(items), False, extra=["--no-dup"])
+            v_views = 2 if q else {1024: 3, 256: 6}.get(n, 8)
+            add("%s-512x512-n%d-icet" % (plat, n), plat, n, "icet" if have_icet_smpi else "frames", v_views, 1,
+                GRID[n] if (q or big) else "all", versus(n, q), have_icet_smpi, extra=["--no-dup"])
+    if "sizes" in a.only and a.smpi:
+        for plat in ("paper", "modern"):
+            for size in ("1920x1080", "2048x2048"):
+                for n in ([64] if q else [64, 256, 1024]):
+                    views = 2 if n < 1024 else 1
+                    add("%s-%s-n%d-icet" % (plat, size, n), plat, n, "icet" if have_icet_smpi else "frames", views, 1, GRID[n],
+                        versus(n, True), have_icet_smpi, size=size, extra=["--no-dup"])
+    return runs
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="a few minutes: fewer views, ranks and configurations")
+    p.add_argument("--results", default=os.path.join(ROOT, "results"), help="raw results and tables (default: results/)")
+    p.add_argument("--ct", default=DEFAULT_CT, help="the whole-body CT (.npz)")
+    p.add_argument("--icet-src", default=DEFAULT_ICET, help="IceT's source: a folder or an archive (default: %(default)s)")
+    p.add_argument("--no-icet", action="store_true", help="dsh only")
+    p.add_argument("--no-smpi", action="store_true", help="no SimGrid runs")
+    p.add_argument("--only", default=None, help="comma list of phases: " + ",".join(PHASES))
+    p.add_argument("--sizes", action="store_true", help="add the sizes phase (1920x1080, 2048x2048)")
+    p.add_argument("--reuse", action="store_true", help="keep runs already in RESULTS/runs.json with the same command")
+    p.add_argument("--snapshot", nargs="?", const=os.path.join(ROOT, "docs", "benchmarks"), default=None,
+                   help="copy tables, summaries and plots to DIR (default docs/benchmarks) for committing")
+    p.add_argument("--machine", default=None, help="machine type for the snapshot (default: detected, e.g. %s)" % machine_type())
+    a = p.parse_args()
+    a.only = set((a.only or ",".join(x for x in PHASES if x != "sizes")).split(",")) | ({"sizes"} if a.sizes else set())
+    unknown = a.only - set(PHASES)
+    if unknown:
+        sys.exit("dsh-bench: unknown phase(s) %s; phases: %s" % (", ".join(sorted(unknown)), ", ".join(PHASES)))
+    if not os.path.exists(a.ct):
+        sys.exit("dsh-bench: the whole-body CT %s is missing. The benchmarks need the real 269x512x512 CT "
+                 "(../shared/data/ct_whole_body_269x512x512_int16.npz); give its path with --ct." % a.ct)
+    res = a.results
+    cache = os.path.join(res, "cache")
+    os.makedirs(cache, exist_ok=True)
+    log = os.path.join(res, "commands.log")
+    open(log, "a").close()
+    manifest_path = os.path.join(res, "runs.json")
+    manifest = json.load(open(manifest_path)) if os.path.exists(manifest_path) else {}
+    say("results in %s (%s mode, phases %s); commands and their output go to %s" % (
+        res, "quick" if a.quick else "full", ",".join(x for x in PHASES if x in a.only), log))
+
+    import numpy as np
+
+    a.ct_npy = os.path.join(cache, "ct.npy")
+    if not os.path.exists(a.ct_npy):
+        say("converting the CT to .npy (a cache, so each rank reads only its z-slab)")
+        with np.load(a.ct) as z:
+            np.save(a.ct_npy, np.ascontiguousarray(z[list(z.keys())[0]]))
+    a.scene_path = os.path.join(cache, "scene.json")
+    json.dump(SCENE, open(a.scene_path, "w"), indent=1)
+
+    def scene_for(size):
+        w, h = (int(v) for v in size.split("x"))
+        path = os.path.join(cache, "scene-%s.json" % size)
+        json.dump(dict(SCENE, image=[w, h]), open(path, "w"), indent=1)
+        return path
+    a.scene_for = scene_for
+
+    # IceT: from source, natively and for SimGrid; else Debian's paraview for real MPI only.
+    a.smpi = not a.no_smpi and shutil.which("smpirun") is not None
+    icet_native = icet_smpi = None
+    if not a.no_icet:
+        if os.path.exists(a.icet_src):
+            try:
+                say("IceT from %s (built once into %s)" % (a.icet_src, ICET_CACHE))
+                icet_native = icet_build.ensure(a.icet_src, "native", ICET_CACHE, lambda c: run(c, log=log))
+                if a.smpi:
+                    icet_smpi = icet_build.ensure(a.icet_src, "smpi", ICET_CACHE, lambda c: run(c, log=log))
+            except RuntimeError as e:
+                say("IceT could not be built from %s: %s" % (a.icet_src, str(e).splitlines()[0]))
+        else:
+            say("IceT source %s is ABSENT: IceT under SimGrid is skipped (give it with --icet-src FILE|DIR); "
+                "real MPI falls back to Debian's paraview packages" % a.icet_src)
+        if icet_native is None:
+            icet_native = ensure_paraview(cache, log)
+
+    build(icet_native, icet_smpi if a.smpi else None, a.smpi, log)
+    have_icet_real = icet_native is not None and os.path.exists(os.path.join(BUILD, "bin", "dsh-bench-icet"))
+    have_icet_smpi = icet_smpi is not None and os.path.exists(os.path.join(BUILD_SMPI, "bin", "dsh-bench-icet"))
+    if a.smpi and not have_icet_smpi and not a.no_icet:
+        say("no IceT under SimGrid in this run: the SimGrid tables have dsh only")
+    tmp = os.path.join(cache, "smpi-tmp")
+    os.makedirs(tmp, exist_ok=True)
+    commit = commit_measured()
+
+    for spec in plan_runs(a, have_icet_real, have_icet_smpi):
+        name = spec["name"]
+        csv = os.path.join(res, name + ".csv")
+        cal = os.path.join(res, name + "-calibration.json")
+        args = spec["args"] + ["--csv", csv, "--calibrate", cal]
+        if spec["platform"] == "real":
+            binary = os.path.join(BUILD, "bin", "dsh-bench-" + spec["binary"])
+            cmd = ["mpiexec", "--bind-to", "none", "-n", str(spec["n"]), binary, *args]
+            env = {}
+        else:
+            xml, hosts, compute = CLUSTERS[spec["platform"]]
+            binary = os.path.join(BUILD_SMPI, "bin", "dsh-bench-" + spec["binary"])
+            cmd = ["smpirun", "-np", str(spec["n"]), "-platform", os.path.join(PLATFORMS, xml), "-hostfile",
+                   os.path.join(PLATFORMS, hosts), "--cfg=smpi/host-speed:1Gf",
+                   "--cfg=smpi/simulate-computation:" + ("yes" if compute else "no"), "--cfg=smpi/coll-selector:mpich"]
+            env = {"TMPDIR": tmp}
+            if spec["binary"] == "icet":  # each simulated rank its own copy of IceT's globals
+                libs = icet_build.libraries(icet_smpi)
+                cmd.append("--cfg=smpi/privatize-libs:" + ";".join(libs))
+                env["LD_LIBRARY_PATH"] = os.path.dirname(libs[0])
+            cmd += ["--log=root.thres:critical", binary, *args]
+        text = " ".join(["%s=%s" % kv for kv in sorted(env.items())] + [shlex.join(cmd)])
+        old = manifest.get(name)
+        if a.reuse and old and old.get("command") == text and os.path.exists(csv):
+            say("%s: kept from %s (commit %s)" % (name, old["date"], old["commit"]))
+            continue
+        say("%s: n = %d, %s, %s" % (name, spec["n"], spec["size"], "dsh and IceT" if "--icet" in args else "dsh"))
+        t0, load0 = time.time(), os.getloadavg()[0]
+        r = run(cmd, env=env, log=log)
+        wall, load1 = time.time() - t0, os.getloadavg()[0]
+        check = [line for line in r.stdout.splitlines() if line.startswith("check:")]
+        manifest[name] = dict(spec, args=None, csv=os.path.basename(csv), calibration=os.path.basename(cal), command=text,
+                              commit=commit, date=datetime.date.today().isoformat(), wall_s=round(wall, 1),
+                              load=[round(load0, 2), round(load1, 2)],
+                              check=check[0] if check else "")
+        json.dump(manifest, open(manifest_path, "w"), indent=1)
+        say("%s: %.0f s%s" % (name, wall, ("; " + check[0][:160] + " ...") if check else ""))
+
+    if "error" in a.only:
+        error_phase(a, res, cache, have_icet_real, log, manifest, manifest_path, commit)
+
+    say("tables and plots")
+    run([sys.executable, os.path.join(HERE, "analyze.py"), "--results", res, "--mode", "quick" if a.quick else "full"], log=log)
+    if a.snapshot:
+        snapshot(res, a.snapshot, a.machine or machine_type(), " ".join(["build/bin/dsh-bench"] + sys.argv[1:]))
+    print(open(os.path.join(res, "README.md")).read())
+    say("done: %s" % res)
+
+
+def error_phase(a, res, cache, have_icet_real, log, manifest, manifest_path, commit):
+    """Speed against error: view 0 against the NumPy oracle, n = 4."""
+    say("speed against error: view 0 of every wire format, encoding and early-termination threshold, n = 4")
+    wires = [("rgba32f", "runs"), ("rgba32f", "raw"), ("rgba16f", "runs"), ("rgba16f", "raw"), ("rgba8", "runs"), ("rgba8", "raw")]
+    err_dir = os.path.join(res, "view0")
+    shutil.rmtree(err_dir, ignore_errors=True)
+    err_configs = ";".join([configs([("dsh-rf", "8x8")], wires, result="gather"),
+                            configs([("dsh-rf", "8x8")], [("rgba32f", "runs"), ("rgba8", "runs")], result="gather", final="rgba8")])
+    t0 = time.time()
+    for t in ["off", "0.999", "0.99", "0.9"]:
+        d = os.path.join(err_dir, "ert-" + t)
+        out = os.path.join(res, "error-ert-%s.csv" % t)
+        args = ["--volume", a.ct_npy, "--scene", a.scene_path, "--views", "1", "--reps", "3", "--grids", "2x1x2",
+                "--configs", err_configs if t == "off" else configs([("dsh-rf", "8x8")], result="gather"), "--csv", out,
+                "--save-view0", d]
+        if t != "off":
+            args += ["--early-termination", t]
+        icet = t == "off" and have_icet_real
+        binary = os.path.join(BUILD, "bin", "dsh-bench-icet" if icet else "dsh-bench-frames")
+        cmd = ["mpiexec", "--bind-to", "none", "-n", "4", binary, *args] + (["--icet"] if icet else [])
+        run(cmd, log=log)
+        manifest["error-ert-" + t] = dict(name="error-ert-" + t, platform="error", n=4, size="512x512", dataset="ct-body",
+                                          csv=os.path.basename(out), command=shlex.join(cmd), commit=commit,
+                                          date=datetime.date.today().isoformat(), wall_s=None)
+    oracle = os.path.join(cache, "oracle-view0.npy")
+    if not os.path.exists(oracle):
+        say("NumPy oracle for view 0 (512x512, whole CT; about a minute)")
+        run([sys.executable, os.path.join(ROOT, "reference", "raycast.py"), "--volume", a.ct_npy, "--scene", a.scene_path,
+             "--out", oracle], log=log)
+    manifest["error-ert-off"]["wall_s"] = round(time.time() - t0, 1)
+    json.dump(manifest, open(manifest_path, "w"), indent=1)
+
+
+def ensure_paraview(cache, log):
+    """IceT from Debian's paraview + paraview-dev, unpacked (not installed): its usr/ or None."""
+    root = os.path.join(cache, "icet-paraview")
     usr = os.path.join(root, "usr")
     if os.path.exists(os.path.join(usr, "include", "paraview-5.11", "vtkicet", "src", "include", "IceT.h")):
         return usr
@@ -115,160 +378,62 @@ def ensure_icet(cache, log):
             os.remove(deb)
         return usr
     except Exception as e:  # noqa: BLE001
-        say("IceT could not be fetched (%s); the IceT comparison is skipped" % str(e).splitlines()[0])
+        say("IceT could not be fetched either (%s); the IceT comparison is skipped" % str(e).splitlines()[0])
         return None
 
 
-def build(icet_usr, smpi, log):
-    say("building (native%s%s)" % (", IceT" if icet_usr else "", ", SimGrid" if smpi else ""))
-    cfg = ["cmake", "-S", ROOT, "-B", BUILD, "-G", "Ninja", "-DCMAKE_BUILD_TYPE=Release",
-           "-DPython3_EXECUTABLE=" + sys.executable]
-    if icet_usr:
-        cfg.append("-DDSH_ICET_ROOT=" + icet_usr)
+def build(icet_native, icet_smpi, smpi, log):
+    say("building (native%s%s)" % (", IceT" if icet_native else "", ", SimGrid" + (" with IceT" if icet_smpi else "") if smpi else ""))
+    cfg = ["cmake", "-S", ROOT, "-B", BUILD, "-G", "Ninja", "-DCMAKE_BUILD_TYPE=Release", "-DPython3_EXECUTABLE=" + sys.executable,
+           "-DDSH_ICET_ROOT=" + (icet_native or "")]
     run(cfg, log=log)
-    targets = ["dsh-bench-frames"] + (["dsh-bench-icet"] if icet_usr else [])
+    targets = ["dsh-bench-frames"] + (["dsh-bench-icet"] if icet_native else [])
     run(["cmake", "--build", BUILD, "--target", *targets], log=log)
     if smpi:
         run(["cmake", "-S", ROOT, "-B", BUILD_SMPI, "-G", "Ninja", "-DDSH_SMPI=ON", "-DCMAKE_CXX_COMPILER=smpicxx",
-             "-DCMAKE_BUILD_TYPE=Release"], log=log)
-        run(["cmake", "--build", BUILD_SMPI, "--target", "dsh-bench-frames"], log=log)
+             "-DCMAKE_BUILD_TYPE=Release", "-DDSH_ICET_ROOT=" + (icet_smpi or "")], log=log)
+        run(["cmake", "--build", BUILD_SMPI, "--target", "dsh-bench-frames", *(["dsh-bench-icet"] if icet_smpi else [])], log=log)
 
 
-def frames_real(n, binary, args, log):
-    return run(["mpiexec", "--bind-to", "none", "-n", str(n), binary, *args], log=log)
-
-
-def frames_smpi(n, platform, hosts, compute, args, log, tmp):
-    cmd = ["smpirun", "-np", str(n), "-platform", os.path.join(PLATFORMS, platform), "-hostfile",
-           os.path.join(PLATFORMS, hosts), "--cfg=smpi/host-speed:1Gf",
-           "--cfg=smpi/simulate-computation:" + ("yes" if compute else "no"), "--cfg=smpi/coll-selector:mpich",
-           "--log=root.thres:critical", os.path.join(BUILD_SMPI, "bin", "dsh-bench-frames"), *args, "--no-dup"]
-    return run(cmd, env={"TMPDIR": tmp}, log=log)
-
-
-def main():
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="about 2 minutes: fewer views, ranks and configurations")
-    p.add_argument("--results", default=os.path.join(ROOT, "results"))
-    p.add_argument("--ct", default=DEFAULT_CT)
-    p.add_argument("--no-icet", action="store_true")
-    p.add_argument("--no-smpi", action="store_true")
-    a = p.parse_args()
-    if not os.path.exists(a.ct):
-        sys.exit("dsh-bench: the whole-body CT %s is missing. The benchmarks need the real 269x512x512 CT "
-                 "(../shared/data/ct_whole_body_269x512x512_int16.npz); give its path with --ct." % a.ct)
-    res = a.results
-    cache = os.path.join(res, "cache")
-    os.makedirs(cache, exist_ok=True)
-    log = os.path.join(res, "commands.log")
-    open(log, "w").close()
-    say("results in %s (%s mode); commands and their output go to %s" % (res, "quick" if a.quick else "full", log))
-
-    import numpy as np
-
-    ct_npy = os.path.join(cache, "ct.npy")
-    if not os.path.exists(ct_npy):
-        say("converting the CT to .npy (a cache, so each rank reads only its z-slab)")
-        with np.load(a.ct) as z:
-            np.save(ct_npy, np.ascontiguousarray(z[list(z.keys())[0]]))
-    scene_path = os.path.join(cache, "scene.json")
-    json.dump(SCENE, open(scene_path, "w"), indent=1)
-
-    icet_usr = None if a.no_icet else ensure_icet(cache, log)
-    smpi = not a.no_smpi and shutil.which("smpirun") is not None
-    build(icet_usr, smpi, log)
-    icet_bin = os.path.join(BUILD, "bin", "dsh-bench-icet")
-    frames_bin = os.path.join(BUILD, "bin", "dsh-bench-frames")
-    have_icet = icet_usr is not None and os.path.exists(icet_bin)
-    real_bin = icet_bin if have_icet else frames_bin
-    tmp = os.path.join(cache, "smpi-tmp")
-    os.makedirs(tmp, exist_ok=True)
-
-    q = a.quick
-    views_real = 4 if q else 24
-    reps_real = 2 if q else 5
-    csvs = []
-
-    # 1. Real MPI: the D sweep, wire formats and encodings, IceT side by side.
-    ds = [16, 64] if q else [1, 4, 16, 64, 256, 1024]
-    wires = [("rgba32f", "runs"), ("rgba32f", "raw"), ("rgba16f", "runs"), ("rgba16f", "raw"), ("rgba8", "runs"), ("rgba8", "raw")]
-    for n in [2, 4]:
-        sweep = configs(d_sweep(ds, n))
-        formats = configs([("dsh-rf", "8x8"), ("bswap", "-"), ("radixk", "-")], wires[1:] if not q else [wires[2]])
-        out = os.path.join(res, "real-n%d.csv" % n)
-        say("real MPI n = %d%s: %d views x %d reps, IceT %s" % (n, " (oversubscribed: 4 ranks on 2 cores)" if n > 2 else "",
-                                                            views_real, reps_real, "alternating" if have_icet else "not available"))
-        rivals = (";" + icet_rivals(q)) if have_icet else ""
-        frames_real(n, real_bin, ["--volume", ct_npy, "--scene", scene_path, "--views", str(views_real), "--reps", str(reps_real),
-                                  "--configs", sweep + ";" + formats + rivals, "--csv", out] + (["--icet"] if have_icet else []), log)
-        csvs.append(out)
-    if have_icet and not q:
-        n = 8
-        out = os.path.join(res, "real-n8-icet.csv")
-        say("real MPI n = 8 (oversubscribed: 8 ranks on 2 cores), dsh best candidates and IceT")
-        frames_real(n, real_bin, ["--volume", ct_npy, "--scene", scene_path, "--views", str(views_real), "--reps", str(reps_real),
-                                  "--configs", configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8"), ("dsh-rf", "16x16"), ("radixk", "-"),
-                                                        ("bswap", "-"), ("tree", "-")], result="gather"),
-                                  "--csv", out, "--icet", "--grids", "2x2x2"], log)
-        csvs.append(out)
-
-    # 2. SimGrid: the paper's cluster and a modern one.
-    if smpi:
-        paper_ns = [64] if q else [8, 16, 32, 64, 128, 256, 1024]
-        for n in paper_ns:
-            big = n >= 128
-            views = 2 if q else (8 if big else 24)
-            grids = "4x4x4" if q else ({128: "4x4x8", 256: "8x8x4", 1024: "8x8x16"}.get(n, "all"))
-            sweep_ds = [16, 64, 256] if q else ([64, 256, 1024] if big else ds)
-            items = d_sweep(sweep_ds, n)
-            if big:  # SF only at D = 256, to stay in the time budget
-                items = [it for it in items if not (it[0] == "dsh-sf" and it[1] != "16x16")]
-            out = os.path.join(res, "paper-n%d.csv" % n)
-            say("SimGrid, paper cluster, n = %d: %d views, grids %s, %d configurations" % (n, views, grids, len(items)))
-            frames_smpi(n, "paper-myrinet2000.xml", "hosts-paper.txt", True,
-                        ["--volume", ct_npy, "--scene", scene_path, "--views", str(views), "--reps", "1", "--grids", grids,
-                         "--configs", configs(items), "--csv", out], log, tmp)
-            csvs.append(out)
-        if not q:
-            for n in [64, 256, 1024]:
-                grids = {64: "4x4x4", 256: "8x8x4", 1024: "8x8x16"}[n]
-                items = [("dsh-rf", "8x8"), ("dsh-rf", "16x16"), ("dsh-rf", "32x32"), ("bswap", "-"), ("radixk", "-"), ("dsh-rf", "auto")]
-                out = os.path.join(res, "modern-n%d.csv" % n)
-                say("SimGrid, modern cluster, n = %d: 8 views, grid %s" % (n, grids))
-                frames_smpi(n, "modern-100g.xml", "hosts-modern.txt", True,
-                            ["--volume", ct_npy, "--scene", scene_path, "--views", "8", "--reps", "1", "--grids", grids,
-                             "--configs", configs(items), "--csv", out], log, tmp)
-                csvs.append(out)
-
-    # 3. Speed against error: view 0 against the NumPy oracle.
-    say("speed against error: view 0 of every wire format, encoding and early-termination threshold, n = 4")
-    err_dir = os.path.join(res, "view0")
-    shutil.rmtree(err_dir, ignore_errors=True)
-    err_configs = configs([("dsh-rf", "8x8")], wires, result="gather")  # the image on rank 0, against the oracle
-    err_csvs = []
-    for t in ["off", "0.999", "0.99", "0.9"]:
-        d = os.path.join(err_dir, "ert-" + t)
-        out = os.path.join(res, "error-ert-%s.csv" % t)
-        args = ["--volume", ct_npy, "--scene", scene_path, "--views", "1", "--reps", "3", "--grids", "2x1x2",
-                "--configs", err_configs if t == "off" else configs([("dsh-rf", "8x8")], result="gather"), "--csv", out,
-                "--save-view0", d]
-        if t != "off":
-            args += ["--early-termination", t]
-        if t == "off" and have_icet:
-            args += ["--icet"]
-        frames_real(4, real_bin if t == "off" else frames_bin, args, log)
-        err_csvs.append(out)
-    oracle = os.path.join(cache, "oracle-view0.npy")
-    if not os.path.exists(oracle):
-        say("NumPy oracle for view 0 (512x512, whole CT; about a minute)")
-        run([sys.executable, os.path.join(ROOT, "reference", "raycast.py"), "--volume", ct_npy, "--scene", scene_path,
-             "--out", oracle], log=log)
-
-    say("tables and plots")
-    run([sys.executable, os.path.join(HERE, "analyze.py"), "--results", res, "--oracle", oracle,
-         "--mode", "quick" if q else "full"] + ["--csv"] + csvs + ["--error-csv"] + err_csvs, log=log)
-    print(open(os.path.join(res, "README.md")).read())
-    say("done: %s" % res)
+def snapshot(res, dest, machine, command):
+    """The small, committed part of a run: tables, summary CSVs, plots and a README saying what
+    was measured (date, machine type, commit, commands and their wall times). Raw frames stay in RESULTS."""
+    os.makedirs(dest, exist_ok=True)
+    for old in glob.glob(os.path.join(dest, "*")):
+        if os.path.isfile(old) and old.rsplit(".", 1)[-1] in ("md", "csv", "png"):
+            os.remove(old)
+    manifest = json.load(open(os.path.join(res, "runs.json")))
+    keep = [f for f in os.listdir(res) if f.endswith(".png") or f.startswith("summary") and f.endswith(".csv")
+            or (f.endswith(".md") and f != "README.md")]
+    for f in sorted(keep):
+        shutil.copy(os.path.join(res, f), os.path.join(dest, f))
+    commits = sorted({m["commit"] for m in manifest.values()})
+    dates = sorted({m["date"] for m in manifest.values()})
+    lines = ["# dsh-bench snapshot", "",
+             "Written by `%s` on %s. Machine type: %s. Commit measured: %s." % (
+                 command, datetime.date.today().isoformat(), machine, ", ".join(commits)),
+             "Runs made %s. The raw per-frame CSVs stay in `results/` (git-ignored); rerun the command for yours." % (
+                 " to ".join([dates[0], dates[-1]] if len(dates) > 1 else dates)), ""]
+    body = open(os.path.join(res, "README.md")).read().split("\n", 1)[1]
+    lines.append(body)
+    order = sorted(manifest, key=lambda k: (manifest[k]["platform"], manifest[k]["size"], manifest[k]["n"], k))
+    lines += ["", "## Runs", "",
+              "Each run's command is in [runs.md](runs.md). Load: the 1-minute load average before and after the run; "
+              "other work shares the 2 cores, so real-MPI times are contended by it, while SimGrid's simulated times "
+              "feel it only through measured compute.", "",
+              "| run | n | size | wall s | load | commit | date |", "|---|---|---|---|---|---|---|"]
+    cmds = ["# dsh-bench runs of this snapshot", "", "Every command `%s` ran, exactly, in a checkout at `%s` (elsewhere, "
+            "replace that prefix; SimGrid's privatize-libs wants absolute paths). Rerunning `%s` redoes them all." % (
+                command, ROOT, command), ""]
+    for name in order:
+        m = manifest[name]
+        lines.append("| %s | %d | %s | %s | %s | %s | %s |" % (
+            name, m["n"], m["size"], m["wall_s"] if m["wall_s"] is not None else "-",
+            "/".join("%.1f" % x for x in m["load"]) if m.get("load") else "-", m["commit"], m["date"]))
+        cmds += ["## " + name, "", "```sh", m["command"], "```", ""]
+    open(os.path.join(dest, "runs.md"), "w").write("\n".join(cmds))
+    open(os.path.join(dest, "README.md"), "w").write("\n".join(lines) + "\n")
+    say("snapshot in %s (%d files)" % (dest, len(keep) + 1))
 
 
 if __name__ == "__main__":
