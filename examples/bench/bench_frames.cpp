@@ -8,7 +8,7 @@
 //        --configs "dsh-rf,8x8,rgba32f,runs;bswap,-,rgba32f,runs,distributed;dsh-rf,8x8,rgba8,runs,gather,rgba8;..."
 //        --csv out.csv [--grids all|BXxBYxBZ] [--early-termination T] [--save-view0 DIR]
 //        [--icet] [--icet-strategies bswap,radixk,radixkr,tree,automatic] [--icet-colors float,ubyte]
-//        [--calibrate FILE.json] [--no-dup]
+//        [--calibrate FILE.json] [--first-view K] [--no-dup]
 //
 // A config is method,tiles,wire,encoding[,gather|distributed[,final format]].
 // Per view: every rank renders its block (timed; a barrier follows), then
@@ -252,7 +252,7 @@ int main(int argc, char** argv) {
   MPI_Comm_size(MPI_COMM_WORLD, &n);
   std::string volume_path, scene_path, configs_text, csv_path, grids_text = "all", save_dir, calibrate_path;
   std::string icet_strategies = "bswap,radixk,radixkr,tree,automatic", icet_colors = "float,ubyte";
-  int views = 24, reps = 1;
+  int views = 24, reps = 1, first_view = 0;
   double early = 2.0;
   bool with_icet = false, duplicate = true;
   const bool trace = std::getenv("DSH_BENCH_TRACE") != nullptr;  // real-time progress on stderr
@@ -265,6 +265,7 @@ int main(int argc, char** argv) {
     else if (a == "--csv") csv_path = next();
     else if (a == "--grids") grids_text = next();
     else if (a == "--views") views = std::stoi(next());
+    else if (a == "--first-view") first_view = std::stoi(next());  // views first..first+views-1: a long run in parts
     else if (a == "--reps") reps = std::stoi(next());
     else if (a == "--early-termination") early = std::stod(next());
     else if (a == "--save-view0") save_dir = next();
@@ -404,7 +405,7 @@ int main(int argc, char** argv) {
       render_options ro;
       ro.early_termination = early;
       const block_renderer renderer(g, e, data, sc, ro);
-      for (int v = 0; v < views; ++v) {
+      for (int v = first_view; v < first_view + views; ++v) {
         dsh::orbit o = sc.camera;
         o.azimuth_deg += 15.0 * v;
         const dsh::camera cam = dsh::orbit_camera(g.box().lo, g.box().hi, sc.width, sc.height, o);

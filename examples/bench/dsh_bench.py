@@ -144,17 +144,18 @@ def d_sweep(ds, n):
 
 def versus(n, quick):
     """dsh gathered to rank 0, as icetCompositeImage does; the first is the reference image of the
-    correctness check (every gathered image, IceT's too, is compared with it)."""
+    correctness check (every gathered image, IceT's too, is compared with it). 8-bit results:
+    composited in float and rounded once (rgba32f wire), or an 8-bit wire at every stage."""
     big = 32 if n >= 128 else 16
     direct = 8 if n <= 64 else 32
-    floats = [("dsh-rf", "8x8"), ("dsh-rf", "2x2"), ("dsh-rf", "%dx%d" % (big, big)), ("dsh-sf", "8x8"), ("bswap", "-"),
-              ("radixk", "-"), ("tree", "-"), ("direct", "%dx%d" % (direct, direct))]
+    floats = [("dsh-rf", "8x8"), ("dsh-rf", "1x1"), ("dsh-rf", "2x2"), ("dsh-rf", "4x4"), ("dsh-rf", "%dx%d" % (big, big)),
+              ("dsh-sf", "2x2"), ("bswap", "-"), ("radixk", "-"), ("tree", "-"), ("direct", "%dx%d" % (direct, direct))]
+    eight = [configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8")], result="gather", final="rgba8"),
+             configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8"), ("bswap", "-")], [("rgba8", "runs")], result="gather", final="rgba8")]
     if quick:
         floats = [("dsh-rf", "8x8"), ("dsh-rf", "2x2"), ("bswap", "-"), ("radixk", "-")]
-    eight = [configs([("dsh-rf", "8x8")], result="gather", final="rgba8"),
-             configs([("dsh-rf", "8x8"), ("bswap", "-")], [("rgba8", "runs")], result="gather", final="rgba8")]
-    if not quick:
-        eight.append(configs([("dsh-rf", "8x8")], [("rgba16f", "runs")], result="gather", final="rgba8"))
+        eight = [configs([("dsh-rf", "2x2")], result="gather", final="rgba8"),
+                 configs([("dsh-rf", "2x2"), ("bswap", "-")], [("rgba8", "runs")], result="gather", final="rgba8")]
     return ";".join([configs(floats, result="gather")] + eight)
 
 
@@ -193,9 +194,13 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
             if big:  # SF only at D = 256, to stay in the time budget
                 items = [it for it in items if not (it[0] == "dsh-sf" and it[1] != "16x16")]
             add("%s-512x512-n%d-sweep" % (plat, n), plat, n, "frames", views, 1, grids, configs(items), False, extra=["--no-dup"])
-            v_views = 2 if q else {1024: 3, 256: 6}.get(n, 8)
-            add("%s-512x512-n%d-icet" % (plat, n), plat, n, "icet" if have_icet_smpi else "frames", v_views, 1,
-                GRID[n] if (q or big) else "all", versus(n, q), have_icet_smpi, extra=["--no-dup"])
+            # dsh against IceT on the same frames; at 1024 ranks in two runs of 2 views (each under
+            # 10 minutes of real time: an IceT frame there takes 6-10 s to simulate)
+            parts = [(0, 2)] if q else {1024: [(0, 2), (2, 2)], 256: [(0, 6)]}.get(n, [(0, 8)])
+            for first, count in parts:
+                add("%s-512x512-n%d-icet%s" % (plat, n, "" if first == 0 else "-from-view%d" % first), plat, n,
+                    "icet" if have_icet_smpi else "frames", count, 1, GRID[n] if (q or big) else "all", versus(n, q),
+                    have_icet_smpi, extra=["--no-dup"] + (["--first-view", str(first)] if first else []))
     if "sizes" in a.only and a.smpi:
         for plat in ("paper", "modern"):
             for size in ("1920x1080", "2048x2048"):
