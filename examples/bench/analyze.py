@@ -55,7 +55,11 @@ LABEL = {"paper": "SimGrid, paper cluster (Myrinet-2000, 2 Gb/s, 7 us; compute x
 BYTES = {"rgba32f": 16, "rgba16f": 8, "rgba8": 4, "float": 16, "ubyte": 4}
 NUM = ("render_s", "plan_s", "exchange_s", "gather_s", "composite_s", "total_s", "bytes_sent_max", "bytes_sent_mean",
        "pixels_sent_max", "pixels_sent_mean", "pixels_received_max", "messages_max", "active_sum", "active_max",
-       "active_composite", "diff_vs_dsh")
+       "active_composite", "diff_vs_dsh", "metadata_s", "planning_s", "metadata_bytes_max", "metadata_bytes_mean",
+       "bytes_copied_max", "bytes_copied_mean", "plan_reused")
+# Columns the compositor's statistics gain with issue 11 (absent from older CSVs: shown as "-").
+OPTIONAL = ("metadata_s", "planning_s", "metadata_bytes_max", "metadata_bytes_mean", "bytes_copied_max", "bytes_copied_mean",
+            "plan_reused")
 
 
 def platform_network(name):
@@ -72,6 +76,7 @@ def platform_network(name):
 def load(res):
     manifest = json.load(open(os.path.join(res, "runs.json")))
     rows = []
+    manifest.pop("_total", None)
     for name, m in manifest.items():
         path = os.path.join(res, m["csv"])
         if not os.path.exists(path) or m["platform"] == "error":
@@ -92,6 +97,7 @@ def load(res):
             r.update(run=name, platform=m["platform"], size=m["size"], dataset=m.get("dataset", "ct-body"), alpha=alpha,
                      beta=beta, gamma=gamma)
             r["floor_s"] = floor(r)
+            r["bound_s"] = schedule_bound(r)
             r["measured_s"] = r["total_s"] if r["result"] == "gather" else r["composite_s"]
             r["ratio"] = r["measured_s"] / r["floor_s"] if r["floor_s"] > 0 else float("nan")
             rows.append(r)
@@ -106,6 +112,14 @@ def floor(r):
     if r["result"] == "gather":
         t += A * (p - 1) / p * BYTES[r["final_format"]] * r["beta"]
     return t
+
+
+def schedule_bound(r):
+    """The exchange's own bound: its busiest rank's messages x alpha + bytes sent x beta + pixels
+    received x gamma (dsh rows; IceT reports no message or pixel counts)."""
+    if r["library"] != "dsh" or math.isnan(r["messages_max"]):
+        return float("nan")
+    return r["messages_max"] * r["alpha"] + r["bytes_sent_max"] * r["beta"] + r["pixels_received_max"] * r["gamma"]
 
 
 def med(rows, key):
@@ -162,6 +176,40 @@ def is_icet(color):
     return lambda k: k[0] == "icet" and k[3] == color
 
 
+_ORACLE = {}
+
+
+def oracle_error(res, manifest, rows):
+    """Max abs error and PSNR against the NumPy oracle of view 0 of a configuration's gathered
+    image (rows: one configuration's rows of one run that saved view 0), or None."""
+    r = rows[0]
+    m = manifest.get(r["run"], {})
+    oracle_path = os.path.join(res, "cache", "oracle-view0.npy")
+    if not m.get("view0") or not os.path.exists(oracle_path) or r["size"] != "512x512" or r["dataset"] != "ct-body":
+        return None
+    if r["library"] == "icet":
+        name = "%s_%s.f32" % (r["method"], r["wire"])
+    else:
+        name = "_".join([r["method"], r["tiles_requested"], r["wire"], r["encoding"], "gather"]
+                        + ([r["final_format"]] if r["final_format"] != "rgba32f" else [])) + ".f32"
+    path = os.path.join(res, m["view0"], name)
+    if not os.path.exists(path):
+        return None
+    import numpy as np
+    import compare
+
+    if "oracle" not in _ORACLE:
+        _ORACLE["oracle"] = np.load(oracle_path)
+    oracle = _ORACLE["oracle"]
+    img = np.fromfile(path, dtype=np.float32).reshape(oracle.shape[0], oracle.shape[1], 4)
+    c = compare.compare(img, oracle)
+    return c["max_abs_error"], c["psnr_db"]
+
+
+def err_text(e):
+    return "%.1e (%.0f dB)" % e if e else "-"
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--results", required=True)
@@ -191,6 +239,10 @@ def main():
                                     time_ms=med(v, "measured_s") * 1e3, time_min_ms=min(x["measured_s"] for x in v) * 1e3,
                                     time_max_ms=max(x["measured_s"] for x in v) * 1e3, plan_ms=med(v, "plan_s") * 1e3,
                                     exchange_ms=med(v, "exchange_s") * 1e3, gather_ms=med(v, "gather_s") * 1e3,
+                                    metadata_ms=med(v, "metadata_s") * 1e3, planning_ms=med(v, "planning_s") * 1e3,
+                                    metadata_bytes_max=med(v, "metadata_bytes_max"), bytes_copied_max=med(v, "bytes_copied_max"),
+                                    plan_reused=med(v, "plan_reused"), schedule_bound_ms=med(v, "bound_s") * 1e3,
+                                    exchange_over_bound=med(v, "exchange_s") / med(v, "bound_s"),
                                     floor_ms=med(v, "floor_s") * 1e3, ratio_to_floor=med(v, "ratio"),
                                     bytes_sent_max=med(v, "bytes_sent_max"), pixels_sent_max=med(v, "pixels_sent_max"),
                                     messages_max=med(v, "messages_max"), stages=med(v, "stages") if k[0] == "dsh" else float("nan"),
@@ -252,7 +304,21 @@ def main():
                     dsh_8, kd8 = best(g, is_dsh_8bit)
                     ice_8, ki8 = best(g, is_icet("ubyte"))
                     if kd and ki:
+                        errs = {c: oracle_error(res, manifest, g[k_]) if k_ else None
+                                for c, k_ in (("dsh_float", kd), ("icet_float", ki), ("dsh_8bit", kd8), ("icet_ubyte", ki8))}
+                        dshp = {f: med(g[kd], f + "_s") * 1e3 for f in ("plan", "exchange", "gather")}
+                        dsh8 = {f: med(g[kd8], f + "_s") * 1e3 if kd8 else float("nan") for f in ("plan", "exchange", "gather")}
                         head_rows.append(dict(platform=plat, size=size, dataset=ds, ranks=n, dsh_float=label(kd), dsh_float_ms=dsh_f * 1e3,
+                                              dsh_float_plan_ms=dshp["plan"], dsh_float_exchange_ms=dshp["exchange"],
+                                              dsh_float_gather_ms=dshp["gather"],
+                                              dsh_float_bytes_max=med(g[kd], "bytes_sent_max"),
+                                              icet_float_bytes_max=med(g[ki], "bytes_sent_max"),
+                                              dsh_8bit_plan_ms=dsh8["plan"], dsh_8bit_exchange_ms=dsh8["exchange"],
+                                              dsh_8bit_gather_ms=dsh8["gather"],
+                                              dsh_8bit_bytes_max=med(g[kd8], "bytes_sent_max") if kd8 else float("nan"),
+                                              icet_ubyte_bytes_max=med(g[ki8], "bytes_sent_max") if ki8 else float("nan"),
+                                              **{c + "_error": (e[0] if e else float("nan")) for c, e in errs.items()},
+                                              **{c + "_psnr_db": (e[1] if e else float("nan")) for c, e in errs.items()},
                                               icet_float=label(ki), icet_float_ms=ice_f * 1e3, icet_over_dsh_float=ice_f / dsh_f,
                                               floor_float_ms=med(g[kd], "floor_s") * 1e3,
                                               dsh_8bit=label(kd8) if kd8 else "-", dsh_8bit_ms=dsh_8 * 1e3,
@@ -292,25 +358,52 @@ def main():
             w.writeheader()
             for h in head_rows:
                 w.writerow({k: (("%.6g" % v) if isinstance(v, float) else v) for k, v in h.items()})
-        t = ["| platform | size | n | dsh best, float result | ms | IceT best float | ms | IceT ÷ dsh | floor ms | "
-             "dsh best, 8-bit result | ms | IceT best ubyte | ms | IceT ÷ dsh | frames |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        order = {"real": 0, "paper": 1, "modern": 2}
+        head_rows.sort(key=lambda h: (order[h["platform"]], h["dataset"], eval(h["size"].replace("x", "*")), h["ranks"]))
+        tf = ["| platform | size | dataset | n | dsh best, float result | ms (plan / exchange / gather) | IceT best float | ms | "
+              "**IceT ÷ dsh** | floor ms | dsh ÷ floor | error dsh / IceT | frames |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        t8 = ["| platform | size | dataset | n | dsh best, 8-bit result | ms | IceT best ubyte | ms | **IceT ÷ dsh** | floor ms | "
+              "error dsh / IceT |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+        wins = []
         for h in head_rows:
-            t.append("| %s | %s | %d | %s | %.3f | %s | %.3f | **%.2f** | %.3f | %s | %s | %s | %s | **%s** | %d |" % (
-                h["platform"], h["size"], h["ranks"], h["dsh_float"], h["dsh_float_ms"], h["icet_float"], h["icet_float_ms"],
-                h["icet_over_dsh_float"], h["floor_float_ms"], h["dsh_8bit"], ms(h["dsh_8bit_ms"] / 1e3), h["icet_ubyte"],
-                ms(h["icet_ubyte_ms"] / 1e3), sig(h["icet_over_dsh_8bit"]), h["frames"]))
+            errs_f = "%s / %s" % (err_text((h["dsh_float_error"], h["dsh_float_psnr_db"]) if not math.isnan(h["dsh_float_error"]) else None),
+                                  err_text((h["icet_float_error"], h["icet_float_psnr_db"]) if not math.isnan(h["icet_float_error"]) else None))
+            errs_8 = "%s / %s" % (err_text((h["dsh_8bit_error"], h["dsh_8bit_psnr_db"]) if not math.isnan(h["dsh_8bit_error"]) else None),
+                                  err_text((h["icet_ubyte_error"], h["icet_ubyte_psnr_db"]) if not math.isnan(h["icet_ubyte_error"]) else None))
+            tf.append("| %s | %s | %s | %d | %s | %.3f (%.3f / %.3f / %.3f) | %s | %.3f | **%.2f** | %.3f | %s | %s | %d |" % (
+                h["platform"], h["size"], h["dataset"], h["ranks"], h["dsh_float"], h["dsh_float_ms"], h["dsh_float_plan_ms"],
+                h["dsh_float_exchange_ms"], h["dsh_float_gather_ms"], h["icet_float"], h["icet_float_ms"], h["icet_over_dsh_float"],
+                h["floor_float_ms"], sig(h["dsh_float_ms"] / h["floor_float_ms"]), errs_f, h["frames"]))
+            t8.append("| %s | %s | %s | %d | %s | %s | %s | %s | **%s** | %s | %s |" % (
+                h["platform"], h["size"], h["dataset"], h["ranks"], h["dsh_8bit"], ms(h["dsh_8bit_ms"] / 1e3), h["icet_ubyte"],
+                ms(h["icet_ubyte_ms"] / 1e3), sig(h["icet_over_dsh_8bit"]), ms(h["floor_8bit_ms"] / 1e3), errs_8))
+            for kind, key, ikey in (("float", "float", "icet_float"), ("8-bit", "8bit", "icet_ubyte")):
+                ratio = h["icet_over_dsh_" + key]
+                if not math.isnan(ratio) and ratio < 1:
+                    wins.append("- %s, %s, %s, n = %d, %s result: %s is %.2f× faster than dsh's best, %s (dsh: plan %.3f, "
+                                "exchange %.3f, gather %.3f ms; bytes sent by the busiest rank: dsh %.0f, IceT %.0f)." % (
+                                    h["platform"], h["size"], h["dataset"], h["ranks"], kind, h[ikey], 1 / ratio, h["dsh_" + key],
+                                    h["dsh_%s_plan_ms" % key], h["dsh_%s_exchange_ms" % key], h["dsh_%s_gather_ms" % key],
+                                    h["dsh_%s_bytes_max" % key], h[ikey + "_bytes_max"]))
         out["headline"] = ("dsh against IceT, best configuration of each, measured in the same run on the same frames "
-                           "(total time to rank 0; IceT ÷ dsh > 1: dsh faster, < 1: IceT faster)\n\n" + "\n".join(t))
+                           "(total time to rank 0; IceT ÷ dsh > 1: dsh faster, < 1: IceT faster). Errors: max abs (PSNR) "
+                           "against the NumPy oracle, view 0, for the real-MPI runs (whole-body CT, 512x512).\n\n"
+                           "## Float result (dsh rgba32f, IceT float)\n\n" + "\n".join(tf)
+                           + "\n\n## 8-bit result (dsh rgba8, IceT ubyte)\n\n" + "\n".join(t8)
+                           + "\n\n## Where IceT wins\n\n" + ("\n".join(wins) if wins else "Nowhere in this run."))
         headline = head_rows
 
     # --- Paper's tables and figures from the D sweeps (result distributed) -----------------
-    for plat in ("paper", "modern", "real"):
-        ns = sorted(k[3] for k in by if k[0] == plat and k[1] == "512x512" and k[2] == "ct-body")
-        dist = {n: [r for r in by[(plat, "512x512", "ct-body", n)] if r["library"] == "dsh" and r["result"] == "distributed"] for n in ns}
+    combos = sorted({k[:3] for k in by}, key=lambda c: (("paper", "modern", "real").index(c[0]), c[2], eval(c[1].replace("x", "*"))))
+    for plat, size, ds in combos:
+        ns = sorted(k[3] for k in by if k[:3] == (plat, size, ds))
+        dist = {n: [r for r in by[(plat, size, ds, n)] if r["library"] == "dsh" and r["result"] == "distributed"] for n in ns}
         ns = [n for n in ns if dist[n]]
         if not ns:
             continue
+        tag = plat + ("" if size == "512x512" else "-" + size) + ("" if ds == "ct-body" else "-" + ds)
+        where = "%s, %s, %s" % (LABEL[plat], size, ds)
         t2 = ["| n | r_BS % | r_DSH % | f_BS fps | f_DSH fps | speed-up % | DSH D_m | T_BS ms | T_DSH ms (range) | T_radixk ms | T_direct ms |",
               "|---|---|---|---|---|---|---|---|---|---|---|"]
         t3_ds = sorted({r["d"] for n in ns for r in dist[n] if r["method"] in ("dsh-rf", "dsh-sf") and r["tiles_requested"] != "auto"})
@@ -375,10 +468,10 @@ def main():
         ax.set_yscale("log")
         ax.set_xlabel("D (tiles)")
         ax.set_ylabel("compositing time, ms (dotted: binary swap)")
-        ax.set_title("Time vs D (Fig. 7 shape): " + LABEL[plat] + ", 512x512", fontsize=9)
+        ax.set_title("Time vs D (Fig. 7 shape): " + where, fontsize=9)
         ax.legend(fontsize=7)
         fig.tight_layout()
-        fig.savefig(os.path.join(res, "time-vs-D-%s.png" % plat), dpi=100)
+        fig.savefig(os.path.join(res, "time-vs-D-%s.png" % tag), dpi=100)
         plt.close(fig)
         if len(pix["dsh"]) >= 2:
             fig, ax = plt.subplots(figsize=(6, 4))
@@ -388,17 +481,18 @@ def main():
             ax.set_yscale("log")
             ax.set_xlabel("n (ranks)")
             ax.set_ylabel("max pixels sent per rank")
-            ax.set_title("Pixels per rank vs n (Fig. 8 shape): " + LABEL[plat] + ", 512x512", fontsize=9)
+            ax.set_title("Pixels per rank vs n (Fig. 8 shape): " + where, fontsize=9)
             ax.legend()
             fig.tight_layout()
-            fig.savefig(os.path.join(res, "pixels-vs-n-%s.png" % plat), dpi=100)
+            fig.savefig(os.path.join(res, "pixels-vs-n-%s.png" % tag), dpi=100)
             plt.close(fig)
-        out["table2-%s" % plat] = "Table 2 shape (result distributed) — %s, 512x512\n\n" % LABEL[plat] + "\n".join(t2)
-        out["table3-%s" % plat] = "Table 3 shape (compositing stages, median over frames) — %s, 512x512\n\n" % LABEL[plat] + "\n".join(t3)
-        out["autod-%s" % plat] = "Auto-D (cost model) against the measured best D — %s, 512x512\n\n" % LABEL[plat] + "\n".join(ad)
-        out["bounds-%s" % plat] = (
-            "Against the bounds — %s, 512x512, result distributed. Schedule bound: the exchange's own max messages x alpha "
-            "+ max bytes x beta + max pixels received x gamma. α-β-γ floor: as defined in the README.\n\n" % LABEL[plat] + "\n".join(lb))
+        out["table2-%s" % tag] = "Table 2 shape (result distributed) — %s\n\n" % where + "\n".join(t2)
+        out["table3-%s" % tag] = "Table 3 shape (compositing stages, median over frames) — %s\n\n" % where + "\n".join(t3)
+        if len(ad) > 2:
+            out["autod-%s" % tag] = "Auto-D (cost model) against the measured best D — %s\n\n" % where + "\n".join(ad)
+        out["bounds-%s" % tag] = (
+            "Against the bounds — %s, result distributed. Schedule bound: the exchange's own max messages x alpha "
+            "+ max bytes x beta + max pixels received x gamma. α-β-γ floor: as defined in the README.\n\n" % where + "\n".join(lb))
 
     # --- Speed against error ---------------------------------------------------------------
     import numpy as np
@@ -461,6 +555,68 @@ def main():
             fig.tight_layout()
             fig.savefig(os.path.join(res, "speed-vs-error.png"), dpi=100)
             plt.close(fig)
+
+    # --- Per-phase columns (issue 11): every configuration, per platform, size and dataset -----
+    for (plat, size, ds) in sorted({k[:3] for k in by}):
+        lines = []
+        for n in sorted(k[3] for k in by if k[:3] == (plat, size, ds)):
+            g = group(by[(plat, size, ds, n)])
+            lines += ["", "### n = %d" % n, "",
+                      "| configuration | result | time ms | plan ms (metadata / planning) | exchange ms | gather ms | "
+                      "metadata bytes max | bytes copied max | plan reused | schedule bound ms | exchange ÷ bound | "
+                      "α-β-γ floor ms | time ÷ floor |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            for k, v in sorted(g.items(), key=lambda kv: (kv[0][5], med(kv[1], "measured_s"))):
+                sub = " / ".join(ms(med(v, f)) for f in ("metadata_s", "planning_s"))
+                bound = med(v, "bound_s")
+                lines.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+                    label(k), k[5], ms(med(v, "measured_s")),
+                    "-" if k[0] == "icet" else "%s (%s)" % (ms(med(v, "plan_s")), sub),
+                    "-" if k[0] == "icet" else ms(med(v, "exchange_s")), "-" if k[0] == "icet" or k[5] != "gather" else ms(med(v, "gather_s")),
+                    sig(med(v, "metadata_bytes_max")), sig(med(v, "bytes_copied_max")), sig(med(v, "plan_reused")),
+                    ms(bound), sig(med(v, "exchange_s") / bound) if bound > 0 else "-", ms(med(v, "floor_s")), sig(med(v, "ratio"))))
+        tag = "%s-%s%s" % (plat, size, "" if ds == "ct-body" else "-" + ds)
+        out["phases-" + tag] = (
+            "Per-phase times, metadata, copies and both bounds — %s, %s, %s\n\n" % (LABEL.get(plat, plat), size, ds)
+            + "Medians over frames of the max over ranks. time: compositing (result distributed) or total to rank 0 "
+              "(gathered). plan = metadata + planning where the compositor reports them apart (\"-\": not reported by "
+              "this build). Schedule bound: the exchange's busiest rank's messages × α + bytes sent × β + pixels "
+              "received × γ. α-β-γ floor: as defined in the README.\n" + "\n".join(lines))
+
+    # --- Speed against error under SimGrid: every gathered configuration, per platform and size -
+    for (plat, size, ds) in sorted({k[:3] for k in by if k[0] != "real"}):
+        ns = sorted(k[3] for k in by if k[:3] == (plat, size, ds))
+        panels = [n for n in ns if any(r["result"] == "gather" for r in by[(plat, size, ds, n)])][-3:]
+        if not panels:
+            continue
+        fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 4.2), squeeze=False)
+        for ax, n in zip(axes[0], panels):
+            g = group([r for r in by[(plat, size, ds, n)] if r["result"] == "gather"])
+            pts = []
+            for k, v in g.items():
+                d = max((x["diff_vs_dsh"] for x in v if not math.isnan(x["diff_vs_dsh"])), default=float("nan"))
+                if not math.isnan(d):
+                    pts.append((max(d, 1e-9), med(v, "measured_s") * 1e3, label(k)))
+            for d, t_, lbl in pts:
+                ax.scatter(d, t_, marker="s" if lbl.startswith("IceT") else "o", s=18)
+                ax.annotate(lbl, (d, t_), fontsize=5.5)
+            front, best_t = [], float("inf")
+            for d, t_, _ in sorted(pts):
+                if t_ < best_t:
+                    front.append((d, t_))
+                    best_t = t_
+            if front:
+                ax.plot(*zip(*front), "k--", lw=0.8)
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_title("n = %d" % n, fontsize=8)
+            ax.set_xlabel("max abs difference from dsh's rgba32f image (1e-9: identical)", fontsize=7)
+            ax.grid(True, which="both", lw=0.3, alpha=0.5)
+        axes[0][0].set_ylabel("total time to rank 0, ms")
+        fig.suptitle("Speed against error (dashed: Pareto front): %s, %s, %s" % (LABEL[plat], size, ds), fontsize=9)
+        fig.tight_layout()
+        tag = "%s-%s%s" % (plat, size, "" if ds == "ct-body" else "-" + ds)
+        fig.savefig(os.path.join(res, "speed-vs-error-%s.png" % tag), dpi=90)
+        plt.close(fig)
 
     # --- write -------------------------------------------------------------------------------
     for old in os.listdir(res):  # tables of an earlier analysis that this one did not write

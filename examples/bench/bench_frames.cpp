@@ -18,7 +18,9 @@
 // over ranks from the compositor's statistics, the view's active pixels
 // (summed and max over ranks, and of the composite) for the alpha-beta-gamma
 // floor, and for gathered images the max abs difference from dsh's gathered
-// rgba32f image of the same frame (the first such config), IceT's included.
+// rgba32f image of the same frame (the first such config), IceT's included,
+// and the compositor's optional figures (metadata and planning seconds,
+// metadata bytes, bytes copied, plan reuse) when its statistics have them.
 // Times are MPI_Wtime (simulated time under SimGrid).
 #include <mpi.h>
 
@@ -44,6 +46,8 @@
 #include "../04-volume-render/raycast.hpp"
 #include "../04-volume-render/scene.hpp"
 #include "../04-volume-render/volume_io.hpp"
+#include <nlohmann/json.hpp>
+
 #include "dsh/mpi/compositor.hpp"
 #include "dsh/over.hpp"
 #include "dsh/scene/order.hpp"
@@ -142,13 +146,46 @@ active_counts count_active(const dsh::image<dsh::rgba32f>& partial, int width, i
   return c;
 }
 
+// Figures the compositor's statistics may carry (frame_stats::to_json):
+// "seconds":{"metadata","planning"}, "metadata_bytes", "bytes_copied" (each
+// {max,mean}) and "plan_reused" (a count). Read from the JSON so that this
+// program builds and runs whether or not the library has them yet; NaN
+// (empty in analyze.py's tables) when absent.
+struct optional_stats {
+  double metadata_s = std::nan(""), planning_s = std::nan(""), metadata_bytes_max = std::nan(""),
+         metadata_bytes_mean = std::nan(""), bytes_copied_max = std::nan(""), bytes_copied_mean = std::nan(""),
+         plan_reused = std::nan("");
+};
+
+optional_stats read_optional_stats(const dsh::mpi::frame_stats& s) {
+  optional_stats o;
+  const nlohmann::json j = nlohmann::json::parse(s.to_json());
+  auto field = [](const nlohmann::json& parent, const char* key, const char* part, double& out) {
+    const auto it = parent.find(key);
+    if (it == parent.end()) return;
+    if (part && it->is_object() && it->contains(part) && (*it)[part].is_number()) out = (*it)[part].get<double>();
+    if (!part && it->is_number()) out = it->get<double>();
+  };
+  if (const auto sec = j.find("seconds"); sec != j.end() && sec->is_object()) {
+    field(*sec, "metadata", "max", o.metadata_s);
+    field(*sec, "planning", "max", o.planning_s);
+  }
+  field(j, "metadata_bytes", "max", o.metadata_bytes_max);
+  field(j, "metadata_bytes", "mean", o.metadata_bytes_mean);
+  field(j, "bytes_copied", "max", o.bytes_copied_max);
+  field(j, "bytes_copied", "mean", o.bytes_copied_mean);
+  field(j, "plan_reused", nullptr, o.plan_reused);
+  return o;
+}
+
 struct row_writer {
   std::FILE* f = nullptr;
   void header() {
     std::fprintf(f, "library,ranks,grid,view,rep,config,method,tiles_requested,tiles,wire,encoding,early_termination,"
                     "render_s,plan_s,exchange_s,gather_s,composite_s,total_s,bytes_sent_max,bytes_sent_mean,pixels_sent_max,"
                     "pixels_sent_mean,pixels_received_max,messages_max,stages,result,final_format,width,height,"
-                    "active_sum,active_max,active_composite,diff_vs_dsh\n");
+                    "active_sum,active_max,active_composite,diff_vs_dsh,metadata_s,planning_s,metadata_bytes_max,"
+                    "metadata_bytes_mean,bytes_copied_max,bytes_copied_mean,plan_reused\n");
   }
 };
 
@@ -480,13 +517,14 @@ int main(int argc, char** argv) {
             dsh::mpi::frame& f = frames[c];
             const auto& s = f.stats;
             if (me == 0) {
+              const optional_stats extra = read_optional_stats(s);
               double diff = std::nan("");
               if (configs[c].gather && !ref.empty()) {
                 diff = c == reference ? 0.0 : max_abs_difference(to_float_screen(f.final_image, sc.width, sc.height), ref);
                 worst_diff[c] = std::max(worst_diff[c], diff);
               }
               std::fprintf(out.f, "dsh,%d,%s,%d,%d,%zu,%s,%s,%dx%d,%s,%s,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%.0f,%d,%s,"
-                           "%s,%d,%d,%.0f,%.0f,%.0f,%.3g\n",
+                           "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f\n",
                            n, grid_text.c_str(), v, rep, c, std::string(configs[c].method.name).c_str(),
                            configs[c].tiles.c_str(), s.tile_columns, s.tile_rows, std::string(dsh::to_string(configs[c].wire)).c_str(),
                            configs[c].runs ? "runs" : "raw", early_text.c_str(), render_s, s.plan.max, s.exchange.max,
@@ -494,7 +532,9 @@ int main(int argc, char** argv) {
                            s.pixels_sent.mean, s.pixels_received.max, std::max(s.messages_sent.max, s.messages_received.max),
                            s.stages, configs[c].gather ? "gather" : "distributed",
                            configs[c].gather ? std::string(dsh::to_string(configs[c].final_format)).c_str() : "-", sc.width,
-                           sc.height, active.sum, active.max, active.composite, diff);
+                           sc.height, active.sum, active.max, active.composite, diff, extra.metadata_s, extra.planning_s,
+                           extra.metadata_bytes_max, extra.metadata_bytes_mean, extra.bytes_copied_max,
+                           extra.bytes_copied_mean, extra.plan_reused);
               if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0 && configs[c].gather) {
                 std::string name = configs[c].text;
                 std::replace(name.begin(), name.end(), ',', '_');
@@ -549,7 +589,7 @@ int main(int argc, char** argv) {
               if (worst == icet_worst.end()) worst = icet_worst.insert(icet_worst.end(), {ic.name + " " + wire, 0.0});
               if (!std::isnan(diff)) worst->second = std::max(worst->second, diff);
               std::fprintf(out.f, "icet,%d,%s,%d,%d,-1,%s,-,1x1,%s,active-pixels,%s,%.9g,0,%.9g,0,%.9g,%.9g,%.0f,%.1f,0,0,0,0,0,gather,"
-                           "%s,%d,%d,%.0f,%.0f,%.0f,%.3g\n", n, grid_text.c_str(), v, rep, ic.name.c_str(), wire.c_str(),
+                           "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,nan,nan,nan,nan,nan,nan,nan\n", n, grid_text.c_str(), v, rep, ic.name.c_str(), wire.c_str(),
                            early_text.c_str(), render_s, seconds, seconds, seconds, bytes_max, bytes_sum / n,
                            ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "rgba32f" : "rgba8", sc.width, sc.height, active.sum,
                            active.max, active.composite, diff);

@@ -3,13 +3,18 @@
 
 One command; figures, never pass/fail.
 
-    build/bin/dsh-bench [--quick] [--results DIR] [--ct FILE] [--icet-src FILE|DIR] [--no-icet]
-                        [--no-smpi] [--only PHASES] [--reuse] [--sizes] [--snapshot [DIR]]
+    build/bin/dsh-bench [--quick] [--snapshot [DIR]] [--results DIR] [--ct FILE] [--head-ct DIR]
+                        [--icet-src FILE|DIR] [--no-icet] [--no-smpi] [--only PHASES] [--reuse]
+                        [--jobs N] [--dry-run]
 
 Input: the real 269x512x512 whole-body CT in ../shared/data (stops with a clear message if
-it is missing). Partial images: dsh-render's ray caster, views 15 degrees apart around the
-body axis, block grids with at most a factor 2 between axes. Every view is rendered once
-and every configuration, dsh's and IceT's, composites the same partial images in turn.
+it is missing) and, as a second dataset, the 108x256x256 head CT .ci/demo renders (Debian's
+invesalius-examples, Cranium.inv3, fetched with reference/demo_data.py and not installed;
+skipped, saying so, when only the demo's phantom can be had). Partial images: dsh-render's
+ray caster, views 15 degrees apart around the body axis, block grids with at most a factor 2
+between axes. Every view is rendered once and every configuration, dsh's and IceT's,
+composites the same partial images in turn (so a 3840x2160 view costs one render for all
+of them).
 
 IceT: built from source (--icet-src, default ../shared/third_party/icet-088aa5a.tar.gz when
 present) with mpicc for real MPI and smpicc for SimGrid, once, into .cache/icet/ (see
@@ -17,21 +22,25 @@ icet_build.py: the SimGrid build shares dsh's communicator instead of duplicatin
 the source is absent it says so and skips IceT under SimGrid; real MPI then falls back to
 Debian's paraview packages (apt-get download, unpacked, not installed).
 
-Phases (--only takes a comma list; default all but "sizes", which --sizes adds):
+Phases (--only takes a comma list; default all):
   real    Open MPI, n = 2 and 4 (n = 4 oversubscribed on 2 cores): every method, D = 1..1024,
           wire formats and encodings, and IceT in the same mpiexec run, alternating frame by
-          frame; n = 8 (oversubscribed) dsh against IceT.
+          frame, view 0 of every gathered image saved for the errors against the NumPy
+          oracle; n = 8 (oversubscribed) dsh against IceT.
   paper   SimGrid, the paper's cluster (Myrinet-2000, 2 Gb/s, compute measured x 15),
-          n = 8 ... 1024: a D sweep with the image left distributed (the paper's protocol),
-          and, in a second run on the same views, dsh gathered to rank 0 against IceT's
-          strategies (bswap, radixk, radixkr, tree, automatic; float and ubyte).
+          n = 8 ... 1024, 512x512: a D sweep with the image left distributed (the paper's
+          protocol), and, in a second run, dsh gathered to rank 0 against IceT's strategies
+          (bswap, radixk, radixkr, tree, automatic; float and ubyte).
   modern  the same on a 100 Gb/s, 1 us cluster, compute as measured.
-  sizes   1920x1080 and 2048x2048 at n = 64, 256, 1024 on both clusters, dsh against IceT.
+  head    the head CT, both clusters, n = 64, 256, 1024: D sweep and dsh against IceT.
+  sizes   1920x1080 and 2048x2048 on both clusters, 3840x2160 on the modern one, at
+          n = 64, 256, 1024: dsh (gathered, and the paper's protocol beside it) against IceT.
   error   view 0 of every wire format, encoding and early-termination threshold against the
           NumPy oracle (n = 4, real MPI).
 Compute under SimGrid is measured (smpi/simulate-computation) for both libraries alike, and
 communication simulated. Every run also calibrates (ping-pong, over kernel) for the
-alpha-beta-gamma floor (analyze.py).
+alpha-beta-gamma floor (analyze.py). Real-MPI runs go one at a time; SimGrid runs --jobs at a
+time (default 2, one core each), those at 1024 ranks on big images alone.
 
 Writes RESULTS/*.csv (raw frames, git-ignored), RESULTS/runs.json (every run's command,
 commit, date and wall time), tables, summaries and plots (analyze.py), and with --snapshot
@@ -39,6 +48,7 @@ copies the small part (tables, summary CSVs, plots, a README with date, machine 
 commit) to DIR (default docs/benchmarks) for committing.
 """
 import argparse
+import concurrent.futures
 import datetime
 import glob
 import json
@@ -48,6 +58,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import threading
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -63,7 +74,7 @@ DEFAULT_ICET = os.path.normpath(os.path.join(ROOT, "..", "shared", "third_party"
 ICET_CACHE = os.path.join(ROOT, ".cache", "icet")
 MPI_ENV = dict(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMPI_MCA_rmaps_base_oversubscribe="1",
                PRTE_MCA_rmaps_default_mapping_policy=":oversubscribe", OMP_NUM_THREADS="1")
-PHASES = ["real", "paper", "modern", "sizes", "error"]
+PHASES = ["real", "paper", "modern", "head", "sizes", "error"]
 CLUSTERS = {"paper": ("paper-myrinet2000.xml", "hosts-paper.txt", True),
             "modern": ("modern-100g.xml", "hosts-modern.txt", True)}
 GRID = {8: "2x2x2", 16: "2x2x4", 32: "2x4x4", 64: "4x4x4", 128: "4x4x8", 256: "8x8x4", 512: "8x8x8", 1024: "8x8x16"}
@@ -142,7 +153,7 @@ def d_sweep(ds, n):
     return items
 
 
-def versus(n, quick):
+def versus(n, quick, sweep=False):
     """dsh gathered to rank 0, as icetCompositeImage does; the first is the reference image of the
     correctness check (every gathered image, IceT's too, is compared with it). 8-bit results:
     composited in float and rounded once (rgba32f wire), or an 8-bit wire at every stage."""
@@ -156,20 +167,34 @@ def versus(n, quick):
         floats = [("dsh-rf", "8x8"), ("dsh-rf", "2x2"), ("bswap", "-"), ("radixk", "-")]
         eight = [configs([("dsh-rf", "2x2")], result="gather", final="rgba8"),
                  configs([("dsh-rf", "2x2"), ("bswap", "-")], [("rgba8", "runs")], result="gather", final="rgba8")]
-    return ";".join([configs(floats, result="gather")] + eight)
+    # the paper's protocol beside it (result distributed), for the D shape and the bounds at this size
+    dist = [configs([("dsh-rf", "4x4"), ("dsh-rf", "16x16"), ("bswap", "-"), ("radixk", "-")])] if sweep else []
+    return ";".join([configs(floats, result="gather")] + eight + dist)
+
+
+# The full run's budget: at most 45 minutes of wall time on a 2-core VM with --jobs 2 (the
+# measured wall time of every run goes to RESULTS/runs.json and the snapshot's README).
+# SimGrid runs one simulated cluster per process on one core; an IceT frame at 1024
+# simulated ranks costs 5-10 s of real time at 512x512, and the render of a view at
+# 3840x2160 about as long, so the big sizes get few views and a reduced set of configurations.
+BIG_N = (64, 256, 1024)
 
 
 def plan_runs(a, have_icet_real, have_icet_smpi):
-    """Every run as a dict: name, platform, n, binary, args (without --csv/--calibrate), size, dataset."""
+    """Every run as a dict: name, platform, n, binary, args (without --csv/--calibrate), size, dataset,
+    heavy (runs alone: its memory or its real time would starve a parallel run)."""
     q = a.quick
     runs = []
-    ct, scene = a.ct_npy, a.scene_path
 
-    def add(name, plat, n, binary, views, reps, grids, cfg, icet, size="512x512", extra=()):
-        scene_file = scene if size == "512x512" else a.scene_for(size)
-        args = ["--volume", ct, "--scene", scene_file, "--views", str(views), "--reps", str(reps), "--grids", grids,
+    def add(name, plat, n, binary, views, reps, grids, cfg, icet, size="512x512", dataset="ct-body", extra=(), heavy=False,
+            view0=False):
+        volume, scene_file = a.volumes[dataset], a.scene_for(size, dataset)
+        args = ["--volume", volume, "--scene", scene_file, "--views", str(views), "--reps", str(reps), "--grids", grids,
                 "--configs", cfg] + (["--icet"] if icet else []) + list(extra)
-        runs.append(dict(name=name, platform=plat, n=n, binary=binary, args=args, size=size, dataset="ct-body"))
+        if view0:  # every gathered image of view 0, for the errors against the NumPy oracle (analyze.py)
+            args += ["--save-view0", os.path.join(a.results, "view0", name)]
+        runs.append(dict(name=name, platform=plat, n=n, binary=binary, args=args, size=size, dataset=dataset, heavy=heavy,
+                         view0="view0/" + name if view0 else None))
 
     if "real" in a.only:
         ds = [16, 64] if q else [1, 4, 16, 64, 256, 1024]
@@ -178,36 +203,48 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
             sweep = configs(d_sweep(ds, n))
             formats = configs([("dsh-rf", "8x8"), ("bswap", "-"), ("radixk", "-")], wires[1:] if not q else [wires[2]])
             cfg = ";".join([versus(n, q), sweep, formats])
-            add("real-512x512-n%d" % n, "real", n, "icet" if have_icet_real else "frames", 4 if q else 24, 2 if q else 5, "all",
-                cfg, have_icet_real)
+            add("real-512x512-n%d" % n, "real", n, "icet" if have_icet_real else "frames", 4 if q else 12, 2 if q else 3, "all",
+                cfg, have_icet_real, view0=True)
         if have_icet_real and not q:
-            add("real-512x512-n8", "real", 8, "icet", 24, 5, "2x2x2", versus(8, False), True)
+            add("real-512x512-n8", "real", 8, "icet", 12, 3, "2x2x2", versus(8, False), True)
+    icet_bin = "icet" if have_icet_smpi else "frames"
     for plat in ("paper", "modern"):
         if plat not in a.only or not a.smpi:
             continue
+        # 512x512, the whole-body CT: the paper's protocol (D sweep, result distributed) and dsh
+        # against IceT (gathered to rank 0), each on the same views
         for n in ([64] if q else [8, 16, 32, 64, 128, 256, 1024]):
             big = n >= 128
-            views = 2 if q else (8 if big else 24)
+            views = 2 if q else {256: 4, 1024: 2}.get(n, 8 if big else 12)
             grids = GRID[n] if (q or big) else "all"
-            sweep_ds = [16, 64, 256] if q else ([64, 256, 1024] if big else [1, 4, 16, 64, 256, 1024])
+            sweep_ds = [16, 64, 256] if q else ([16, 64, 256, 1024] if big else [1, 4, 16, 64, 256, 1024])
             items = d_sweep(sweep_ds, n)
             if big:  # SF only at D = 256, to stay in the time budget
                 items = [it for it in items if not (it[0] == "dsh-sf" and it[1] != "16x16")]
             add("%s-512x512-n%d-sweep" % (plat, n), plat, n, "frames", views, 1, grids, configs(items), False, extra=["--no-dup"])
-            # dsh against IceT on the same frames; at 1024 ranks in two runs of 2 views (each under
-            # 10 minutes of real time: an IceT frame there takes 6-10 s to simulate)
-            parts = [(0, 2)] if q else {1024: [(0, 2), (2, 2)], 256: [(0, 6)]}.get(n, [(0, 8)])
-            for first, count in parts:
-                add("%s-512x512-n%d-icet%s" % (plat, n, "" if first == 0 else "-from-view%d" % first), plat, n,
-                    "icet" if have_icet_smpi else "frames", count, 1, GRID[n] if (q or big) else "all", versus(n, q),
-                    have_icet_smpi, extra=["--no-dup"] + (["--first-view", str(first)] if first else []))
-    if "sizes" in a.only and a.smpi:
+            add("%s-512x512-n%d-icet" % (plat, n), plat, n, icet_bin, 2 if q else {1024: 2, 256: 3}.get(n, 6),
+                1, GRID[n] if (q or big) else "all", versus(n, q), have_icet_smpi, extra=["--no-dup"], heavy=n >= 1024)
+    if "head" in a.only and a.smpi and "ct-head" in a.volumes:
+        # the second dataset, the same protocol at n = 64, 256, 1024 (quick: 64)
         for plat in ("paper", "modern"):
-            for size in ("1920x1080", "2048x2048"):
-                for n in ([64] if q else [64, 256, 1024]):
-                    views = 2 if n < 1024 else 1
-                    add("%s-%s-n%d-icet" % (plat, size, n), plat, n, "icet" if have_icet_smpi else "frames", views, 1, GRID[n],
-                        versus(n, True), have_icet_smpi, size=size, extra=["--no-dup"])
+            for n in ([64] if q else list(BIG_N)):
+                views = 2 if q or n >= 256 else 6
+                add("%s-512x512-n%d-head-sweep" % (plat, n), plat, n, "frames", views, 1, GRID[n],
+                    configs(d_sweep([16, 64, 256], n)), False, dataset="ct-head", extra=["--no-dup"])
+                add("%s-512x512-n%d-head-icet" % (plat, n), plat, n, icet_bin, 1 if n >= 1024 else 2, 1, GRID[n],
+                    versus(n, True), have_icet_smpi, dataset="ct-head", extra=["--no-dup"], heavy=n >= 1024)
+    if "sizes" in a.only and a.smpi:
+        # image sizes users have: each view rendered once, every configuration composites it
+        for plat in ("paper", "modern"):
+            for size in ("1920x1080", "2048x2048") + (("3840x2160",) if plat == "modern" else ()):
+                for n in ([64] if q else list(BIG_N)):
+                    if q and size == "1920x1080":
+                        continue
+                    four_k = size == "3840x2160"
+                    strategies = "radixkr,bswap,tree" if four_k or n >= 1024 else "bswap,radixk,radixkr,tree,automatic"
+                    add("%s-%s-n%d-icet" % (plat, size, n), plat, n, icet_bin, 1 if (n >= 1024 or four_k) else 2, 1, GRID[n],
+                        versus(n, True, sweep=not four_k), have_icet_smpi, size=size,
+                        extra=["--no-dup", "--icet-strategies", strategies], heavy=n >= 1024 and size != "1920x1080")
     return runs
 
 
@@ -219,27 +256,33 @@ def main():
     p.add_argument("--icet-src", default=DEFAULT_ICET, help="IceT's source: a folder or an archive (default: %(default)s)")
     p.add_argument("--no-icet", action="store_true", help="dsh only")
     p.add_argument("--no-smpi", action="store_true", help="no SimGrid runs")
-    p.add_argument("--only", default=None, help="comma list of phases: " + ",".join(PHASES))
-    p.add_argument("--sizes", action="store_true", help="add the sizes phase (1920x1080, 2048x2048)")
+    p.add_argument("--head-ct", default=None,
+                   help="folder with head.npy and head.json (reference/demo_data.py's output; default: the demo's out/data "
+                        "when present, else fetched into RESULTS/cache/head)")
+    p.add_argument("--only", default=None, help="comma list of phases: " + ",".join(PHASES) + " (default: all)")
+    p.add_argument("--jobs", type=int, default=2,
+                   help="SimGrid runs at a time (default 2: each simulation uses one core; heavy runs go alone)")
+    p.add_argument("--dry-run", action="store_true", help="list the runs and exit")
     p.add_argument("--reuse", action="store_true", help="keep runs already in RESULTS/runs.json with the same command")
     p.add_argument("--snapshot", nargs="?", const=os.path.join(ROOT, "docs", "benchmarks"), default=None,
                    help="copy tables, summaries and plots to DIR (default docs/benchmarks) for committing")
     p.add_argument("--machine", default=None, help="machine type for the snapshot (default: detected, e.g. %s)" % machine_type())
     a = p.parse_args()
-    a.only = set((a.only or ",".join(x for x in PHASES if x != "sizes")).split(",")) | ({"sizes"} if a.sizes else set())
+    a.only = set((a.only or ",".join(PHASES)).split(","))
     unknown = a.only - set(PHASES)
     if unknown:
         sys.exit("dsh-bench: unknown phase(s) %s; phases: %s" % (", ".join(sorted(unknown)), ", ".join(PHASES)))
     if not os.path.exists(a.ct):
         sys.exit("dsh-bench: the whole-body CT %s is missing. The benchmarks need the real 269x512x512 CT "
                  "(../shared/data/ct_whole_body_269x512x512_int16.npz); give its path with --ct." % a.ct)
-    res = a.results
+    res = a.results = os.path.abspath(a.results)
     cache = os.path.join(res, "cache")
     os.makedirs(cache, exist_ok=True)
     log = os.path.join(res, "commands.log")
     open(log, "a").close()
     manifest_path = os.path.join(res, "runs.json")
     manifest = json.load(open(manifest_path)) if os.path.exists(manifest_path) else {}
+    manifest.pop("_total", None)
     say("results in %s (%s mode, phases %s); commands and their output go to %s" % (
         res, "quick" if a.quick else "full", ",".join(x for x in PHASES if x in a.only), log))
 
@@ -252,11 +295,18 @@ def main():
             np.save(a.ct_npy, np.ascontiguousarray(z[list(z.keys())[0]]))
     a.scene_path = os.path.join(cache, "scene.json")
     json.dump(SCENE, open(a.scene_path, "w"), indent=1)
+    a.volumes, spacings = {"ct-body": a.ct_npy}, {"ct-body": SCENE["spacing"]}
+    if "head" in a.only:
+        head = ensure_head(a, cache, log)
+        if head:
+            a.volumes["ct-head"], spacings["ct-head"] = head
 
-    def scene_for(size):
+    def scene_for(size, dataset="ct-body"):
+        if size == "512x512" and dataset == "ct-body":
+            return a.scene_path
         w, h = (int(v) for v in size.split("x"))
-        path = os.path.join(cache, "scene-%s.json" % size)
-        json.dump(dict(SCENE, image=[w, h]), open(path, "w"), indent=1)
+        path = os.path.join(cache, "scene-%s%s.json" % (size, "" if dataset == "ct-body" else "-" + dataset))
+        json.dump(dict(SCENE, image=[w, h], spacing=spacings[dataset]), open(path, "w"), indent=1)
         return path
     a.scene_for = scene_for
 
@@ -287,7 +337,14 @@ def main():
     os.makedirs(tmp, exist_ok=True)
     commit = commit_measured()
 
-    for spec in plan_runs(a, have_icet_real, have_icet_smpi):
+    specs = plan_runs(a, have_icet_real, have_icet_smpi)
+    if a.dry_run:
+        for s in specs:
+            say("would run %s (n = %d, %s, %s%s)" % (s["name"], s["n"], s["size"], s["dataset"], ", alone" if s["heavy"] else ""))
+        return
+    lock = threading.Lock()
+
+    def execute(spec):
         name = spec["name"]
         csv = os.path.join(res, name + ".csv")
         cal = os.path.join(res, name + "-calibration.json")
@@ -312,18 +369,35 @@ def main():
         old = manifest.get(name)
         if a.reuse and old and old.get("command") == text and os.path.exists(csv):
             say("%s: kept from %s (commit %s)" % (name, old["date"], old["commit"]))
-            continue
-        say("%s: n = %d, %s, %s" % (name, spec["n"], spec["size"], "dsh and IceT" if "--icet" in args else "dsh"))
+            return
+        say("%s: n = %d, %s, %s, %s" % (name, spec["n"], spec["size"], spec["dataset"],
+                                        "dsh and IceT" if "--icet" in args else "dsh"))
         t0, load0 = time.time(), os.getloadavg()[0]
         r = run(cmd, env=env, log=log)
         wall, load1 = time.time() - t0, os.getloadavg()[0]
         check = [line for line in r.stdout.splitlines() if line.startswith("check:")]
-        manifest[name] = dict(spec, args=None, csv=os.path.basename(csv), calibration=os.path.basename(cal), command=text,
-                              commit=commit, date=datetime.date.today().isoformat(), wall_s=round(wall, 1),
-                              load=[round(load0, 2), round(load1, 2)],
-                              check=check[0] if check else "")
-        json.dump(manifest, open(manifest_path, "w"), indent=1)
+        with lock:
+            manifest[name] = dict(spec, args=None, csv=os.path.basename(csv), calibration=os.path.basename(cal), command=text,
+                                  commit=commit, date=datetime.date.today().isoformat(), wall_s=round(wall, 1),
+                                  load=[round(load0, 2), round(load1, 2)], check=check[0] if check else "")
+            json.dump(manifest, open(manifest_path, "w"), indent=1)
         say("%s: %.0f s%s" % (name, wall, ("; " + check[0][:160] + " ...") if check else ""))
+
+    # Real MPI alone (its times are real), then SimGrid: heavy runs alone, the others a.jobs at a time,
+    # the longest first.
+    for spec in [s for s in specs if s["platform"] == "real"]:
+        execute(spec)
+    if any(s["view0"] for s in specs):
+        ensure_oracle(a, cache, log)
+    sim = [s for s in specs if s["platform"] != "real"]
+    for spec in [s for s in sim if s["heavy"]]:
+        execute(spec)
+    light = sorted([s for s in sim if not s["heavy"]], key=lambda s: -s["n"])
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, a.jobs)) as pool:
+        for f in [pool.submit(execute, s) for s in light]:
+            f.result()
+    manifest["_total"] = dict(wall_s=round(time.time() - START, 1), jobs=a.jobs, mode="quick" if a.quick else "full")
+    json.dump(manifest, open(manifest_path, "w"), indent=1)
 
     if "error" in a.only:
         error_phase(a, res, cache, have_icet_real, log, manifest, manifest_path, commit)
@@ -331,7 +405,7 @@ def main():
     say("tables and plots")
     run([sys.executable, os.path.join(HERE, "analyze.py"), "--results", res, "--mode", "quick" if a.quick else "full"], log=log)
     if a.snapshot:
-        snapshot(res, a.snapshot, a.machine or machine_type(), " ".join(["build/bin/dsh-bench"] + sys.argv[1:]))
+        snapshot(res, a.snapshot, a.machine or machine_type(), " ".join(["build/bin/dsh-bench"] + sys.argv[1:]), a.quick)
     print(open(os.path.join(res, "README.md")).read())
     say("done: %s" % res)
 
@@ -360,13 +434,35 @@ def error_phase(a, res, cache, have_icet_real, log, manifest, manifest_path, com
         manifest["error-ert-" + t] = dict(name="error-ert-" + t, platform="error", n=4, size="512x512", dataset="ct-body",
                                           csv=os.path.basename(out), command=shlex.join(cmd), commit=commit,
                                           date=datetime.date.today().isoformat(), wall_s=None)
+    ensure_oracle(a, cache, log)
+    manifest["error-ert-off"]["wall_s"] = round(time.time() - t0, 1)
+    json.dump(manifest, open(manifest_path, "w"), indent=1)
+
+
+def ensure_oracle(a, cache, log):
+    """The NumPy oracle's image of view 0 (512x512, the whole-body CT), computed once."""
     oracle = os.path.join(cache, "oracle-view0.npy")
     if not os.path.exists(oracle):
         say("NumPy oracle for view 0 (512x512, whole CT; about a minute)")
         run([sys.executable, os.path.join(ROOT, "reference", "raycast.py"), "--volume", a.ct_npy, "--scene", a.scene_path,
              "--out", oracle], log=log)
-    manifest["error-ert-off"]["wall_s"] = round(time.time() - t0, 1)
-    json.dump(manifest, open(manifest_path, "w"), indent=1)
+
+
+def ensure_head(a, cache, log):
+    """The second dataset: the head CT .ci/demo renders (Debian's invesalius-examples, Cranium.inv3),
+    as (path of its .npy, its spacing), or None, said, when only the demo's phantom could be had."""
+    folder = a.head_ct or (os.path.join(ROOT, "out", "data") if os.path.exists(os.path.join(ROOT, "out", "data", "head.npy"))
+                           else os.path.join(cache, "head"))
+    npy, meta_path = os.path.join(folder, "head.npy"), os.path.join(folder, "head.json")
+    if not (os.path.exists(npy) and os.path.exists(meta_path)):
+        say("fetching the head CT (reference/demo_data.py: Debian's invesalius-examples, not installed) into %s" % folder)
+        run([sys.executable, os.path.join(ROOT, "reference", "demo_data.py"), folder], log=log)
+    meta = json.load(open(meta_path))
+    if "phantom" in meta.get("source", ""):
+        say("the head CT could not be fetched (%s has only the demo's phantom): the second dataset is SKIPPED" % folder)
+        return None
+    say("second dataset: %s, %s voxels (z, y, x)" % (meta["source"], "x".join(map(str, meta["shape_zyx"]))))
+    return npy, meta["spacing"]
 
 
 def ensure_paraview(cache, log):
@@ -400,7 +496,7 @@ def build(icet_native, icet_smpi, smpi, log):
         run(["cmake", "--build", BUILD_SMPI, "--target", "dsh-bench-frames", *(["dsh-bench-icet"] if icet_smpi else [])], log=log)
 
 
-def snapshot(res, dest, machine, command):
+def snapshot(res, dest, machine, command, quick):
     """The small, committed part of a run: tables, summary CSVs, plots and a README saying what
     was measured (date, machine type, commit, commands and their wall times). Raw frames stay in RESULTS."""
     os.makedirs(dest, exist_ok=True)
@@ -408,37 +504,52 @@ def snapshot(res, dest, machine, command):
         if os.path.isfile(old) and old.rsplit(".", 1)[-1] in ("md", "csv", "png"):
             os.remove(old)
     manifest = json.load(open(os.path.join(res, "runs.json")))
+    total = manifest.pop("_total", {})
     keep = [f for f in os.listdir(res) if f.endswith(".png") or f.startswith("summary") and f.endswith(".csv")
             or (f.endswith(".md") and f != "README.md")]
     for f in sorted(keep):
         shutil.copy(os.path.join(res, f), os.path.join(dest, f))
     commits = sorted({m["commit"] for m in manifest.values()})
     dates = sorted({m["date"] for m in manifest.values()})
-    lines = ["# dsh-bench snapshot", "",
-             "Written by `%s` on %s. Machine type: %s. Commit measured: %s." % (
+    loads = [x for m in manifest.values() for x in (m.get("load") or [])]
+    cores = os.cpu_count() or 1
+    lines = ["# dsh-bench snapshot", ""]
+    if quick or any("+dirty" in c for c in commits) or len(commits) > 1:
+        lines += ["> **Development snapshot, not the figures of record**: %s. Regenerate with `build/bin/dsh-bench "
+                  "--snapshot` on a clean checkout of one commit." % "; ".join(
+                      x for x in ["a `--quick` run" if quick else "", "commits %s" % ", ".join(commits) if len(commits) > 1 else "",
+                                  "uncommitted changes" if any("+dirty" in c for c in commits) else ""] if x), ""]
+    if loads and max(loads) > cores + 0.5:
+        lines += ["> **Contended**: the 1-minute load average reached %.1f on %d cores during these runs; real-MPI times "
+                  "and the compute measured under SimGrid are slowed by the other work (see the runs table)." % (max(loads), cores), ""]
+    lines += ["Written by `%s` on %s. Machine type: %s. Commit measured: %s." % (
                  command, datetime.date.today().isoformat(), machine, ", ".join(commits)),
-             "Runs made %s. The raw per-frame CSVs stay in `results/` (git-ignored); rerun the command for yours." % (
-                 " to ".join([dates[0], dates[-1]] if len(dates) > 1 else dates)), ""]
+              "Runs made %s%s. The raw per-frame CSVs stay in `results/` (git-ignored); rerun the command for yours." % (
+                 " to ".join([dates[0], dates[-1]] if len(dates) > 1 else dates),
+                 ("; the whole command took %.1f minutes of wall time with --jobs %s" % (total["wall_s"] / 60, total.get("jobs")))
+                 if total.get("wall_s") else ""), ""]
     body = open(os.path.join(res, "README.md")).read().split("\n", 1)[1]
     lines.append(body)
-    order = sorted(manifest, key=lambda k: (manifest[k]["platform"], manifest[k]["size"], manifest[k]["n"], k))
+    order = sorted(manifest, key=lambda k: (manifest[k]["platform"], manifest[k].get("dataset", ""), manifest[k]["size"],
+                                            manifest[k]["n"], k))
     lines += ["", "## Runs", "",
               "Each run's command is in [runs.md](runs.md). Load: the 1-minute load average before and after the run; "
-              "other work shares the 2 cores, so real-MPI times are contended by it, while SimGrid's simulated times "
-              "feel it only through measured compute.", "",
-              "| run | n | size | wall s | load | commit | date |", "|---|---|---|---|---|---|---|"]
+              "other work sharing the cores contends real-MPI times, while SimGrid's simulated times feel it only "
+              "through measured compute.", "",
+              "| run | n | size | dataset | wall s | load | commit | date |", "|---|---|---|---|---|---|---|---|"]
     cmds = ["# dsh-bench runs of this snapshot", "", "Every command `%s` ran, exactly, in a checkout at `%s` (elsewhere, "
             "replace that prefix; SimGrid's privatize-libs wants absolute paths). Rerunning `%s` redoes them all." % (
                 command, ROOT, command), ""]
     for name in order:
         m = manifest[name]
-        lines.append("| %s | %d | %s | %s | %s | %s | %s |" % (
-            name, m["n"], m["size"], m["wall_s"] if m["wall_s"] is not None else "-",
+        lines.append("| %s | %d | %s | %s | %s | %s | %s | %s |" % (
+            name, m["n"], m["size"], m.get("dataset", "ct-body"), m["wall_s"] if m["wall_s"] is not None else "-",
             "/".join("%.1f" % x for x in m["load"]) if m.get("load") else "-", m["commit"], m["date"]))
         cmds += ["## " + name, "", "```sh", m["command"], "```", ""]
     open(os.path.join(dest, "runs.md"), "w").write("\n".join(cmds))
     open(os.path.join(dest, "README.md"), "w").write("\n".join(lines) + "\n")
-    say("snapshot in %s (%d files)" % (dest, len(keep) + 1))
+    size = sum(os.path.getsize(os.path.join(dest, f)) for f in os.listdir(dest) if os.path.isfile(os.path.join(dest, f)))
+    say("snapshot in %s (%d files, %.0f KB)" % (dest, len(keep) + 2, size / 1024))
 
 
 if __name__ == "__main__":
