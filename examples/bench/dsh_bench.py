@@ -58,6 +58,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -93,9 +94,18 @@ def say(msg):
 
 
 def run(cmd, env=None, cwd=None, log=None):
+    """Runs cmd; the result has stdout, stderr, returncode and cpu_s (user + system seconds of the
+    command and the processes it waited for: a SimGrid run's single-core time, whatever the load)."""
     e = dict(os.environ, **MPI_ENV, **(env or {}))
     t0 = time.time()
-    r = subprocess.run(cmd, env=e, cwd=cwd, capture_output=True, text=True)
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        p = subprocess.Popen(cmd, env=e, cwd=cwd, stdout=out, stderr=err, text=True)
+        _, status, usage = os.wait4(p.pid, 0)
+        p.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        err.seek(0)
+        r = subprocess.CompletedProcess(cmd, p.returncode, out.read(), err.read())
+    r.cpu_s = usage.ru_utime + usage.ru_stime
     if log:
         with open(log, "a") as f:
             f.write("$ %s%s\n%s%s(%.1f s, exit %d)\n" % ("".join("%s=%s " % kv for kv in (env or {}).items()), " ".join(cmd),
@@ -241,7 +251,7 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
                     if q and size == "1920x1080":
                         continue
                     four_k = size == "3840x2160"
-                    strategies = "radixkr,bswap,tree" if four_k or n >= 1024 else "bswap,radixk,radixkr,tree,automatic"
+                    strategies = "bswap,radixk,radixkr,tree" if four_k or n >= 1024 else "bswap,radixk,radixkr,tree,automatic"
                     add("%s-%s-n%d-icet" % (plat, size, n), plat, n, icet_bin, 1 if (n >= 1024 or four_k) else 2, 1, GRID[n],
                         versus(n, True, sweep=not four_k), have_icet_smpi, size=size,
                         extra=["--no-dup", "--icet-strategies", strategies], heavy=n >= 1024 and size != "1920x1080")
@@ -379,9 +389,10 @@ def main():
         with lock:
             manifest[name] = dict(spec, args=None, csv=os.path.basename(csv), calibration=os.path.basename(cal), command=text,
                                   commit=commit, date=datetime.date.today().isoformat(), wall_s=round(wall, 1),
+                                  cpu_s=round(r.cpu_s, 1),
                                   load=[round(load0, 2), round(load1, 2)], check=check[0] if check else "")
             json.dump(manifest, open(manifest_path, "w"), indent=1)
-        say("%s: %.0f s%s" % (name, wall, ("; " + check[0][:160] + " ...") if check else ""))
+        say("%s: %.0f s (cpu %.0f s)%s" % (name, wall, r.cpu_s, ("; " + check[0][:160] + " ...") if check else ""))
 
     # Real MPI alone (its times are real), then SimGrid: heavy runs alone, the others a.jobs at a time,
     # the longest first.
@@ -536,14 +547,15 @@ def snapshot(res, dest, machine, command, quick):
               "Each run's command is in [runs.md](runs.md). Load: the 1-minute load average before and after the run; "
               "other work sharing the cores contends real-MPI times, while SimGrid's simulated times feel it only "
               "through measured compute.", "",
-              "| run | n | size | dataset | wall s | load | commit | date |", "|---|---|---|---|---|---|---|---|"]
+              "| run | n | size | dataset | wall s | cpu s | load | commit | date |", "|---|---|---|---|---|---|---|---|---|"]
     cmds = ["# dsh-bench runs of this snapshot", "", "Every command `%s` ran, exactly, in a checkout at `%s` (elsewhere, "
             "replace that prefix; SimGrid's privatize-libs wants absolute paths). Rerunning `%s` redoes them all." % (
                 command, ROOT, command), ""]
     for name in order:
         m = manifest[name]
-        lines.append("| %s | %d | %s | %s | %s | %s | %s | %s |" % (
+        lines.append("| %s | %d | %s | %s | %s | %s | %s | %s | %s |" % (
             name, m["n"], m["size"], m.get("dataset", "ct-body"), m["wall_s"] if m["wall_s"] is not None else "-",
+            m.get("cpu_s", "-"),
             "/".join("%.1f" % x for x in m["load"]) if m.get("load") else "-", m["commit"], m["date"]))
         cmds += ["## " + name, "", "```sh", m["command"], "```", ""]
     open(os.path.join(dest, "runs.md"), "w").write("\n".join(cmds))
