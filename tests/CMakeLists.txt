@@ -176,6 +176,11 @@ if(TARGET dsh-bench-core)
   add_test(NAME "examples: dsh-bench-core --quick runs" COMMAND dsh-bench-core --quick)
   set_tests_properties("examples: dsh-bench-core --quick runs" PROPERTIES TIMEOUT 300)
 endif()
+# analyze.py's tables and floor and dsh_bench.py's snapshot on synthetic runs (no MPI run).
+add_test(NAME "bench: analyze.py tables, floor and snapshot on synthetic runs"
+         COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/examples/bench/test_analyze.py
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties("bench: analyze.py tables, floor and snapshot on synthetic runs" PROPERTIES TIMEOUT 300)
 
 # --- the docs work in a fresh clone: every relative link and image in README.md,
 # docs/ and examples/*/README.md is a file git tracks (not ignored output such as

@@ -1,0 +1,123 @@
+"""analyze.py and dsh_bench.py's snapshot on small synthetic results (pytest; ctest "bench: analyze").
+
+The frames are made up, so every expected figure is computed here by hand: the floor's
+formula, the headline's IceT / dsh ratio from the same run, the optional compositor columns
+(present in new CSVs, absent from old ones), and the snapshot's labels.
+"""
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import analyze  # noqa: E402
+import dsh_bench  # noqa: E402
+
+HEADER = ("library,ranks,grid,view,rep,config,method,tiles_requested,tiles,wire,encoding,early_termination,render_s,plan_s,"
+          "exchange_s,gather_s,composite_s,total_s,bytes_sent_max,bytes_sent_mean,pixels_sent_max,pixels_sent_mean,"
+          "pixels_received_max,messages_max,stages,result,final_format,width,height,active_sum,active_max,active_composite,"
+          "diff_vs_dsh").split(",")
+OPTIONAL = ["metadata_s", "planning_s", "metadata_bytes_max", "metadata_bytes_mean", "bytes_copied_max", "bytes_copied_mean",
+            "plan_reused"]
+
+
+def row(library, method, total, view, wire="rgba32f", final="rgba32f", optional=None, diff=0.0):
+    r = dict(library=library, ranks=4, grid="1x2x2", view=view, rep=0, config=0 if library == "dsh" else -1, method=method,
+             tiles_requested="2x2" if library == "dsh" else "-", tiles="2x2" if library == "dsh" else "1x1",
+             wire=wire if library == "dsh" else ("float" if final == "rgba32f" else "ubyte"),
+             encoding="runs" if library == "dsh" else "active-pixels", early_termination="off", render_s=0.01,
+             plan_s=total * 0.25 if library == "dsh" else 0, exchange_s=total * 0.5 if library == "dsh" else total,
+             gather_s=total * 0.25 if library == "dsh" else 0, composite_s=total * 0.75, total_s=total, bytes_sent_max=4000,
+             bytes_sent_mean=3000, pixels_sent_max=250 if library == "dsh" else 0, pixels_sent_mean=200,
+             pixels_received_max=300 if library == "dsh" else 0, messages_max=3 if library == "dsh" else 0, stages=2,
+             result="gather", final_format=final, width=64, height=64, active_sum=2500, active_max=900, active_composite=1000,
+             diff_vs_dsh=diff)
+    if optional is not None:
+        r.update({k: optional.get(k, "nan") for k in OPTIONAL})
+    return r
+
+
+def write_run(res, name, rows, optional):
+    fields = HEADER + (OPTIONAL if optional else [])
+    with open(os.path.join(res, name + ".csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        for r in rows:
+            w.writerow(r)
+    json.dump({"latency_s": 1e-6, "seconds_per_byte": 1e-10, "seconds_per_pixel": 1e-9},
+              open(os.path.join(res, name + "-calibration.json"), "w"))
+    return dict(name=name, platform="paper", n=4, size="512x512", dataset="ct-body", csv=name + ".csv",
+                calibration=name + "-calibration.json", command="smpirun ... " + name, commit="abc1234",
+                date="2026-12-15", wall_s=12.5, cpu_s=11.0, load=[0.5, 0.6])
+
+
+def test_floor_formula():
+    alpha, beta = analyze.platform_network("paper")
+    assert alpha == pytest.approx(7e-6)  # 3.5 us per private link, charged at both ends
+    assert beta == pytest.approx(8 / 2e9)  # 2 Gb/s
+    r = dict(ranks=4, active_composite=1000.0, active_sum=2500.0, alpha=alpha, beta=beta, gamma=1e-9, wire="rgba32f",
+             result="gather", final_format="rgba32f")
+    per_rank = (2500 - 1000) / 4
+    expected = 2 * alpha + per_rank * (16 * beta + 1e-9) + 1000 * 3 / 4 * 16 * beta
+    assert analyze.floor(r) == pytest.approx(expected)
+    r["result"] = "distributed"
+    assert analyze.floor(r) == pytest.approx(expected - 1000 * 3 / 4 * 16 * beta)
+
+
+@pytest.mark.parametrize("optional", [True, False])
+def test_tables_from_one_run(tmp_path, optional):
+    res = str(tmp_path)
+    extra = dict(metadata_s=0.0001, planning_s=0.0002, metadata_bytes_max=4096, metadata_bytes_mean=2048,
+                 bytes_copied_max=65536, bytes_copied_mean=30000, plan_reused=1) if optional else None
+    rows = []
+    for v, scale in enumerate((1.0, 1.1, 0.9)):  # medians: dsh 2 ms, IceT float 3 ms, dsh 8-bit 4 ms, IceT ubyte 1 ms
+        rows += [row("dsh", "dsh-rf", 0.002 * scale, v, optional=extra),
+                 row("dsh", "dsh-rf", 0.004 * scale, v, wire="rgba8", final="rgba8", optional=extra, diff=0.004),
+                 row("icet", "icet-radixkr", 0.003 * scale, v, optional={} if optional else None, diff=1e-7),
+                 row("icet", "icet-radixkr", 0.001 * scale, v, final="rgba8", optional={} if optional else None, diff=0.008)]
+    manifest = {"paper-512x512-n4-icet": write_run(res, "paper-512x512-n4-icet", rows, optional),
+                "_total": dict(wall_s=20.0, jobs=2, mode="full")}
+    json.dump(manifest, open(os.path.join(res, "runs.json"), "w"))
+    subprocess.run([sys.executable, os.path.join(HERE, "analyze.py"), "--results", res], check=True)
+
+    head = list(csv.DictReader(open(os.path.join(res, "summary-headline.csv"))))
+    assert len(head) == 1
+    assert float(head[0]["icet_over_dsh_float"]) == pytest.approx(1.5)
+    assert float(head[0]["icet_over_dsh_8bit"]) == pytest.approx(0.25)
+    text = open(os.path.join(res, "headline.md")).read()
+    assert "**1.50**" in text and "**0.25**" in text
+    # IceT's ubyte path wins here, and the note says so with dsh's phases
+    wins = text.split("## Where IceT wins", 1)[1]
+    assert "8-bit result: IceT radixkr ubyte is 4.00× faster" in wins and "float result" not in wins
+
+    phases = open(os.path.join(res, "phases-paper-512x512.md")).read()
+    line = next(x for x in phases.splitlines() if x.startswith("| dsh-rf 2x2 rgba32f |"))
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[2] == "2.000"  # total ms
+    if optional:
+        assert cells[3] == "0.500 (0.100 / 0.200)" and cells[6] == "4.1e+03" and cells[7] == "6.55e+04" and cells[8] == "1"
+    else:
+        assert cells[3] == "0.500 (- / -)" and cells[6] == "-" and cells[7] == "-"
+    # schedule bound: 3 messages x alpha + 4000 bytes x beta + 300 pixels x gamma (the paper cluster's alpha and beta)
+    alpha, beta = analyze.platform_network("paper")
+    bound = 3 * alpha + 4000 * beta + 300 * 1e-9
+    assert cells[9] == "%.3f" % (bound * 1e3)
+    assert cells[10] == "%.3g" % (0.001 / bound)
+    assert os.path.exists(os.path.join(res, "speed-vs-error-paper-512x512.png"))
+
+    dest = os.path.join(res, "snap")
+    dsh_bench.snapshot(res, dest, "2-core Debian 12 x86-64 VM", "build/bin/dsh-bench --snapshot", quick=True)
+    readme = open(os.path.join(dest, "README.md")).read()
+    assert "Development snapshot" in readme and "`--quick` run" in readme
+    assert "Commit measured: abc1234" in readme and "2-core Debian 12 x86-64 VM" in readme
+    assert "0.3 minutes of wall time with --jobs 2" in readme
+    for link in ("headline.md", "summary.csv", "summary-headline.csv", "runs.md"):
+        assert os.path.exists(os.path.join(dest, link)), link
+    assert not any(f.endswith(".csv") and f.startswith("paper-") for f in os.listdir(dest))  # raw frames stay out
+    assert sum(os.path.getsize(os.path.join(dest, f)) for f in os.listdir(dest)) < 400 * 1024
+    assert math.isfinite(float(head[0]["floor_float_ms"]))
