@@ -588,7 +588,7 @@ def main():
         panels = [n for n in ns if any(r["result"] == "gather" for r in by[(plat, size, ds, n)])][-3:]
         if not panels:
             continue
-        fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 4.2), squeeze=False)
+        fig, axes = plt.subplots(1, len(panels), figsize=(max(7.0, 4.4 * len(panels)), 4.6), squeeze=False)
         for ax, n in zip(axes[0], panels):
             g = group([r for r in by[(plat, size, ds, n)] if r["result"] == "gather"])
             pts = []
@@ -612,7 +612,7 @@ def main():
             ax.set_xlabel("max abs difference from dsh's rgba32f image (1e-9: identical)", fontsize=7)
             ax.grid(True, which="both", lw=0.3, alpha=0.5)
         axes[0][0].set_ylabel("total time to rank 0, ms")
-        fig.suptitle("Speed against error (dashed: Pareto front): %s, %s, %s" % (LABEL[plat], size, ds), fontsize=9)
+        fig.suptitle("Speed against error (dashed: Pareto front)\n%s, %s, %s" % (LABEL[plat], size, ds), fontsize=9)
         fig.tight_layout()
         tag = "%s-%s%s" % (plat, size, "" if ds == "ct-body" else "-" + ds)
         fig.savefig(os.path.join(res, "speed-vs-error-%s.png" % tag), dpi=90)

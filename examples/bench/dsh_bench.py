@@ -213,10 +213,10 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
             sweep = configs(d_sweep(ds, n))
             formats = configs([("dsh-rf", "8x8"), ("bswap", "-"), ("radixk", "-")], wires[1:] if not q else [wires[2]])
             cfg = ";".join([versus(n, q), sweep, formats])
-            add("real-512x512-n%d" % n, "real", n, "icet" if have_icet_real else "frames", 4 if q else 12, 2 if q else 3, "all",
+            add("real-512x512-n%d" % n, "real", n, "icet" if have_icet_real else "frames", 4 if q else 8, 2, "all",
                 cfg, have_icet_real, view0=True)
         if have_icet_real and not q:
-            add("real-512x512-n8", "real", 8, "icet", 12, 3, "2x2x2", versus(8, False), True)
+            add("real-512x512-n8", "real", 8, "icet", 12, 2, "2x2x2", versus(8, False), True)
     icet_bin = "icet" if have_icet_smpi else "frames"
     for plat in ("paper", "modern"):
         if plat not in a.only or not a.smpi:
