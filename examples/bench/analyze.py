@@ -556,6 +556,44 @@ def main():
             fig.savefig(os.path.join(res, "speed-vs-error.png"), dpi=100)
             plt.close(fig)
 
+    # --- Per-frame overhead against issue 11's targets (512x512, ct-body, result distributed) ---
+    ov = ["| platform | n | configuration | plan ms (metadata / planning) | exchange ms | compositing ms | "
+          "plan ÷ compositing | exchange ÷ schedule bound | metadata bytes max | bytes copied max |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
+    targets = []
+    for plat in ("paper", "modern"):
+        for n in sorted(k[3] for k in by if k[:3] == (plat, "512x512", "ct-body")):
+            g = group([r for r in by[(plat, "512x512", "ct-body", n)] if r["library"] == "dsh" and r["result"] == "distributed"
+                       and r["wire"] == "rgba32f" and r["encoding"] == "runs"])
+            if not g:
+                continue
+            fixed = [k for k in g if k[2] != "auto"]
+            t_dm, k_dm = best(g, lambda k: k[1] == "dsh-rf", key="composite_s")
+            t_dsh, k_dsh = best(g, lambda k: k[1] in ("dsh-rf", "dsh-sf"), key="composite_s")
+            t_other, k_other = best(g, lambda k: k[1] not in ("dsh-rf", "dsh-sf"), key="composite_s")
+            shown = [k for k in fixed if (k[1] == "dsh-rf" and k[2] == "8x8") or k[1] in ("bswap", "direct")]
+            shown += [k_dm] if k_dm and k_dm not in shown else []
+            for k in sorted(shown, key=lambda k_: med(g[k_], "composite_s")):
+                v = g[k]
+                comp, plan, ex, bound = (med(v, f) for f in ("composite_s", "plan_s", "exchange_s", "bound_s"))
+                ov.append("| %s | %d | %s%s | %s (%s / %s) | %s | %s | %.0f %% | %s | %s | %s |" % (
+                    plat, n, label(k), " (D_m)" if k == k_dm else "", ms(plan), ms(med(v, "metadata_s")), ms(med(v, "planning_s")),
+                    ms(ex), ms(comp), 100 * plan / comp, sig(ex / bound) if bound > 0 else "-",
+                    sig(med(v, "metadata_bytes_max")), sig(med(v, "bytes_copied_max"))))
+            bs = g.get(("dsh", "bswap", "-", "rgba32f", "runs", "distributed", "-"))
+            if bs and k_dm:
+                targets.append("- %s n = %d: binary swap ÷ DSH-RF at D_m (%s) = **%.2f** (target ≥ 2 on the paper cluster); "
+                               "plan ÷ compositing at D_m %.0f %% (target ≤ 10 %%); exchange ÷ schedule bound %s (target ≤ 2); "
+                               "fastest DSH %s %s ms, fastest other %s %s ms (%s)." % (
+                                   plat, n, k_dm[2], med(bs, "composite_s") / t_dm, 100 * med(g[k_dm], "plan_s") / t_dm,
+                                   sig(med(g[k_dm], "exchange_s") / med(g[k_dm], "bound_s")), label(k_dsh), ms(t_dsh),
+                                   label(k_other) if k_other else "-", ms(t_other),
+                                   "DSH faster" if t_dsh < t_other else "**other faster**"))
+    if len(ov) > 2:
+        out["overhead"] = ("Per-frame overhead: the table and the targets of the overhead issue (SimGrid, 512x512, ct-body, "
+                           "result distributed, medians over frames of the max over ranks)\n\n" + "\n".join(ov)
+                           + "\n\n## Against the targets\n\n" + "\n".join(targets))
+
     # --- Per-phase columns (issue 11): every configuration, per platform, size and dataset -----
     for (plat, size, ds) in sorted({k[:3] for k in by}):
         lines = []
