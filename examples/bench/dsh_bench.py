@@ -173,6 +173,8 @@ def versus(n, quick, sweep=False):
               ("dsh-sf", "2x2"), ("bswap", "-"), ("radixk", "-"), ("tree", "-"), ("direct", "%dx%d" % (direct, direct))]
     eight = [configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8")], result="gather", final="rgba8"),
              configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8"), ("bswap", "-")], [("rgba8", "runs")], result="gather", final="rgba8")]
+    if n >= 1024:  # each frame of each costs seconds of real time to simulate here: the slowest and the redundant out
+        floats = [f for f in floats if f not in (("dsh-rf", "1x1"), ("dsh-sf", "2x2"), ("tree", "-"))]
     if quick:
         floats = [("dsh-rf", "8x8"), ("dsh-rf", "2x2"), ("bswap", "-"), ("radixk", "-")]
         eight = [configs([("dsh-rf", "2x2")], result="gather", final="rgba8"),
@@ -190,20 +192,28 @@ def versus(n, quick, sweep=False):
 BIG_N = (64, 256, 1024)
 
 
+def icet_strategies(n, size):
+    """IceT's strategies of a run: all five, or without automatic (which is radixkr) where a frame of
+    each costs 5-20 s of real time to simulate (1024 ranks, 3840x2160)."""
+    return "bswap,radixk,radixkr,tree" + (",automatic" if n < 1024 and size != "3840x2160" else "")
+
+
 def plan_runs(a, have_icet_real, have_icet_smpi):
     """Every run as a dict: name, platform, n, binary, args (without --csv/--calibrate), size, dataset,
-    heavy (runs alone: its memory or its real time would starve a parallel run)."""
+    mem_gb (its estimated resident memory: SimGrid runs every simulated rank in one process)."""
     q = a.quick
     runs = []
 
-    def add(name, plat, n, binary, views, reps, grids, cfg, icet, size="512x512", dataset="ct-body", extra=(), heavy=False,
-            view0=False):
+    def add(name, plat, n, binary, views, reps, grids, cfg, icet, size="512x512", dataset="ct-body", extra=(), view0=False):
         volume, scene_file = a.volumes[dataset], a.scene_for(size, dataset)
         args = ["--volume", volume, "--scene", scene_file, "--views", str(views), "--reps", str(reps), "--grids", grids,
                 "--configs", cfg] + (["--icet"] if icet else []) + list(extra)
         if view0:  # every gathered image of view 0, for the errors against the NumPy oracle (analyze.py)
             args += ["--save-view0", os.path.join(a.results, "view0", name)]
-        runs.append(dict(name=name, platform=plat, n=n, binary=binary, args=args, size=size, dataset=dataset, heavy=heavy,
+        w, h = (int(v) for v in size.split("x"))
+        # measured at 1024 ranks (IceT's and dsh's buffers, the privatized libraries): 4.9 GB at 512x512, 14 GB at 3840x2160
+        mem = 0.5 if plat == "real" else 0.3 + n / 1024 * (4.6 + 1.13 * w * h / 1e6)
+        runs.append(dict(name=name, platform=plat, n=n, binary=binary, args=args, size=size, dataset=dataset, mem_gb=round(mem, 1),
                          view0="view0/" + name if view0 else None))
 
     if "real" in a.only:
@@ -233,7 +243,8 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
                 items = [it for it in items if not (it[0] == "dsh-sf" and it[1] != "16x16")]
             add("%s-512x512-n%d-sweep" % (plat, n), plat, n, "frames", views, 1, grids, configs(items), False, extra=["--no-dup"])
             add("%s-512x512-n%d-icet" % (plat, n), plat, n, icet_bin, 2 if q else {1024: 2, 256: 3}.get(n, 6),
-                1, GRID[n] if (q or big) else "all", versus(n, q), have_icet_smpi, extra=["--no-dup"], heavy=n >= 1024)
+                1, GRID[n] if (q or big) else "all", versus(n, q), have_icet_smpi,
+                extra=["--no-dup", "--icet-strategies", icet_strategies(n, "512x512")])
     if "head" in a.only and a.smpi and "ct-head" in a.volumes:
         # the second dataset, the same protocol at n = 64, 256, 1024 (quick: 64)
         for plat in ("paper", "modern"):
@@ -242,7 +253,8 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
                 add("%s-512x512-n%d-head-sweep" % (plat, n), plat, n, "frames", views, 1, GRID[n],
                     configs(d_sweep([16, 64, 256], n)), False, dataset="ct-head", extra=["--no-dup"])
                 add("%s-512x512-n%d-head-icet" % (plat, n), plat, n, icet_bin, 1 if n >= 1024 else 2, 1, GRID[n],
-                    versus(n, True), have_icet_smpi, dataset="ct-head", extra=["--no-dup"], heavy=n >= 1024)
+                    versus(n, True), have_icet_smpi, dataset="ct-head",
+                    extra=["--no-dup", "--icet-strategies", icet_strategies(n, "512x512")])
     if "sizes" in a.only and a.smpi:
         # image sizes users have: each view rendered once, every configuration composites it
         for plat in ("paper", "modern"):
@@ -251,10 +263,9 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
                     if q and size == "1920x1080":
                         continue
                     four_k = size == "3840x2160"
-                    strategies = "bswap,radixk,radixkr,tree" if four_k or n >= 1024 else "bswap,radixk,radixkr,tree,automatic"
                     add("%s-%s-n%d-icet" % (plat, size, n), plat, n, icet_bin, 1 if (n >= 1024 or four_k) else 2, 1, GRID[n],
                         versus(n, True, sweep=not four_k), have_icet_smpi, size=size,
-                        extra=["--no-dup", "--icet-strategies", strategies], heavy=n >= 1024 and size != "1920x1080")
+                        extra=["--no-dup", "--icet-strategies", icet_strategies(n, size)])
     return runs
 
 
@@ -271,7 +282,9 @@ def main():
                         "when present, else fetched into RESULTS/cache/head)")
     p.add_argument("--only", default=None, help="comma list of phases: " + ",".join(PHASES) + " (default: all)")
     p.add_argument("--jobs", type=int, default=2,
-                   help="SimGrid runs at a time (default 2: each simulation uses one core; heavy runs go alone)")
+                   help="SimGrid runs at a time (default 2: each simulation uses one core), within --memory")
+    p.add_argument("--memory", type=float, default=None,
+                   help="GB the SimGrid runs at a time may take together (default: 80 %% of the memory, e.g. 19 of 24)")
     p.add_argument("--dry-run", action="store_true", help="list the runs and exit")
     p.add_argument("--reuse", action="store_true", help="keep runs already in RESULTS/runs.json with the same command")
     p.add_argument("--snapshot", nargs="?", const=os.path.join(ROOT, "docs", "benchmarks"), default=None,
@@ -350,7 +363,7 @@ def main():
     specs = plan_runs(a, have_icet_real, have_icet_smpi)
     if a.dry_run:
         for s in specs:
-            say("would run %s (n = %d, %s, %s%s)" % (s["name"], s["n"], s["size"], s["dataset"], ", alone" if s["heavy"] else ""))
+            say("would run %s (n = %d, %s, %s, ~%.1f GB)" % (s["name"], s["n"], s["size"], s["dataset"], s["mem_gb"]))
         return
     lock = threading.Lock()
 
@@ -394,19 +407,42 @@ def main():
             json.dump(manifest, open(manifest_path, "w"), indent=1)
         say("%s: %.0f s (cpu %.0f s)%s" % (name, wall, r.cpu_s, ("; " + check[0][:160] + " ...") if check else ""))
 
-    # Real MPI alone (its times are real), then SimGrid: heavy runs alone, the others a.jobs at a time,
-    # the longest first.
+    # Real MPI alone (its times are real), then SimGrid a.jobs at a time, the biggest first, as long
+    # as their estimated memory fits together (a run that does not fit waits for the others).
     for spec in [s for s in specs if s["platform"] == "real"]:
         execute(spec)
     if any(s["view0"] for s in specs):
         ensure_oracle(a, cache, log)
-    sim = [s for s in specs if s["platform"] != "real"]
-    for spec in [s for s in sim if s["heavy"]]:
-        execute(spec)
-    light = sorted([s for s in sim if not s["heavy"]], key=lambda s: -s["n"])
-    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, a.jobs)) as pool:
-        for f in [pool.submit(execute, s) for s in light]:
-            f.result()
+    limit = a.memory or 0.8 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2 ** 30
+    queue = sorted([s for s in specs if s["platform"] != "real"], key=lambda s: -s["mem_gb"])
+    running, failures, cv = {}, [], threading.Condition()
+
+    def worker(spec):
+        try:
+            execute(spec)
+        except Exception as e:  # noqa: BLE001 - reported below, after the other runs
+            failures.append(e)
+        with cv:
+            del running[spec["name"]]
+            cv.notify_all()
+
+    threads = []
+    with cv:
+        while queue and not failures:
+            fits = [s for s in queue if not running or (len(running) < max(1, a.jobs)
+                                                       and sum(running.values()) + s["mem_gb"] <= limit)]
+            if not fits:
+                cv.wait()
+                continue
+            spec = fits[0]
+            queue.remove(spec)
+            running[spec["name"]] = spec["mem_gb"]
+            threads.append(threading.Thread(target=worker, args=(spec,)))
+            threads[-1].start()
+    for th in threads:
+        th.join()
+    if failures:
+        raise failures[0]
     manifest["_total"] = dict(wall_s=round(time.time() - START, 1), jobs=a.jobs, mode="quick" if a.quick else "full")
     json.dump(manifest, open(manifest_path, "w"), indent=1)
 
