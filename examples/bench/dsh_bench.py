@@ -461,8 +461,9 @@ def error_phase(a, res, cache, have_icet_real, log, manifest, manifest_path, com
     """Speed against error: view 0 against the NumPy oracle, n = 4."""
     say("speed against error: view 0 of every wire format, encoding and early-termination threshold, n = 4")
     wires = [("rgba32f", "runs"), ("rgba32f", "raw"), ("rgba16f", "runs"), ("rgba16f", "raw"), ("rgba8", "runs"), ("rgba8", "raw")]
-    err_dir = os.path.join(res, "view0")
-    shutil.rmtree(err_dir, ignore_errors=True)
+    err_dir = os.path.join(res, "view0")  # beside the real runs' view0/real-*, which stay
+    for old in glob.glob(os.path.join(err_dir, "ert-*")):
+        shutil.rmtree(old, ignore_errors=True)
     err_configs = ";".join([configs([("dsh-rf", "8x8")], wires, result="gather"),
                             configs([("dsh-rf", "8x8")], [("rgba32f", "runs"), ("rgba8", "runs")], result="gather", final="rgba8")])
     t0 = time.time()
