@@ -242,7 +242,7 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
             if big:  # SF only at D = 256, to stay in the time budget
                 items = [it for it in items if not (it[0] == "dsh-sf" and it[1] != "16x16")]
             add("%s-512x512-n%d-sweep" % (plat, n), plat, n, "frames", views, 1, grids, configs(items), False, extra=["--no-dup"])
-            add("%s-512x512-n%d-icet" % (plat, n), plat, n, icet_bin, 2 if q else {1024: 2, 256: 3}.get(n, 6),
+            add("%s-512x512-n%d-icet" % (plat, n), plat, n, icet_bin, 2 if q else {1024: 2, 256: 2}.get(n, 6),
                 1, GRID[n] if (q or big) else "all", versus(n, q), have_icet_smpi,
                 extra=["--no-dup", "--icet-strategies", icet_strategies(n, "512x512")])
     if "head" in a.only and a.smpi and "ct-head" in a.volumes:
@@ -260,7 +260,7 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
         for plat in ("paper", "modern"):
             for size in ("1920x1080", "2048x2048") + (("3840x2160",) if plat == "modern" else ()):
                 for n in ([64] if q else list(BIG_N)):
-                    if q and size == "1920x1080":
+                    if size == "1920x1080" and (q or n >= 1024):  # 2048x2048 and 3840x2160 bracket it there
                         continue
                     four_k = size == "3840x2160"
                     add("%s-%s-n%d-icet" % (plat, size, n), plat, n, icet_bin, 1 if (n >= 1024 or four_k) else 2, 1, GRID[n],
