@@ -233,7 +233,7 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
             continue
         # 512x512, the whole-body CT: the paper's protocol (D sweep, result distributed) and dsh
         # against IceT (gathered to rank 0), each on the same views
-        for n in ([64] if q else [8, 16, 32, 64, 128, 256, 1024]):
+        for n in ([16, 64] if q else [8, 16, 32, 64, 128, 256, 1024]):
             big = n >= 128
             views = 2 if q else {256: 4, 1024: 2}.get(n, 8 if big else 12)
             grids = GRID[n] if (q or big) else "all"
