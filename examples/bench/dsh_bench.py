@@ -382,7 +382,8 @@ def main():
             cmd = ["smpirun", "-np", str(spec["n"]), "-platform", os.path.join(PLATFORMS, xml), "-hostfile",
                    os.path.join(PLATFORMS, hosts), "--cfg=smpi/host-speed:1Gf",
                    "--cfg=smpi/simulate-computation:" + ("yes" if compute else "no"), "--cfg=smpi/coll-selector:mpich"]
-            env = {"TMPDIR": tmp}
+            env = {"TMPDIR": os.path.join(tmp, name)}  # its own: SimGrid copies the privatized libraries there per rank
+            os.makedirs(env["TMPDIR"], exist_ok=True)
             if spec["binary"] == "icet":  # each simulated rank its own copy of IceT's globals
                 libs = icet_build.libraries(icet_smpi)
                 cmd.append("--cfg=smpi/privatize-libs:" + ";".join(libs))
