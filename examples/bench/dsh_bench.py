@@ -32,7 +32,7 @@ Phases (--only takes a comma list; default all):
           protocol), and, in a second run, dsh gathered to rank 0 against IceT's strategies
           (bswap, radixk, radixkr, tree, automatic; float and ubyte).
   modern  the same on a 100 Gb/s, 1 us cluster, compute as measured.
-  head    the head CT, both clusters, n = 64, 256, 1024: D sweep and dsh against IceT.
+  head    the head CT, both clusters: D sweep at n = 64, 256, 1024, dsh against IceT at 64 and 256.
   sizes   1920x1080 and 2048x2048 on both clusters, 3840x2160 on the modern one, at
           n = 64, 256, 1024: dsh (gathered, and the paper's protocol beside it) against IceT.
   error   view 0 of every wire format, encoding and early-termination threshold against the
@@ -252,9 +252,9 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
                 views = 2 if q or n >= 256 else 6
                 add("%s-512x512-n%d-head-sweep" % (plat, n), plat, n, "frames", views, 1, GRID[n],
                     configs(d_sweep([16, 64, 256], n)), False, dataset="ct-head", extra=["--no-dup"])
-                add("%s-512x512-n%d-head-icet" % (plat, n), plat, n, icet_bin, 1 if n >= 1024 else 2, 1, GRID[n],
-                    versus(n, True), have_icet_smpi, dataset="ct-head",
-                    extra=["--no-dup", "--icet-strategies", icet_strategies(n, "512x512")])
+                if n < 1024:  # against IceT at 64 and 256: at 1024 ~5 CPU-minutes more than the budget has
+                    add("%s-512x512-n%d-head-icet" % (plat, n), plat, n, icet_bin, 2, 1, GRID[n], versus(n, True),
+                        have_icet_smpi, dataset="ct-head", extra=["--no-dup", "--icet-strategies", icet_strategies(n, "512x512")])
     if "sizes" in a.only and a.smpi:
         # image sizes users have: each view rendered once, every configuration composites it
         for plat in ("paper", "modern"):
