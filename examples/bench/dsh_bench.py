@@ -33,8 +33,11 @@ Phases (--only takes a comma list; default all):
           (bswap, radixk, radixkr, tree, automatic; float and ubyte).
   modern  the same on a 100 Gb/s, 1 us cluster, compute as measured.
   head    the head CT, both clusters: D sweep at n = 64, 256, 1024, dsh against IceT at 64 and 256.
-  sizes   1920x1080 and 2048x2048 on both clusters, 3840x2160 on the modern one, at
-          n = 64, 256, 1024: dsh (gathered, and the paper's protocol beside it) against IceT.
+  sizes   2048x2048 on both clusters and 3840x2160 on the modern one at n = 64, 256, 1024,
+          1920x1080 on both at n = 64, 256: dsh (gathered, and the paper's protocol beside
+          it) against IceT.
+The full run is sized for 45 minutes of wall time on an idle 2-core VM (docs/benchmarks.md,
+"Time taken"); --quick (n = 16 and 64 only under SimGrid) for 10.
   error   view 0 of every wire format, encoding and early-termination threshold against the
           NumPy oracle (n = 4, real MPI).
 Compute under SimGrid is measured (smpi/simulate-computation) for both libraries alike, and
