@@ -256,7 +256,7 @@ def main():
             w = csv.DictWriter(f, fieldnames=list(summary[0]))
             w.writeheader()
             for s in summary:
-                w.writerow({k: (("%.6g" % v) if isinstance(v, float) else v) for k, v in s.items()})
+                w.writerow({k: (("%.4g" % v) if isinstance(v, float) else v) for k, v in s.items()})
 
     # --- dsh against IceT: every gathered configuration, per platform and size -------------
     head_rows = []

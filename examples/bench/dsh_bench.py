@@ -369,6 +369,7 @@ def main():
             say("would run %s (n = %d, %s, %s, ~%.1f GB)" % (s["name"], s["n"], s["size"], s["dataset"], s["mem_gb"]))
         return
     lock = threading.Lock()
+    kept = []
 
     def execute(spec):
         name = spec["name"]
@@ -396,6 +397,8 @@ def main():
         old = manifest.get(name)
         if a.reuse and old and old.get("command") == text and os.path.exists(csv):
             say("%s: kept from %s (commit %s)" % (name, old["date"], old["commit"]))
+            with lock:
+                kept.append(name)
             return
         say("%s: n = %d, %s, %s, %s" % (name, spec["n"], spec["size"], spec["dataset"],
                                         "dsh and IceT" if "--icet" in args else "dsh"))
@@ -447,7 +450,7 @@ def main():
         th.join()
     if failures:
         raise failures[0]
-    manifest["_total"] = dict(wall_s=round(time.time() - START, 1), jobs=a.jobs, mode="quick" if a.quick else "full")
+    manifest["_total"] = dict(wall_s=round(time.time() - START, 1), jobs=a.jobs, mode="quick" if a.quick else "full", kept=len(kept))
     json.dump(manifest, open(manifest_path, "w"), indent=1)
 
     if "error" in a.only:
@@ -578,7 +581,9 @@ def snapshot(res, dest, machine, command, quick):
                  command, datetime.date.today().isoformat(), machine, ", ".join(commits)),
               "Runs made %s%s. The raw per-frame CSVs stay in `results/` (git-ignored); rerun the command for yours." % (
                  " to ".join([dates[0], dates[-1]] if len(dates) > 1 else dates),
-                 ("; the whole command took %.1f minutes of wall time with --jobs %s" % (total["wall_s"] / 60, total.get("jobs")))
+                 ("; the whole command took %.1f minutes of wall time with --jobs %s%s" % (
+                     total["wall_s"] / 60, total.get("jobs"),
+                     " (%d runs kept from earlier commands by --reuse not counted)" % total["kept"] if total.get("kept") else ""))
                  if total.get("wall_s") else ""), ""]
     body = open(os.path.join(res, "README.md")).read().split("\n", 1)[1]
     lines.append(body)
