@@ -201,6 +201,53 @@ def icet_strategies(n, size):
     return "bswap,radixk,radixkr,tree" + (",automatic" if n < 1024 and size != "3840x2160" else "")
 
 
+def grid_count(n, grids):
+    """How many block grids bench_frames composites: "all" = every x*y*z = n with at most a factor 2."""
+    if grids != "all":
+        return 1
+    count = sum(1 for x in range(1, n + 1) for y in range(1, n // x + 1) if n % (x * y) == 0
+                and max(x, y, n // (x * y)) <= 2 * min(x, y, n // (x * y)))
+    return max(count, 1)
+
+
+def estimate_cpu_s(spec):
+    """A SimGrid run's CPU seconds, from a model fitted to measured runs (2026-12-15, 2-core VM):
+    3 s to start; per view and grid a render of 4.2 s per million pixels (0.4 of it for the head
+    CT); per frame of a dsh configuration 0.07 s x (n / 64)^1.57 + 0.048 s per million pixels, an
+    IceT one twice that. It reproduces the paper cluster's 1024-rank IceT run (408 s measured) and
+    3840x2160's (214 s) within 20 %. Real-MPI runs: their measured wall time on an idle VM, roughly."""
+    if spec["platform"] == "real":
+        return {2: 60.0, 4: 60.0, 8: 30.0}.get(spec["n"], 60.0)
+    args = spec["args"]
+    value = lambda flag, default: args[args.index(flag) + 1] if flag in args else default  # noqa: E731
+    w, h = (int(v) for v in spec["size"].split("x"))
+    mpix = w * h / 1e6
+    frames_per_config = int(value("--views", "1")) * int(value("--reps", "1"))
+    grids = grid_count(spec["n"], value("--grids", "all"))
+    dsh_configs = len(value("--configs", "").split(";"))
+    icet_configs = len(value("--icet-strategies", "bswap,radixk,radixkr,tree,automatic").split(",")) * 2 if "--icet" in args else 0
+    frame = 0.07 * (spec["n"] / 64) ** 1.57 + 0.048 * mpix
+    render = 4.2 * mpix * (0.4 if spec["dataset"] == "ct-head" else 1.0)
+    return 3 + grids * int(value("--views", "1")) * render + grids * frames_per_config * frame * (dsh_configs + 2 * icet_configs)
+
+
+def estimate_wall_s(specs, jobs, limit):
+    """The scheduler of main() replayed on the estimates: real runs one after another, then SimGrid
+    runs `jobs` at a time within the memory limit, the biggest first."""
+    wall = sum(s["est_cpu_s"] for s in specs if s["platform"] == "real")
+    queue = sorted([s for s in specs if s["platform"] != "real"], key=lambda s: -s["mem_gb"])
+    running, now = [], 0.0  # (end time, mem)
+    while queue or running:
+        fits = [s for s in queue if not running or (len(running) < max(1, jobs) and sum(m for _, m in running) + s["mem_gb"] <= limit)]
+        if fits:
+            queue.remove(fits[0])
+            running.append((now + fits[0]["est_cpu_s"], fits[0]["mem_gb"]))
+            continue
+        running.sort()
+        now = running.pop(0)[0]
+    return wall + now
+
+
 def plan_runs(a, have_icet_real, have_icet_smpi):
     """Every run as a dict: name, platform, n, binary, args (without --csv/--calibrate), size, dataset,
     mem_gb (its estimated resident memory: SimGrid runs every simulated rank in one process)."""
@@ -364,9 +411,18 @@ def main():
     commit = commit_measured()
 
     specs = plan_runs(a, have_icet_real, have_icet_smpi)
+    limit = a.memory or 0.8 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2 ** 30
+    for s in specs:
+        s["est_cpu_s"] = round(estimate_cpu_s(s), 1)
     if a.dry_run:
         for s in specs:
-            say("would run %s (n = %d, %s, %s, ~%.1f GB)" % (s["name"], s["n"], s["size"], s["dataset"], s["mem_gb"]))
+            say("would run %s (n = %d, %s, %s, ~%.1f GB, ~%.0f CPU s)" % (s["name"], s["n"], s["size"], s["dataset"], s["mem_gb"],
+                                                                         s["est_cpu_s"]))
+        extra = (120 if "error" in a.only else 0) + 90  # error runs and the oracle; tables and plots
+        say("estimated: %.0f CPU-minutes of SimGrid; about %.0f minutes of wall time with --jobs %d on an idle machine "
+            "(a model fitted to measured runs; see estimate_cpu_s)" % (
+                sum(s["est_cpu_s"] for s in specs if s["platform"] != "real") / 60,
+                (estimate_wall_s(specs, a.jobs, limit) + extra) / 60, a.jobs))
         return
     lock = threading.Lock()
     kept = []
@@ -420,7 +476,6 @@ def main():
         execute(spec)
     if any(s["view0"] for s in specs):
         ensure_oracle(a, cache, log)
-    limit = a.memory or 0.8 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2 ** 30
     queue = sorted([s for s in specs if s["platform"] != "real"], key=lambda s: -s["mem_gb"])
     running, failures, cv = {}, [], threading.Condition()
 
