@@ -90,7 +90,7 @@ int main() {
   for (double a : {0.999, 0.9999, 0.99999, 1 - 1e-6, 1 - 1e-7}) {
     const dsh::layout l = stack(8);
     const auto p = layers(8, float(a), 1);
-    for (const dsh::strategy m : {dsh::method::dsh_rf, dsh::method::bswap, dsh::method::tree}) {
+    for (const dsh::strategy& m : {dsh::method::dsh_rf, dsh::method::bswap, dsh::method::tree}) {
       const dsh::schedule s = dsh::make_plan(m, l);
       const errors e32 = engine_error<dsh::rgba32f>(l, s, p);
       const errors e16 = engine_error<dsh::rgba16f>(l, s, p);
@@ -124,7 +124,7 @@ int main() {
     const double chain = double(std::max({std::fabs(acc.r - c[0]), std::fabs(acc.g - c[1]), std::fabs(acc.b - c[2])}) + ea);
     std::printf("| serial front-to-back chain, float | %.9g | %.2e | %.2e |\n", double(acc.a), chain,
                 dsh::composite_error_bound<dsh::rgba32f>(n));
-    for (const dsh::strategy m : {dsh::method::tree, dsh::method::bswap, dsh::method::dsh_rf}) {
+    for (const dsh::strategy& m : {dsh::method::tree, dsh::method::bswap, dsh::method::dsh_rf}) {
       const dsh::schedule s = dsh::make_plan(m, l);
       const errors e = engine_error<dsh::rgba32f>(l, s, p);
       std::printf("| %s schedule (%d stages), float | %.9g | %.2e | %.2e |\n", std::string(m.name).c_str(),

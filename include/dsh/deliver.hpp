@@ -26,9 +26,13 @@
 // with several senders the owner's role cannot move to one of them. The
 // result is a valid schedule for the same layout (validate() checks it like
 // any other) and composites to the same image, bit for bit: the two partial
-// composites meet in the same over() with the same front/back roles.
+// composites meet in the same over() with the same front/back roles. Each
+// tile is reshaped from its own tasks and participants alone, so a rank's
+// plan of its own tiles (dsh/participation.hpp) is reshaped as the whole
+// screen's is there.
 #pragma once
 
+#include <algorithm>
 #include <vector>
 
 #include "dsh/error.hpp"
@@ -53,8 +57,15 @@ namespace dsh {
     untight = l;
     untight.tight.clear();
   }
-  const tile_participants p = participants(tight_fits ? l : untight, t);
   const int D = t.count();
+  // Only the tiles s owns (a rank's plan of its own tiles holds just those):
+  // the work follows the schedule, not the screen.
+  std::vector<int> owned_tiles;
+  for (const owner_region& o : s.owners)
+    if (!o.region.empty() && t.screen().contains(o.region)) owned_tiles.push_back(t.tile_of(o.region.x0, o.region.y0));
+  std::sort(owned_tiles.begin(), owned_tiles.end());
+  owned_tiles.erase(std::unique(owned_tiles.begin(), owned_tiles.end()), owned_tiles.end());
+  const tile_participants p = participants(tight_fits ? l : untight, t, &owned_tiles);
 
   // Tasks by tile (planners list them tile by tile, but do not rely on it).
   std::vector<std::vector<std::size_t>> by_tile(static_cast<std::size_t>(D));

@@ -15,6 +15,7 @@
 #include "dsh/layout.hpp"
 #include "dsh/message_limits.hpp"
 #include "dsh/over.hpp"
+#include "dsh/participation.hpp"
 #include "dsh/pixel.hpp"
 #include "dsh/plan.hpp"
 #include "dsh/receive.hpp"

@@ -122,8 +122,12 @@ struct tile_participants {
 inline constexpr std::int64_t max_participant_pairs = std::int64_t(1) << 26;
 
 // Requires a valid layout. If the layout has tight rects, their tiling must
-// be t (the error says which tiling each side has).
-[[nodiscard]] inline tile_participants participants(const layout& l, const tiling& t) {
+// be t (the error says which tiling each side has). With `only` (ascending
+// tile indices), entries of other tiles are left out, and the work is
+// proportional to the entries of those tiles (plus t.count()), not to all of
+// them: a rank that plans its own tiles does not pay for the whole screen.
+[[nodiscard]] inline tile_participants participants(const layout& l, const tiling& t,
+                                                    const std::vector<int>* only = nullptr) {
   const int n = l.size();
   const int D = t.count();
   if (t.width() != l.width || t.height() != l.height)
@@ -133,6 +137,26 @@ inline constexpr std::int64_t max_participant_pairs = std::int64_t(1) << 26;
     throw error(-1, "tiles", std::to_string(t.columns()) + "x" + std::to_string(t.rows()),
                 "the layout's tight rects are for " + std::to_string(l.tight_columns) + "x" +
                     std::to_string(l.tight_rows) + " tiles");
+  // The wanted tiles, and the range of tile columns and rows that holds them.
+  std::vector<char> wanted;
+  tile_range span{0, t.columns(), 0, t.rows()};
+  if (only != nullptr) {
+    wanted.assign(std::size_t(D), 0);
+    span = tile_range{t.columns(), 0, t.rows(), 0};
+    for (const int d : *only) {
+      if (d < 0 || d >= D) throw error(-1, "only_tiles", std::to_string(d), "tile index outside 0.." + std::to_string(D - 1));
+      wanted[std::size_t(d)] = 1;
+      const int i = d % t.columns(), j = d / t.columns();
+      span = tile_range{std::min(span.i0, i), std::max(span.i1, i + 1), std::min(span.j0, j), std::max(span.j1, j + 1)};
+    }
+  }
+  auto is_wanted = [&](int d) { return wanted.empty() || wanted[std::size_t(d)] != 0; };
+  // The tiles of r (a rank's rect) within the wanted span.
+  auto range_of = [&](const rect& r) {
+    tile_range tr = t.overlapping(r);
+    tr = tile_range{std::max(tr.i0, span.i0), std::min(tr.i1, span.i1), std::max(tr.j0, span.j0), std::min(tr.j1, span.j1)};
+    return tr;
+  };
   // Entries are rank-tile pairs: count them from the rects (O(n)) before
   // allocating, so full-screen ranks on a huge tile grid are an error, not
   // gigabytes (1000 ranks x 2^20 tiles would be 10^9 entries).
@@ -141,8 +165,8 @@ inline constexpr std::int64_t max_participant_pairs = std::int64_t(1) << 26;
     if (l.has_tight()) {
       pairs += std::int64_t(l.tight[std::size_t(q)].size());
     } else if (!l.rects[std::size_t(q)].empty()) {
-      const tile_range tr = t.overlapping(l.rects[std::size_t(q)]);
-      pairs += std::int64_t(tr.i1 - tr.i0) * std::int64_t(tr.j1 - tr.j0);
+      const tile_range tr = range_of(l.rects[std::size_t(q)]);
+      if (!tr.empty()) pairs += std::int64_t(tr.i1 - tr.i0) * std::int64_t(tr.j1 - tr.j0);
     }
   }
   if (pairs > max_participant_pairs)
@@ -156,15 +180,16 @@ inline constexpr std::int64_t max_participant_pairs = std::int64_t(1) << 26;
     for (int k = 0; k < n; ++k) {
       const int q = ranks[std::size_t(k)];
       if (l.has_tight()) {
-        for (const tile_rect& tr : l.tight[std::size_t(q)]) fn(tr.tile, q, tr.bounds);
+        for (const tile_rect& tr : l.tight[std::size_t(q)])
+          if (is_wanted(tr.tile)) fn(tr.tile, q, tr.bounds);
       } else {
         const rect& r = l.rects[std::size_t(q)];
         if (r.empty()) continue;
-        const tile_range tr = t.overlapping(r);
+        const tile_range tr = range_of(r);
         for (int j = tr.j0; j < tr.j1; ++j)
           for (int i = tr.i0; i < tr.i1; ++i) {
             const int d = t.index(i, j);
-            fn(d, q, intersect(r, t.tile(d)));
+            if (is_wanted(d)) fn(d, q, intersect(r, t.tile(d)));
           }
       }
     }

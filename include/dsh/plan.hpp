@@ -10,6 +10,7 @@
 
 #include <span>
 #include <string>
+#include <vector>
 #include <string_view>
 
 #include "dsh/error.hpp"
@@ -29,14 +30,15 @@ namespace detail {
 inline constexpr const parameter* tiled_parameters[] = {&tiles_parameter};
 inline constexpr const parameter* radix_parameters[] = {&k_parameter};
 
+inline const std::vector<int>* only(const plan_options& o) { return o.only_tiles ? &*o.only_tiles : nullptr; }
 inline schedule plan_dsh_rf(const layout& l, const plan_options& o) {
-  return plan::dsh(l, tiling(l.width, l.height, o.tile_columns, o.tile_rows), plan::dsh_scheme::receiver_first);
+  return plan::dsh(l, tiling(l.width, l.height, o.tile_columns, o.tile_rows), plan::dsh_scheme::receiver_first, only(o));
 }
 inline schedule plan_dsh_sf(const layout& l, const plan_options& o) {
-  return plan::dsh(l, tiling(l.width, l.height, o.tile_columns, o.tile_rows), plan::dsh_scheme::sender_first);
+  return plan::dsh(l, tiling(l.width, l.height, o.tile_columns, o.tile_rows), plan::dsh_scheme::sender_first, only(o));
 }
 inline schedule plan_direct(const layout& l, const plan_options& o) {
-  return plan::direct_send(l, tiling(l.width, l.height, o.tile_columns, o.tile_rows));
+  return plan::direct_send(l, tiling(l.width, l.height, o.tile_columns, o.tile_rows), only(o));
 }
 inline schedule plan_bswap(const layout& l, const plan_options&) { return plan::binary_swap(l); }
 inline schedule plan_radixk(const layout& l, const plan_options& o) { return plan::radix_k(l, o.k); }
@@ -46,15 +48,15 @@ inline schedule plan_tree(const layout& l, const plan_options&) { return plan::b
 // The table. Order is the order tools list methods in.
 inline constexpr strategy strategies[] = {
     {"dsh-rf", "divided-screenwise hierarchical, receiver-first (Ino et al., IPDPS 2003)", true,
-     detail::tiled_parameters, &detail::plan_dsh_rf},
+     detail::tiled_parameters, &detail::plan_dsh_rf, true},
     {"dsh-sf", "divided-screenwise hierarchical, sender-first (Ino et al., IPDPS 2003)", true,
-     detail::tiled_parameters, &detail::plan_dsh_sf},
+     detail::tiled_parameters, &detail::plan_dsh_sf, true},
     {"bswap", "binary swap with bounding rects, folding for any n (Ma et al., CG&A 1994)", false, {},
      &detail::plan_bswap},
     {"radixk", "radix-k with bounding rects (Peterka et al., SC09)", false, detail::radix_parameters,
      &detail::plan_radixk},
     {"direct", "direct send over tiles, tile d owned by rank d mod n (Hsu; Neumann, PRS 1993)", true,
-     detail::tiled_parameters, &detail::plan_direct},
+     detail::tiled_parameters, &detail::plan_direct, true, &plan::direct_send_owner},
     {"tree", "binary tree with bounding rects (Ma et al., CG&A 1994)", false, {}, &detail::plan_tree},
 };
 

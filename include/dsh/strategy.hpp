@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -31,6 +32,13 @@ struct plan_options {
   int tile_columns = 1;  // "tiles": tx x ty screen tiles (tiled strategies)
   int tile_rows = 1;
   std::vector<int> k;    // "k": radix-k factors (empty: the default factorization)
+  // Only these tiles (ascending, distinct), for a rank that plans just its
+  // part of the screen (dsh/participation.hpp). A strategy with
+  // plans_tile_subsets returns exactly the tasks and owners its full plan has
+  // in these tiles, in the same order; others ignore it and plan everything.
+  // Unset: every tile.
+  std::optional<std::vector<int>> only_tiles;
+  friend bool operator==(const plan_options&, const plan_options&) = default;
 };
 
 // One parameter a strategy takes: its name, its text syntax (for command
@@ -49,6 +57,14 @@ struct strategy {
   bool tiled = false;            // plans over tile_columns x tile_rows tiles (else one region, 1 x 1)
   std::span<const parameter* const> parameters{};
   schedule (*plan)(const layout&, const plan_options&) = nullptr;
+  // Tiled strategies whose tiles are planned independently, each from its own
+  // participants only, set this: their planner honours plan_options::only_tiles,
+  // so that an MPI rank can plan just the tiles it takes part in.
+  bool plans_tile_subsets = false;
+  // Such a strategy that names tile d's owner before planning, whatever the
+  // layout (direct send: d mod n), says so here: the owner then takes part in
+  // the tile even where it has no pixels. nullptr: every owner has pixels in its tile.
+  int (*fixed_owner)(int tile, int ranks) = nullptr;
 
   // Strategies are identified by name.
   friend constexpr bool operator==(const strategy& a, const strategy& b) noexcept { return a.name == b.name; }
@@ -131,10 +147,14 @@ inline void set_parameter(const strategy& s, std::string_view name, std::string_
 }
 
 // Runs s's planner and stamps the schedule with s's name and parameters.
-// Untiled strategies plan over one region whatever o's tiles say.
+// Untiled strategies plan over one region whatever o's tiles say (and every
+// tile of it, whatever o.only_tiles says).
 [[nodiscard]] inline schedule make_plan(const strategy& s, const layout& l, plan_options o = {}) {
   if (s.plan == nullptr) throw error(-1, "method", std::string(s.name), "strategy has no planner");
-  if (!s.tiled) o.tile_columns = o.tile_rows = 1;
+  if (!s.tiled) {
+    o.tile_columns = o.tile_rows = 1;
+    o.only_tiles.reset();
+  }
   schedule out = s.plan(l, o);
   out.method = std::string(s.name);
   if (out.parameters.empty()) out.parameters = describe_parameters(s, o);  // planners may state what they chose

@@ -29,7 +29,7 @@ TEST_CASE("tile counts past int are one error naming tiles", "[hostile][tiling]"
     CHECK_THAT(e.problem(), Catch::StartsWith(std::string(c.count) + " tiles; at most 1048576 (2^20)"));
     // The planners take the same path (they used to crash in participants()).
     const dsh::layout l{.width = c.w, .height = c.h, .order = {0}, .rects = {{0, 0, 10, 1}}};
-    for (const dsh::strategy m : {dsh::method::dsh_rf, dsh::method::dsh_sf, dsh::method::direct})
+    for (const dsh::strategy& m : {dsh::method::dsh_rf, dsh::method::dsh_sf, dsh::method::direct})
       CHECK(error_from([&] { (void)dsh::make_plan(m, l, {c.tx, c.ty, {}}); }).field() == "tiles");
   }
   const dsh::tiling most(1024, 1024, 1024, 1024);
@@ -43,7 +43,7 @@ TEST_CASE("full-screen ranks on a huge tile grid are one error, not gigabytes of
     l.order.push_back(q);
     l.rects.push_back(l.screen());
   }
-  for (const dsh::strategy m : {dsh::method::dsh_rf, dsh::method::direct}) {
+  for (const dsh::strategy& m : {dsh::method::dsh_rf, dsh::method::direct}) {
     const dsh::error e = error_from([&] { (void)dsh::make_plan(m, l, {.tile_columns = 1024, .tile_rows = 1024}); });
     CHECK(e.field() == "tiles");
     CHECK(e.value() == "1024x1024");

@@ -329,11 +329,143 @@ TEST_CASE("tight per-tile rects from real images give valid, exact schedules", "
     }
     dsh::validate(l);
     for (int q = 0; q < l.size(); ++q) dsh::validate_partial(l, q, partials[std::size_t(q)].const_view());
-    for (const dsh::strategy m : {dsh::method::dsh_rf, dsh::method::dsh_sf, dsh::method::direct, dsh::method::bswap}) {
+    for (const dsh::strategy& m : {dsh::method::dsh_rf, dsh::method::dsh_sf, dsh::method::direct, dsh::method::bswap}) {
       const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
       dsh::validate(l, s);
       engine_matches_exact<dsh::rgba32f, dsh::rgba32f>(l, s, partials);
     }
+  });
+}
+
+namespace {
+
+// The tasks and owners of tile d, in list order.
+std::pair<std::vector<dsh::task>, std::vector<dsh::owner_region>> tile_part(const dsh::schedule& s, const dsh::tiling& t,
+                                                                              int d) {
+  std::pair<std::vector<dsh::task>, std::vector<dsh::owner_region>> out;
+  for (const dsh::task& k : s.tasks)
+    if (k.tile == d) out.first.push_back(k);
+  for (const dsh::owner_region& o : s.owners)
+    if (!o.region.empty() && t.tile_of(o.region.x0, o.region.y0) == d) out.second.push_back(o);
+  return out;
+}
+
+// The tasks of one message (stage, src, dst), in list order.
+std::vector<dsh::task> message_tasks(const dsh::schedule& s, int stage, int src, int dst) {
+  std::vector<dsh::task> out;
+  for (const dsh::task& k : s.tasks)
+    if (k.stage == stage && k.src == src && k.dst == dst) out.push_back(k);
+  return out;
+}
+
+// Per-rank plans against the whole screen's: every rank's plan of its own
+// tiles (from its own tight rects and what share_tiles says the others send
+// it) has exactly the whole plan's tasks and owners in those tiles; the
+// union over ranks is the whole plan; every message has the same pieces in
+// the same order in the sender's plan, the receiver's and the whole one.
+void per_rank_plans_match(const dsh::layout& l, const dsh::strategy& m, int tx, int ty, int root) {
+  const dsh::tiling t(l.width, l.height, tx, ty);
+  dsh::schedule whole = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
+  dsh::sort_tasks_by_tile(whole);
+  dsh::schedule whole_delivered = dsh::deliver_to(l, whole, root);
+  dsh::sort_tasks_by_tile(whole_delivered);
+  const int n = l.size();
+  std::vector<dsh::tile_sharing> share;
+  for (int q = 0; q < n; ++q) share.push_back(dsh::share_tiles(m, l, t, q));
+  std::vector<dsh::schedule> mine(static_cast<std::size_t>(n)), delivered(static_cast<std::size_t>(n));
+  std::vector<std::vector<char>> plans_own(static_cast<std::size_t>(n), std::vector<char>(std::size_t(t.count()), 0));
+  for (int q = 0; q < n; ++q) {
+    const dsh::tile_sharing& sh = share[std::size_t(q)];
+    RC_ASSERT(sh.mine == dsh::tiles_taking_part(m, l, t, q));
+    for (const int d : sh.mine) plans_own[std::size_t(q)][std::size_t(d)] = 1;
+    // What rank q knows: its own tight rects, the others' in the tiles they send it.
+    dsh::layout lq = l;
+    if (l.has_tight())
+      for (int r = 0; r < n; ++r) {
+        if (r == q) continue;
+        RC_ASSERT(share[std::size_t(r)].send[std::size_t(q)] == sh.receive[std::size_t(r)]);  // both ends agree
+        const std::vector<int>& from_r = sh.receive[std::size_t(r)];
+        std::vector<dsh::tile_rect> kept;
+        for (const dsh::tile_rect& tr : l.tight[std::size_t(r)])
+          if (std::binary_search(from_r.begin(), from_r.end(), tr.tile)) kept.push_back(tr);
+        lq.tight[std::size_t(r)] = std::move(kept);
+      }
+    dsh::plan_options po{.tile_columns = tx, .tile_rows = ty, .k = {}};
+    po.only_tiles = sh.mine;
+    mine[std::size_t(q)] = dsh::make_plan(m, lq, po);
+    dsh::sort_tasks_by_tile(mine[std::size_t(q)]);
+    delivered[std::size_t(q)] = dsh::deliver_to(lq, mine[std::size_t(q)], root);
+    dsh::sort_tasks_by_tile(delivered[std::size_t(q)]);
+  }
+  // Gathering to the root: the root knows every tight rect and plans every
+  // tile (it receives every owner's region); the others plan their own.
+  delivered[std::size_t(root)] = whole_delivered;
+  std::vector<std::vector<char>> plans_delivered = plans_own;
+  plans_delivered[std::size_t(root)].assign(std::size_t(t.count()), 1);
+  for (const bool deliver : {false, true}) {
+    const dsh::schedule& w = deliver ? whole_delivered : whole;
+    const auto& part = deliver ? delivered : mine;
+    const auto& plans = deliver ? plans_delivered : plans_own;
+    dsh::schedule united = w;
+    united.tasks.clear();
+    united.owners.clear();
+    for (int d = 0; d < t.count(); ++d) {
+      const auto want = tile_part(w, t, d);
+      int planner = -1;
+      for (int q = 0; q < n; ++q) {
+        const auto got = tile_part(part[std::size_t(q)], t, d);
+        if (!plans[std::size_t(q)][std::size_t(d)]) {
+          RC_ASSERT(got.first.empty() && got.second.empty());  // nothing of tiles it takes no part in
+          continue;
+        }
+        RC_ASSERT(got == want);  // task for task, owner for owner
+        if (planner < 0) planner = q;
+      }
+      // Every rank a task or an owner names plans its tile.
+      for (const dsh::task& k : want.first) RC_ASSERT(plans[std::size_t(k.src)][std::size_t(d)] && plans[std::size_t(k.dst)][std::size_t(d)]);
+      for (const dsh::owner_region& o : want.second) RC_ASSERT(plans[std::size_t(o.owner)][std::size_t(d)]);
+      if (planner < 0) {
+        RC_ASSERT(want.first.empty() && want.second.empty());
+        continue;
+      }
+      const auto got = tile_part(part[std::size_t(planner)], t, d);
+      united.tasks.insert(united.tasks.end(), got.first.begin(), got.first.end());
+      united.owners.insert(united.owners.end(), got.second.begin(), got.second.end());
+    }
+    RC_ASSERT(united.tasks == w.tasks);
+    RC_ASSERT(std::is_permutation(united.owners.begin(), united.owners.end(), w.owners.begin(), w.owners.end()));
+    for (const dsh::task& k : w.tasks) {
+      const auto want = message_tasks(w, k.stage, k.src, k.dst);
+      RC_ASSERT(message_tasks(part[std::size_t(k.src)], k.stage, k.src, k.dst) == want);
+      RC_ASSERT(message_tasks(part[std::size_t(k.dst)], k.stage, k.src, k.dst) == want);
+    }
+  }
+}
+
+}  // namespace
+
+TEST_CASE("per-rank plans of their own tiles: their union is the whole screen's plan", "[property][participation]") {
+  rc::prop("dsh-rf, dsh-sf, direct; with and without tight rects; with deliver_to", [] {
+    dsh::layout l = *gen_layout(40, 48);
+    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    if (*rc::gen::arbitrary<bool>()) {
+      const dsh::tiling t(l.width, l.height, tx, ty);
+      const auto partials = random_partials<dsh::rgba32f>(l);
+      l.tight_columns = tx;
+      l.tight_rows = ty;
+      for (int q = 0; q < l.size(); ++q) {
+        l.rects[std::size_t(q)] = dsh::active_bounds(partials[std::size_t(q)].const_view());
+        l.tight.push_back(dsh::active_bounds_per_tile(partials[std::size_t(q)].const_view(), t));
+      }
+    }
+    const dsh::strategy m = *rc::gen::elementOf(std::vector<dsh::strategy>{dsh::method::dsh_rf, dsh::method::dsh_sf, dsh::method::direct});
+    per_rank_plans_match(l, m, tx, ty, *rc::gen::inRange(0, l.size()));
+  });
+  rc::prop("block-grid layouts from random cameras", [] {
+    const dsh::layout l = *dsh_test::gen_block_layout(5, 80);
+    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const dsh::strategy m = *rc::gen::elementOf(std::vector<dsh::strategy>{dsh::method::dsh_rf, dsh::method::direct});
+    per_rank_plans_match(l, m, tx, ty, *rc::gen::inRange(0, l.size()));
   });
 }
 

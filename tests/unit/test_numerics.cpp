@@ -71,7 +71,7 @@ TEST_CASE("near-opaque layers stay within the bound", "[numerics]") {
 TEST_CASE("10^4 layers of alpha 1e-5 accumulate within the bound", "[numerics]") {
   const auto l = stack(10000);
   const auto p = layers(10000, 1e-5f);
-  for (const dsh::strategy m : {dsh::method::dsh_rf, dsh::method::bswap, dsh::method::tree}) {
+  for (const dsh::strategy& m : {dsh::method::dsh_rf, dsh::method::bswap, dsh::method::tree}) {
     const auto img = dsh::serial::composite(l, dsh::make_plan(m, l), p);
     CHECK(img.at(0, 0).a == Approx(1.0 - std::pow(1.0 - double(1e-5f), 10000.0)).epsilon(1e-6));
     CHECK(norm_error(img, p) <= dsh::composite_error_bound<dsh::rgba32f>(10000));

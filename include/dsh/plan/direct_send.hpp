@@ -8,7 +8,11 @@
 // in tile d sends its rect in the tile (tight or rect ∩ tile) to the owner,
 // which combines all pieces in visibility order. Every tile has an owner,
 // including empty ones. Fewest pixels moved, but up to n - 1 messages per owner.
+// With `only` (ascending tile indices) the schedule holds just those tiles,
+// exactly as the full schedule lists them.
 #pragma once
+
+#include <vector>
 
 #include "dsh/layout.hpp"
 #include "dsh/schedule.hpp"
@@ -16,17 +20,22 @@
 
 namespace dsh::plan {
 
-[[nodiscard]] inline schedule direct_send(const layout& l, const tiling& t) {
+// The owner of tile d among n ranks.
+[[nodiscard]] constexpr int direct_send_owner(int tile, int ranks) noexcept { return tile % ranks; }
+
+[[nodiscard]] inline schedule direct_send(const layout& l, const tiling& t, const std::vector<int>* only = nullptr) {
   validate(l);
-  const tile_participants p = participants(l, t);
+  const tile_participants p = participants(l, t, only);
   schedule s;
   s.ranks = l.size();
   s.width = l.width;
   s.height = l.height;
   s.tile_columns = t.columns();
   s.tile_rows = t.rows();
-  for (int d = 0; d < t.count(); ++d) {
-    const int owner = d % l.size();
+  const int tiles = only ? int(only->size()) : t.count();
+  for (int k = 0; k < tiles; ++k) {
+    const int d = only ? (*only)[std::size_t(k)] : k;
+    const int owner = direct_send_owner(d, l.size());
     for (int e = p.offsets[std::size_t(d)]; e < p.offsets[std::size_t(d) + 1]; ++e) {
       const int q = p.ranks[std::size_t(e)];
       if (q == owner) continue;

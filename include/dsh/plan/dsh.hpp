@@ -17,7 +17,9 @@
 //      drop both from S; drop q_s from W.
 //  * The one rank left in W owns the tile; an empty tile has no owner.
 // Tasks are listed tile by tile, stage by stage, in emission order; owners
-// tile by tile. Per tile with m participants: ceil(log2 m) <= stages <= f(m),
+// tile by tile. Tiles are independent: with `only` (ascending tile indices)
+// the schedule holds just those tiles' tasks and owners, exactly as the full
+// schedule lists them (what an MPI rank plans of its own tiles). Per tile with m participants: ceil(log2 m) <= stages <= f(m),
 // f(1) = 0, f(m) = 1 + f(m - ceil((m - 1) / 3)).
 #pragma once
 
@@ -33,9 +35,10 @@ namespace dsh::plan {
 
 enum class dsh_scheme { receiver_first, sender_first };
 
-[[nodiscard]] inline schedule dsh(const layout& l, const tiling& t, dsh_scheme scheme = dsh_scheme::receiver_first) {
+[[nodiscard]] inline schedule dsh(const layout& l, const tiling& t, dsh_scheme scheme = dsh_scheme::receiver_first,
+                                  const std::vector<int>* only = nullptr) {
   validate(l);
-  const tile_participants p = participants(l, t);
+  const tile_participants p = participants(l, t, only);
   schedule s;
   s.ranks = l.size();
   s.width = l.width;
@@ -49,7 +52,9 @@ enum class dsh_scheme { receiver_first, sender_first };
   std::vector<int> prev, next, by_priority;
   std::vector<char> in_s;
 
-  for (int d = 0; d < t.count(); ++d) {
+  const int tiles = only ? int(only->size()) : t.count();
+  for (int k = 0; k < tiles; ++k) {
+    const int d = only ? (*only)[std::size_t(k)] : k;
     const int m = p.count(d);
     if (m == 0) continue;
     const int base = p.offsets[std::size_t(d)];
