@@ -66,8 +66,12 @@ void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string&
           o.deliver_to_root = deliver;
           dsh::mpi::compositor c(comm, o);
           const dsh::mpi::frame f = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
-          // Everybody gets the same statistics.
-          check(f.stats.ranks == n && f.stats.stages == c.last_schedule().stage_count(), how + ": stats");
+          // Everybody gets the same statistics: stages is the most any rank
+          // runs; the gathering root plans the whole screen, the others
+          // their own tiles (which are part of it).
+          check(f.stats.ranks == n && f.stats.stages >= c.last_schedule().stage_count() &&
+                    (me != n - 1 || f.stats.stages == c.last_schedule().stage_count()),
+                how + ": stats");
           if (me == n - 1) {
             const dsh::image<dsh::rgba32f>& img = f.final_image.as<dsh::rgba32f>();
             check(img.bounds() == (dsh::rect{0, 0, s.width, s.height}), how + ": gathered bounds");

@@ -209,6 +209,49 @@ int main(int argc, char** argv) {
         }
       }
     }
+
+    // 6. Plan reuse: a frame whose layout did not change reuses every rank's
+    //    plan, one whose layout changed reuses none, and every frame's image
+    //    is bit for bit a fresh compositor's (which has nothing to reuse).
+    //    Without validation, DSH and direct send plan only each rank's tiles.
+    {
+      const int w = 37, h = 29;
+      const scene a = dsh_mpi_test::make_scene(700u, n, 40, false, -1, w, h);
+      const scene b = dsh_mpi_test::make_scene(701u, n, 40, false, -1, w, h);
+      scene dimmer = a;  // other pixels, the same rects, tight rects and order: the same plan
+      for (auto& fr : dimmer.frames)
+        for (auto& p : fr.pixels()) p = {p.r * 0.5f, p.g * 0.5f, p.b * 0.5f, p.a * 0.5f};
+      auto layout_of = [](const scene& s) {
+        std::vector<dsh::rect> r;
+        for (const auto& fr : s.frames) r.push_back(dsh::active_bounds(fr.const_view()));
+        return std::make_pair(s.order, r);
+      };
+      const bool b_differs = layout_of(a) != layout_of(b);
+      const std::vector<std::pair<const scene*, int>> frames{{&a, 0}, {&a, n}, {&b, 0}, {&a, 0}, {&dimmer, n}, {&dimmer, n}};
+      for (const dsh::strategy& m : {dsh::method::dsh_rf, dsh::method::direct, dsh::method::bswap}) {
+        for (const bool gather : {true, false}) {
+          const dsh::mpi::options o{.method = m, .tiles = {3, 2},
+                                    .result = gather ? dsh::mpi::result::gather(root) : dsh::mpi::result::distributed(),
+                                    .width = w, .height = h};
+          dsh::mpi::compositor c(world, o);
+          dsh::mpi::frame g;
+          for (std::size_t k = 0; k < frames.size(); ++k) {
+            const scene& s = *frames[k].first;
+            c.composite_into(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)], g);
+            dsh::mpi::compositor fresh(world, o);
+            const dsh::mpi::frame want = fresh.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+            const std::string what = "plan reuse " + std::string(m.name) + (gather ? " gather" : " distributed") +
+                                     " frame " + std::to_string(k);
+            check(fresh.settings().method == m && want.stats.plan_reused == 0, what + ": a fresh compositor reused a plan");
+            if (k != 2 || b_differs)
+              check(g.stats.plan_reused == frames[k].second,
+                    what + ": " + std::to_string(g.stats.plan_reused) + " ranks reused, expected " + std::to_string(frames[k].second));
+            check(g.final_image == want.final_image && g.owned == want.owned, what + ": differs from a fresh compositor's");
+            if (gather && me == root) check(g.final_image.as<dsh::rgba32f>() == in_process(c, s), what + ": differs from in-process");
+          }
+        }
+      }
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rank %d: unexpected exception: %s\n", me, e.what());
     MPI_Abort(world, 3);

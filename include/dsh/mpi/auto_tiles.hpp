@@ -35,8 +35,8 @@ struct auto_tiles_state {
     frames_since = 0;
   }
 
-  // Collective: this frame's tiling and, with tight tiles, every rank's
-  // tight rects for it in l. Estimating plans every candidate tiling, which
+  // Collective: this frame's tiling and, with tight tiles, the tight rects
+  // for it in l that this rank plans with (metadata.hpp). Estimating plans every candidate tiling, which
   // may run out of memory on one rank: held in `failure` and, with tight
   // tiles, told to every rank by the MPI_Allgather of the rect counts (a
   // count of -1), which throws the same error everywhere; otherwise the
@@ -66,7 +66,7 @@ struct auto_tiles_state {
       if (all[q] < 0) throw_everywhere(comm, int(q), failure.own);
       counts[q].tile_rects = all[q];
     }
-    share_tight_rects(comm, l, counts, my_tiles, t);
+    (void)share_tight_rects(comm, l, counts, my_tiles, t, o);  // sparse where ranks plan their own tiles
     return t;
   }
 };

@@ -11,8 +11,11 @@
 //     rank sees the same first problem — options that differ, a local error,
 //     positions that are not a permutation — and throws the same dsh::error
 //     before any pixel moves (agreement.hpp);
-//  3. tight per-tile rects (metadata.hpp), planning (the strategy table,
-//     dsh/plan.hpp; dsh::deliver_to when gathering; validation if asked);
+//  3. tight per-tile rects, only to the ranks that share a tile, all to a
+//     gathering root (metadata.hpp); planning of the tiles this rank takes
+//     part in (dsh/participation.hpp; the strategy table, dsh/plan.hpp;
+//     dsh::deliver_to when gathering; validation if asked), or the last
+//     frame's schedule again when its inputs did not change;
 //  4. every large buffer of the frame, allocated at once and agreed on;
 //  5. the exchange engine (exchange.hpp) over this rank's working buffer;
 //  6. background and final format, gathered or kept (gather.hpp);
@@ -24,6 +27,7 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -49,12 +53,20 @@
 #include "dsh/mpi/options.hpp"
 #include "dsh/mpi/record.hpp"
 #include "dsh/message_limits.hpp"
+#include "dsh/participation.hpp"
 #include "dsh/schedule.hpp"
 #include "dsh/strategy.hpp"
 #include "dsh/validate.hpp"
 #include "dsh/working_buffer.hpp"
 
 namespace dsh::mpi {
+
+// Where a frame's step 2-3 time went, and the metadata it moved (this rank's).
+struct frame_times {
+  double metadata = 0;  // seconds exchanging records and tight rects
+  double planning = 0;  // seconds planning (or checking that the last plan still holds)
+  std::int64_t metadata_bytes = 0;  // sent + received
+};
 
 template <blend_policy Blend = over_blend>
 class basic_compositor {
@@ -71,7 +83,11 @@ class basic_compositor {
   [[nodiscard]] int rank() const noexcept { return comm_->rank(); }
   [[nodiscard]] int size() const noexcept { return comm_->size(); }
   [[nodiscard]] const options& settings() const noexcept { return options_; }
-  // The layout and schedule of the last frame (the same on every rank).
+  // The layout and schedule of the last frame, as this rank planned it: the
+  // whole screen on a gathering root, with options.validate, and for
+  // strategies that plan every tile on every rank; otherwise the tiles this
+  // rank takes part in (and the tight rects of them), as the whole
+  // screen's plan has them (dsh/participation.hpp).
   [[nodiscard]] const layout& last_layout() const noexcept { return layout_; }
   [[nodiscard]] const schedule& last_schedule() const noexcept { return schedule_; }
   // Estimates of every candidate tiling when tiles are automatic (the latest).
@@ -108,21 +124,26 @@ class basic_compositor {
       const double t0 = MPI_Wtime();
       std::vector<tile_rect> my_tiles;
       const frame_record mine = local_record(view, visibility_position, my_tiles);
+      frame_times times;
+      const double m0 = MPI_Wtime();
       const std::vector<frame_record> records = exchange_records(comm_->get(), mine);
+      times.metadata = MPI_Wtime() - m0;
+      times.metadata_bytes = std::int64_t(frame_record::ints * sizeof(int)) * size();  // sent 1, received n - 1
       agree_on_records(records);
       held_failure failure;  // local failures from here on, agreed in steps 4 and 7
-      plan_frame(view, records, my_tiles, failure);
+      plan_frame(view, records, my_tiles, failure, times);
       prepare<In>(f, failure);
       const double t1 = MPI_Wtime();
       const traffic t = run_exchange(view, failure);
       const double t2 = MPI_Wtime();
       finish(f, failure);
       const double t3 = MPI_Wtime();
-      f.stats = frame_statistics(t, t1 - t0, t2 - t1, t3 - t2, t3 - t0, failure);
+      f.stats = frame_statistics(t, t1 - t0, t2 - t1, t3 - t2, t3 - t0, times, failure);
     } catch (...) {
       // Every rank gets here alike (the errors above are collective): the
-      // next frame estimates tilings afresh on every rank.
+      // next frame estimates tilings afresh on every rank, and plans afresh.
       auto_.reset();
+      plan_valid_ = false;
       throw;
     }
   }
@@ -148,17 +169,25 @@ class basic_compositor {
       if (records[std::size_t(q)].failed) throw_everywhere(comm_->get(), q, local_error_);
   }
 
-  // Step 3: the layout and the schedule, identical on every rank.
+  // Step 3: the layout and the schedule. With a strategy that plans tile
+  // subsets (DSH, direct send), each rank learns the tight rects of, and
+  // plans, only the tiles it takes part in (dsh/participation.hpp); a
+  // gathering root, which receives every owner's region, plans them all.
+  // The schedule is reused when its inputs (this rank's layout and plan
+  // options) are what they were last frame: planning is deterministic.
   template <class In>
   void plan_frame(image_view<const In> view, const std::vector<frame_record>& records, std::vector<tile_rect>& my_tiles,
-                  held_failure& failure) {
+                  held_failure& failure, frame_times& times) {
     layout l = layout_from_records(records, options_.width, options_.height);
-    plan_options po{1, 1, options_.k};
+    plan_options po{1, 1, options_.k, std::nullopt};
+    const int root = options_.result.gather ? options_.result.root : -1;
     if (options_.method.tiled) {
       tiling t;
       if (!options_.tiles.automatic) {
         t = fixed_tiling(options_);
-        if (options_.tight_tiles) share_tight_rects(comm_->get(), l, records, my_tiles, t);
+        const double m0 = MPI_Wtime();
+        if (options_.tight_tiles) times.metadata_bytes += share_tight_rects(comm_->get(), l, records, my_tiles, t, options_);
+        times.metadata += MPI_Wtime() - m0;
       } else {
         const bool estimate = auto_.due(options_.auto_interval);
         // Collective when measured, so outside anything that may fail locally.
@@ -167,20 +196,35 @@ class basic_compositor {
       }
       po.tile_columns = t.columns();
       po.tile_rows = t.rows();
+      if (plans_own_tiles(options_) && rank() != root) po.only_tiles = tiles_taking_part(options_.method, l, t, rank());
     }
     // Planning, reshaping and checking reach the same verdict on every rank
-    // (they see the same layout); running out of memory is local. Both are
-    // held and agreed on in step 4.
-    attempt(failure, rank(), "planning", [&] {
-      schedule s = make_plan(options_.method, l, po);
-      if (options_.result.gather && options_.deliver_to_root && options_.wire == format::rgba32f)
-        s = deliver_to(l, std::move(s), options_.result.root);
-      if (options_.validate) validate(l, s);
-      check_piece_sizes(s, bytes_per_pixel(options_.wire), bytes_per_pixel(options_.final_format),
-                        options_.result.gather ? options_.result.root : -1);
-      layout_ = std::move(l);
-      schedule_ = std::move(s);
-    }, -1);
+    // that plans a tile (they see the same inputs for it); running out of
+    // memory is local. Both are held and agreed on in step 4.
+    const double p0 = MPI_Wtime();
+    reused_ = plan_valid_ && po == plan_options_ && same_layout(l, layout_);
+    if (!reused_) {
+      plan_valid_ = false;
+      attempt(failure, rank(), "planning", [&] {
+        schedule s = make_plan(options_.method, l, po);
+        if (options_.result.gather && options_.deliver_to_root && options_.wire == format::rgba32f)
+          s = deliver_to(l, std::move(s), options_.result.root);
+        if (options_.method.tiled) sort_tasks_by_tile(s);  // messages list their pieces alike on both ends
+        if (options_.validate && !po.only_tiles) validate(l, s);  // a rank's own tiles are not the whole screen
+        check_piece_sizes(s, bytes_per_pixel(options_.wire), bytes_per_pixel(options_.final_format),
+                          options_.result.gather ? options_.result.root : -1);
+        layout_ = std::move(l);
+        schedule_ = std::move(s);
+        plan_options_ = std::move(po);
+        plan_valid_ = true;
+      }, -1);
+    }
+    times.planning += MPI_Wtime() - p0;
+  }
+
+  [[nodiscard]] static bool same_layout(const layout& a, const layout& b) noexcept {
+    return a.width == b.width && a.height == b.height && a.order == b.order && a.rects == b.rects &&
+           a.tight_columns == b.tight_columns && a.tight_rows == b.tight_rows && a.tight == b.tight;
   }
 
   // Step 4: every large buffer of the frame at once (frame_buffers), then
@@ -236,9 +280,13 @@ class basic_compositor {
 
   // Step 7 (throws on every rank if any rank holds a failure).
   frame_stats frame_statistics(const traffic& t, double plan_s, double exchange_s, double gather_s, double total_s,
-                               const held_failure& failure) {
+                               const frame_times& times, const held_failure& failure) {
     frame_stats st = local_frame_stats(options_.method.name, options_.wire, options_.final_format, size(), schedule_,
                                        t, plan_s, exchange_s, gather_s, total_s);
+    st.metadata_seconds = times.metadata;
+    st.planning_seconds = times.planning;
+    st.local_metadata_bytes = times.metadata_bytes;
+    st.local_plan_reused = reused_;
     reduce_frame_stats(comm_->get(), st, failure);
     return st;
   }
@@ -250,6 +298,9 @@ class basic_compositor {
   std::optional<error> local_error_;
   layout layout_;
   schedule schedule_;
+  plan_options plan_options_;  // what schedule_ was planned with
+  bool plan_valid_ = false;    // schedule_ is the plan of layout_ and plan_options_
+  bool reused_ = false;        // this frame reused it
   auto_tiles_state auto_;
   std::optional<cost_model> model_;
   frame_buffers buffers_;

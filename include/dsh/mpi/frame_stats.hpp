@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdint>
 #include <cstdio>
 #include <string>
 #include <string_view>
@@ -36,6 +37,16 @@ struct frame_stats {
   // can exceed composite.max): composite = plan + exchange on one rank,
   // total = composite + gather on one rank.
   summary plan, exchange, gather, composite, total;
+  // Metadata and planning (issue 11): within plan, the seconds exchanging
+  // frame records and tight per-tile rects (metadata) and planning or
+  // checking that last frame's plan holds (planning); the bytes of records
+  // and tight rects this rank sent + received; how many ranks reused their
+  // plan. Local values first, then the reduced ones.
+  double metadata_seconds = 0, planning_seconds = 0;
+  std::int64_t local_metadata_bytes = 0;
+  bool local_plan_reused = false;
+  summary metadata_bytes, metadata, planning;
+  int plan_reused = 0;
 
   [[nodiscard]] std::string to_json() const {
     auto num = [](double v) {
@@ -47,10 +58,11 @@ struct frame_stats {
     auto str = [](const std::string& s) { return "\"" + s + "\""; };  // names are [a-z0-9-]
     return "{\"method\":" + str(method) + ",\"wire\":" + str(wire) + ",\"final_format\":" + str(final_format) +
            ",\"ranks\":" + std::to_string(ranks) + ",\"stages\":" + std::to_string(stages) + ",\"tiles\":[" +
-           std::to_string(tile_columns) + "," + std::to_string(tile_rows) + "],\"bytes_sent\":" + sum(bytes_sent) +
+           std::to_string(tile_columns) + "," + std::to_string(tile_rows) + "],\"metadata_bytes\":" + sum(metadata_bytes) +
+           ",\"plan_reused\":" + std::to_string(plan_reused) + ",\"bytes_sent\":" + sum(bytes_sent) +
            ",\"bytes_received\":" + sum(bytes_received) + ",\"pixels_sent\":" + sum(pixels_sent) +
            ",\"pixels_received\":" + sum(pixels_received) + ",\"messages_sent\":" + sum(messages_sent) +
-           ",\"messages_received\":" + sum(messages_received) + ",\"seconds\":{\"plan\":" + sum(plan) +
+           ",\"messages_received\":" + sum(messages_received) + ",\"seconds\":{\"plan\":" + sum(plan) + ",\"metadata\":" + sum(metadata) + ",\"planning\":" + sum(planning) +
            ",\"exchange\":" + sum(exchange) + ",\"gather\":" + sum(gather) + ",\"composite\":" + sum(composite) +
            ",\"total\":" + sum(total) + "}}";
   }
@@ -77,7 +89,7 @@ struct frame_stats {
 }
 
 namespace detail {
-inline constexpr int reduced_fields = 12;  // each reduced by max, then the same by sum
+inline constexpr int reduced_fields = 17;  // each reduced by max, then the same by sum
 
 // MPI user operation on blocks of 2 * reduced_fields doubles: max of the first half, sum of the second.
 inline void max_then_sum(void* in, void* inout, int* len, MPI_Datatype*) {
@@ -105,6 +117,8 @@ inline void reduce_frame_stats(MPI_Comm comm, frame_stats& st, const held_failur
                                    double(t.pixels_received), double(t.messages_sent), double(t.messages_received),
                                    st.plan_seconds, st.exchange_seconds, st.gather_seconds,
                                    st.plan_seconds + st.exchange_seconds, st.total_seconds,
+                                   double(st.local_metadata_bytes), st.metadata_seconds, st.planning_seconds,
+                                   st.local_plan_reused ? 1.0 : 0.0, double(st.stages),
                                    failure.own ? double(n - me) : 0.0};
   for (int i = 0; i < fields; ++i) v[std::size_t(fields + i)] = v[std::size_t(i)];
   std::array<double, 2 * fields> r{};
@@ -114,10 +128,14 @@ inline void reduce_frame_stats(MPI_Comm comm, frame_stats& st, const held_failur
   MPI_Op_free(&op);
   detail::check(rc, "MPI_Allreduce");
   if (const int first = n - int(r[std::size_t(fields - 1)]); first < n) throw_everywhere(comm, first, failure.own);
-  summary* out[fields - 1] = {&st.bytes_sent, &st.bytes_received, &st.pixels_sent, &st.pixels_received,
+  summary* out[] = {&st.bytes_sent, &st.bytes_received, &st.pixels_sent, &st.pixels_received,
                           &st.messages_sent, &st.messages_received, &st.plan, &st.exchange, &st.gather,
-                          &st.composite, &st.total};
-  for (int i = 0; i < fields - 1; ++i) *out[i] = {r[std::size_t(i)], r[std::size_t(fields + i)] / double(n)};
+                          &st.composite, &st.total, &st.metadata_bytes, &st.metadata, &st.planning};
+  constexpr int summaries = int(sizeof out / sizeof out[0]);
+  for (int i = 0; i < summaries; ++i) *out[i] = {r[std::size_t(i)], r[std::size_t(fields + i)] / double(n)};
+  st.plan_reused = int(r[std::size_t(fields + summaries)] + 0.5);  // the sum
+  st.stages = int(r[std::size_t(summaries + 1)]);  // the max: ranks that plan their own tiles see their stages
+
 }
 
 }  // namespace dsh::mpi

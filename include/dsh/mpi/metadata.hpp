@@ -1,9 +1,14 @@
 // dsh/mpi/metadata.hpp — what ranks tell each other before pixels move: the
-// frame records (one MPI_Allgather) and, for tiled methods, the tight
-// per-tile rects (one MPI_Allgatherv); from them, the layout every rank plans.
-// Their buffers have the same size on every rank; a large one (many ranks,
-// many tiles) is allocated under agreement first, so that a rank out of
-// memory does not leave the others in the collective (agreement.hpp).
+// frame records (one MPI_Allgather: every rank's rect, position and verdict)
+// and, for tiled methods, the tight per-tile rects. Those go only where they
+// are planned with (share_tight_rects_sparse, dsh/participation.hpp): each
+// rank sends its rect in a tile to the ranks that take part in the tile, point
+// to point, with sizes both ends know from the records; a gathering root,
+// which plans every tile, gets them all in one MPI_Gatherv. Strategies that
+// plan the whole screen on every rank get every rank's (MPI_Allgatherv,
+// share_tight_rects). Buffers whose size follows from the records are
+// allocated under agreement when large (many ranks, many tiles), so that a
+// rank out of memory does not leave the others waiting (agreement.hpp).
 #pragma once
 
 #include <mpi.h>
@@ -18,7 +23,10 @@
 #include "dsh/layout.hpp"
 #include "dsh/mpi/agreement.hpp"
 #include "dsh/mpi/error.hpp"
+#include "dsh/mpi/options.hpp"
 #include "dsh/mpi/record.hpp"
+#include "dsh/participation.hpp"
+#include "dsh/strategy.hpp"
 #include "dsh/tiling.hpp"
 
 namespace dsh::mpi {
@@ -57,9 +65,9 @@ namespace dsh::mpi {
 }
 
 // Collective: every rank's tight per-tile rects (counts from the records)
-// into l.tight, for t's tiling.
-inline void share_tight_rects(MPI_Comm comm, layout& l, const std::vector<frame_record>& records,
-                              const std::vector<tile_rect>& mine, const tiling& t) {
+// into l.tight, for t's tiling. Returns the bytes this rank sent and received.
+inline std::int64_t share_tight_rects(MPI_Comm comm, layout& l, const std::vector<frame_record>& records,
+                                      const std::vector<tile_rect>& mine, const tiling& t) {
   const int n = int(records.size());
   int me = 0;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
@@ -90,6 +98,133 @@ inline void share_tight_rects(MPI_Comm comm, layout& l, const std::vector<frame_
       const int* v = all.data() + displs[std::size_t(q)] + e;
       l.tight[std::size_t(q)].push_back(tile_rect{v[0], rect{v[1], v[2], v[3], v[4]}});
     }
+  return std::int64_t(sizeof(int)) * (std::int64_t(send.size()) + total - counts[std::size_t(me)]);
+}
+
+// Collective: the tight per-tile rects rank me plans with, into l.tight, for
+// t's tiling and strategy s (which plans tile subsets): its own, and from
+// every other rank r its rects in the tiles of r's rect that me takes part
+// in (tiles_taking_part). With root >= 0 (a gathered result), the root gets
+// every rank's instead, by one MPI_Gatherv (it plans every tile), and nobody
+// sends it the point-to-point ones. Messages hold 4 ints per shared tile (an
+// empty rect where the sender has no pixels), so their sizes follow from the
+// records' rects on both ends. Returns the bytes this rank sent and received.
+inline std::int64_t share_tight_rects_sparse(MPI_Comm comm, layout& l, const std::vector<frame_record>& records,
+                                             const std::vector<tile_rect>& mine, const tiling& t, const strategy& s,
+                                             int root, int tag = 5001) {
+  const int n = int(records.size());
+  int me = 0;
+  detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
+  l.tight_columns = t.columns();
+  l.tight_rows = t.rows();
+  const tile_sharing share = share_tiles(s, l, t, me);
+  // Sizes every rank computes alike: the root's gather (all tight rects) and
+  // a bound on any rank's point-to-point buffers.
+  std::int64_t total = 0;
+  for (const frame_record& r : records) total += 5 * std::int64_t(r.tile_rects);
+  if (root >= 0 && total > INT_MAX)
+    throw error(-1, "tight tile rects", std::to_string(total / 5), "too many to gather (more than 2^31 - 1 ints)");
+  if (4 * std::int64_t(t.count()) > INT_MAX)
+    throw error(-1, "tiles", std::to_string(t.count()), "too many tiles to share tight rects of");
+  const std::int64_t bound = 2 * 4 * std::int64_t(n) * most_tiles_taking_part(s, l, t);
+  std::vector<int> out, in, gathered, gather_counts, gather_displs;
+  std::vector<std::size_t> out_at(std::size_t(n) + 1, 0), in_at(std::size_t(n) + 1, 0);
+  for (int q = 0; q < n; ++q) {
+    const bool to_root = root >= 0 && q == root, from_root_only = root >= 0 && me == root;
+    out_at[std::size_t(q) + 1] = out_at[std::size_t(q)] + (to_root ? 0 : 4 * share.send[std::size_t(q)].size());
+    in_at[std::size_t(q) + 1] = in_at[std::size_t(q)] + (from_root_only ? 0 : 4 * share.receive[std::size_t(q)].size());
+  }
+  const bool gathering_root = root >= 0 && me == root;
+  allocate_agreed(comm, me, std::size_t(bound) * sizeof(int) + (root >= 0 ? std::size_t(total) * sizeof(int) : 0),
+                  "tight tile rects", [&] {
+    out.resize(out_at.back());
+    in.resize(in_at.back());
+    l.tight.assign(std::size_t(n), {});
+    if (gathering_root) {
+      gathered.resize(std::size_t(std::max<std::int64_t>(total, 1)));
+      gather_counts.resize(std::size_t(n));
+      gather_displs.resize(std::size_t(n));
+      for (int q = 0; q < n; ++q) l.tight[std::size_t(q)].reserve(std::size_t(records[std::size_t(q)].tile_rects));
+    }
+  });
+  // My rect in each shared tile (mine is ascending by tile, like every list).
+  for (int q = 0; q < n; ++q) {
+    if (out_at[std::size_t(q) + 1] == out_at[std::size_t(q)]) continue;
+    int* v = out.data() + out_at[std::size_t(q)];
+    auto it = mine.begin();
+    for (const int d : share.send[std::size_t(q)]) {
+      while (it != mine.end() && it->tile < d) ++it;
+      const rect r = it != mine.end() && it->tile == d ? it->bounds : rect{};
+      *v++ = r.x0, *v++ = r.y0, *v++ = r.x1, *v++ = r.y1;
+    }
+  }
+  std::vector<MPI_Request> requests;
+  for (int q = 0; q < n; ++q)
+    if (const std::size_t c = in_at[std::size_t(q) + 1] - in_at[std::size_t(q)]; c != 0) {
+      requests.emplace_back();
+      detail::check(MPI_Irecv(in.data() + in_at[std::size_t(q)], int(c), MPI_INT, q, tag, comm, &requests.back()),
+                    "MPI_Irecv");
+    }
+  for (int q = 0; q < n; ++q)
+    if (const std::size_t c = out_at[std::size_t(q) + 1] - out_at[std::size_t(q)]; c != 0) {
+      requests.emplace_back();
+      detail::check(MPI_Isend(out.data() + out_at[std::size_t(q)], int(c), MPI_INT, q, tag, comm, &requests.back()),
+                    "MPI_Isend");
+    }
+  std::int64_t bytes = std::int64_t(sizeof(int)) * std::int64_t(out.size() + in.size());
+  if (root >= 0) {
+    std::vector<int> send;
+    send.reserve(mine.size() * 5);
+    for (const tile_rect& tr : mine) send.insert(send.end(), {tr.tile, tr.bounds.x0, tr.bounds.y0, tr.bounds.x1, tr.bounds.y1});
+    if (gathering_root) {
+      std::int64_t at = 0;
+      for (int q = 0; q < n; ++q) {
+        gather_counts[std::size_t(q)] = 5 * records[std::size_t(q)].tile_rects;
+        gather_displs[std::size_t(q)] = int(at);
+        at += gather_counts[std::size_t(q)];
+      }
+      bytes += std::int64_t(sizeof(int)) * (total - std::int64_t(send.size()));
+    } else {
+      bytes += std::int64_t(sizeof(int)) * std::int64_t(send.size());
+    }
+    detail::check(MPI_Gatherv(send.data(), int(send.size()), MPI_INT, gathered.data(), gather_counts.data(),
+                              gather_displs.data(), MPI_INT, root, comm),
+                  "MPI_Gatherv");
+    if (gathering_root)
+      for (int q = 0; q < n; ++q)
+        for (int e = 0; e < gather_counts[std::size_t(q)]; e += 5) {
+          const int* v = gathered.data() + gather_displs[std::size_t(q)] + e;
+          l.tight[std::size_t(q)].push_back(tile_rect{v[0], rect{v[1], v[2], v[3], v[4]}});
+        }
+  }
+  detail::check(MPI_Waitall(int(requests.size()), requests.data(), MPI_STATUSES_IGNORE), "MPI_Waitall");
+  if (!gathering_root) {
+    l.tight[std::size_t(me)] = mine;
+    for (int q = 0; q < n; ++q) {
+      const int* v = in.data() + in_at[std::size_t(q)];
+      for (const int d : share.receive[std::size_t(q)]) {
+        const rect r{v[0], v[1], v[2], v[3]};
+        v += 4;
+        if (!r.empty()) l.tight[std::size_t(q)].push_back(tile_rect{d, r});
+      }
+    }
+  }
+  return bytes;
+}
+
+// Whether ranks plan only the tiles they take part in under o: a tiled
+// strategy that plans subsets, unless every rank is to validate the whole
+// schedule (with a gathered result the root still does).
+[[nodiscard]] inline bool plans_own_tiles(const options& o) noexcept {
+  return o.method.tiled && o.method.plans_tile_subsets && (o.result.gather || !o.validate);
+}
+
+// Collective: the tight rects each rank plans with under o, sparse or to
+// every rank (above). Returns the bytes this rank sent and received.
+inline std::int64_t share_tight_rects(MPI_Comm comm, layout& l, const std::vector<frame_record>& records,
+                                      const std::vector<tile_rect>& mine, const tiling& t, const options& o) {
+  if (!plans_own_tiles(o)) return share_tight_rects(comm, l, records, mine, t);
+  return share_tight_rects_sparse(comm, l, records, mine, t, o.method, o.result.gather ? o.result.root : -1);
 }
 
 }  // namespace dsh::mpi
