@@ -4,7 +4,9 @@
 // because this machine's speed drifts.
 //
 //   planning: block-grid layouts (n = 64 ... 1024 ranks, 512x512 screen,
-//             24 views 15 degrees apart), median time of make_plan() per view.
+//             24 views 15 degrees apart), median time of make_plan() per view;
+//             "dsh-rf own": the slowest rank planning only its own tiles, as
+//             the MPI compositor's ranks do (dsh/participation.hpp).
 //   kernels:  over_into_back / over_into_front / convert on 512x512 pixels,
 //             median of interleaved repetitions, and the ratio to std::memcpy
 //             of the same image (n pixels of the accumulation format).
@@ -48,14 +50,14 @@ std::array<int, 3> grid_for(int n) {
 
 void bench_planning(bool quick) {
   std::printf("== planning cost (512x512 screen, orbit of 24 views, median per view)\n");
-  std::printf("%6s %8s %10s %10s %10s %10s %10s %10s\n", "n", "D", "dsh-rf ms", "dsh-sf ms", "bswap ms", "radixk ms",
-              "direct ms", "tree ms");
+  std::printf("%6s %8s %10s %10s %10s %10s %10s %10s %14s\n", "n", "D", "dsh-rf ms", "dsh-sf ms", "bswap ms", "radixk ms",
+              "direct ms", "tree ms", "dsh-rf own ms");
   const std::vector<int> ns = quick ? std::vector<int>{64, 1024} : std::vector<int>{64, 256, 1024};
   for (int n : ns) {
     const auto g = grid_for(n);
     const dsh::block_grid grid = dsh::uniform_grid(dsh::box{{0, 0, 0}, {512, 512, 269}}, g[0], g[1], g[2]);
     for (int tiles_per_side : {8, 32}) {
-      std::vector<double> t[6];
+      std::vector<double> t[7];  // the six strategies, then dsh-rf per rank
       for (int view = 0; view < 24; ++view) {
         dsh::orbit o;
         o.azimuth_deg = 15.0 * view;
@@ -72,10 +74,25 @@ void bench_planning(bool quick) {
           }
           t[mi++].push_back(median(reps) * 1e3);
         }
+        // What the MPI compositor's ranks plan: each only the tiles it takes
+        // part in (dsh/participation.hpp); the slowest rank of the view.
+        const dsh::tiling tl(512, 512, tiles_per_side, tiles_per_side);
+        double slowest = 0;
+        for (int q = 0; q < n; ++q) {
+          dsh::plan_options own = po;
+          std::vector<double> reps;
+          for (int r = 0; r < (quick ? 2 : 5); ++r)
+            reps.push_back(seconds_of([&] {
+              own.only_tiles = dsh::tiles_taking_part(dsh::method::dsh_rf, l, tl, q);
+              if (dsh::make_plan(dsh::method::dsh_rf, l, own).tasks.size() == std::size_t(-1)) std::printf("?");
+            }));
+          slowest = std::max(slowest, median(reps));
+        }
+        t[6].push_back(slowest * 1e3);
       }
       std::printf("%6d %8d", n, tiles_per_side * tiles_per_side);
-      for (auto& v : t) std::printf(" %10.3f", median(v));
-      std::printf("\n");
+      for (int i = 0; i < 6; ++i) std::printf(" %10.3f", median(t[i]));
+      std::printf(" %14.3f\n", median(t[6]));
     }
   }
 }
