@@ -18,7 +18,9 @@
 // over ranks from the compositor's statistics, the view's active pixels
 // (summed and max over ranks, and of the composite) for the alpha-beta-gamma
 // floor, and for gathered images the max abs difference from dsh's gathered
-// rgba32f image of the same frame (the first such config), IceT's included.
+// rgba32f image of the same frame (the first such config), IceT's included;
+// last, dsh's metadata and planning seconds (max over ranks, both inside
+// plan_s), metadata bytes (max) and how many ranks reused their plan.
 // Times are MPI_Wtime (simulated time under SimGrid).
 #include <mpi.h>
 
@@ -148,7 +150,7 @@ struct row_writer {
     std::fprintf(f, "library,ranks,grid,view,rep,config,method,tiles_requested,tiles,wire,encoding,early_termination,"
                     "render_s,plan_s,exchange_s,gather_s,composite_s,total_s,bytes_sent_max,bytes_sent_mean,pixels_sent_max,"
                     "pixels_sent_mean,pixels_received_max,messages_max,stages,result,final_format,width,height,"
-                    "active_sum,active_max,active_composite,diff_vs_dsh\n");
+                    "active_sum,active_max,active_composite,diff_vs_dsh,metadata_s,planning_s,metadata_bytes_max,plan_reused\n");
   }
 };
 
@@ -486,7 +488,7 @@ int main(int argc, char** argv) {
                 worst_diff[c] = std::max(worst_diff[c], diff);
               }
               std::fprintf(out.f, "dsh,%d,%s,%d,%d,%zu,%s,%s,%dx%d,%s,%s,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%.0f,%d,%s,"
-                           "%s,%d,%d,%.0f,%.0f,%.0f,%.3g\n",
+                           "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,%.9g,%.9g,%.0f,%d\n",
                            n, grid_text.c_str(), v, rep, c, std::string(configs[c].method.name).c_str(),
                            configs[c].tiles.c_str(), s.tile_columns, s.tile_rows, std::string(dsh::to_string(configs[c].wire)).c_str(),
                            configs[c].runs ? "runs" : "raw", early_text.c_str(), render_s, s.plan.max, s.exchange.max,
@@ -494,7 +496,8 @@ int main(int argc, char** argv) {
                            s.pixels_sent.mean, s.pixels_received.max, std::max(s.messages_sent.max, s.messages_received.max),
                            s.stages, configs[c].gather ? "gather" : "distributed",
                            configs[c].gather ? std::string(dsh::to_string(configs[c].final_format)).c_str() : "-", sc.width,
-                           sc.height, active.sum, active.max, active.composite, diff);
+                           sc.height, active.sum, active.max, active.composite, diff, s.metadata.max, s.planning.max,
+                           s.metadata_bytes.max, s.plan_reused);
               if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0 && configs[c].gather) {
                 std::string name = configs[c].text;
                 std::replace(name.begin(), name.end(), ',', '_');
@@ -549,7 +552,7 @@ int main(int argc, char** argv) {
               if (worst == icet_worst.end()) worst = icet_worst.insert(icet_worst.end(), {ic.name + " " + wire, 0.0});
               if (!std::isnan(diff)) worst->second = std::max(worst->second, diff);
               std::fprintf(out.f, "icet,%d,%s,%d,%d,-1,%s,-,1x1,%s,active-pixels,%s,%.9g,0,%.9g,0,%.9g,%.9g,%.0f,%.1f,0,0,0,0,0,gather,"
-                           "%s,%d,%d,%.0f,%.0f,%.0f,%.3g\n", n, grid_text.c_str(), v, rep, ic.name.c_str(), wire.c_str(),
+                           "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,,,,\n", n, grid_text.c_str(), v, rep, ic.name.c_str(), wire.c_str(),
                            early_text.c_str(), render_s, seconds, seconds, seconds, bytes_max, bytes_sum / n,
                            ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "rgba32f" : "rgba8", sc.width, sc.height, active.sum,
                            active.max, active.composite, diff);

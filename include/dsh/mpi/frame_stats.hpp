@@ -28,7 +28,7 @@ struct frame_stats {
   std::string wire;
   std::string final_format;
   int ranks = 0;
-  int stages = 0;
+  int stages = 0;  // the most any rank's plan has (ranks that plan their own tiles see only their stages)
   int tile_columns = 1, tile_rows = 1;  // the tiling used (the chosen one with auto tiles)
   traffic local;
   double plan_seconds = 0, exchange_seconds = 0, gather_seconds = 0, total_seconds = 0;
