@@ -37,8 +37,8 @@ inline void check_chunk_limit(std::size_t bytes) {
 }
 }  // namespace detail
 
-// The sends of one stage (or one gather): every chunk of every message is
-// posted at once; wait() completes them all.
+// Sends (of an exchange or a gather): every chunk of a message is posted at
+// once; wait() completes every message posted.
 class chunked_sends {
  public:
   chunked_sends(MPI_Comm comm, int tag, std::size_t limit) : comm_(comm), tag_(tag), limit_(limit) {
@@ -48,12 +48,15 @@ class chunked_sends {
   chunked_sends& operator=(const chunked_sends&) = delete;
 
   // Posts bytes [data, data + bytes) to dst; the memory must stay untouched until wait().
-  void post(const std::byte* data, std::size_t bytes, int dst) {
+  void post(const std::byte* data, std::size_t bytes, int dst) { post(data, bytes, dst, tag_); }
+  // The same with a tag of its own: messages with different tags may be in
+  // flight to one peer together (their chunks cannot mix).
+  void post(const std::byte* data, std::size_t bytes, int dst, int tag) {
     std::size_t at = 0;
     for (;;) {
       const std::size_t take = std::min(limit_, bytes - at);
       requests_.emplace_back();
-      detail::check(MPI_Isend(data + at, int(take), MPI_BYTE, dst, tag_, comm_, &requests_.back()), "MPI_Isend");
+      detail::check(MPI_Isend(data + at, int(take), MPI_BYTE, dst, tag, comm_, &requests_.back()), "MPI_Isend");
       at += take;
       if (take < limit_) return;  // the final chunk: shorter than the limit, possibly empty
     }
@@ -70,7 +73,7 @@ class chunked_sends {
   std::vector<MPI_Request> requests_;
 };
 
-// The receives of one stage (or one gather), each into a buffer that bounds
+// Receives (of an exchange or a gather), each into a buffer that bounds
 // it; completed messages are reported as they arrive (MPI_Waitsome, so
 // compositing overlaps communication).
 class chunked_receives {
@@ -83,8 +86,11 @@ class chunked_receives {
 
   // Posts the first chunk of a message from src into [data, data + capacity);
   // its slot is the number of posts before it.
-  void post(std::byte* data, std::size_t capacity, int src) {
-    slots_.push_back(slot{data, capacity, 0, src});
+  void post(std::byte* data, std::size_t capacity, int src) { post(data, capacity, src, tag_); }
+  // The same with a tag of its own (one message per (src, tag) in flight).
+  // Posting between calls of wait_some is allowed.
+  void post(std::byte* data, std::size_t capacity, int src, int tag) {
+    slots_.push_back(slot{data, capacity, 0, src, tag});
     requests_.emplace_back();
     ++pending_;
     post_chunk(slots_.size() - 1);
@@ -125,7 +131,7 @@ class chunked_receives {
   struct slot {
     std::byte* data;
     std::size_t capacity, received;
-    int src;
+    int src, tag;
   };
   void post_chunk(std::size_t i) {
     slot& s = slots_[i];
@@ -133,7 +139,7 @@ class chunked_receives {
     // (MPI_ERR_TRUNCATE), never an overrun.
     const std::size_t room = s.capacity > s.received ? s.capacity - s.received : 0;
     detail::check(MPI_Irecv(s.data == nullptr ? nullptr : s.data + s.received, int(std::min(limit_, room)), MPI_BYTE, s.src,
-                            tag_, comm_, &requests_[i]),
+                            s.tag, comm_, &requests_[i]),
                   "MPI_Irecv");
   }
 

@@ -1,18 +1,23 @@
 // dsh/mpi/exchange.hpp — runs any schedule over an MPI communicator.
 //
-// Per stage, each rank builds one message per (me, dst) pair holding all of
-// that pair's regions (dsh/wire.hpp), posts every receive and send
-// non-blocking, and composites messages as they arrive (MPI_Waitsome), so
-// communication and compositing overlap. Pieces that cover the same pixels
-// are applied in the schedule's canonical order whatever the arrival order,
-// which makes the result bitwise identical to the in-process engine's
-// (dsh/serial/execute.hpp) for the same schedule, options and blend policy.
-// A message of any size goes through, in chunks above the options' limit
-// (dsh/mpi/chunked.hpp). A rank that fails inside the exchange (a message
-// that does not parse, a dsh::error of the blend policy's input) keeps the
-// schedule going: it receives everything it is sent, sends empty messages
-// instead of its own and composites no more; the ranks then agree on the
-// failure (dsh/mpi/agreement.hpp), so every rank throws the same error.
+// As a dataflow, not stage by stage: each rank posts the receives of all its
+// stages at once, builds and posts a message (one per (me, dst, stage),
+// holding all of that pair's regions, dsh/wire.hpp) as soon as every pixel
+// it carries is final for its stage, and composites pieces as they arrive
+// (MPI_Waitsome), in the order the schedule fixes per pixel. The
+// dependencies come once from the schedule (dsh::detail::plan_flow), so
+// nothing waits for a whole stage: a rank waits only when nothing it holds
+// is ready. Pieces that cover the same pixels are applied in the schedule's
+// canonical order whatever the arrival order, which makes the result bitwise
+// identical to the in-process engine's (dsh/serial/execute.hpp) for the same
+// schedule, options and blend policy. Stages have their own tags, so a
+// message of any size goes through, in chunks above the options' limit
+// (dsh/mpi/chunked.hpp), beside messages of other stages. A rank that fails
+// inside the exchange (a message that does not parse, a dsh::error of the
+// blend policy's input) keeps the schedule going: it receives everything it
+// is sent, sends empty messages instead of its own and composites no more;
+// the ranks then agree on the failure (dsh/mpi/agreement.hpp), so every rank
+// throws the same error.
 #pragma once
 
 #include <mpi.h>
@@ -42,7 +47,7 @@ namespace dsh::mpi {
 
 struct exchange_options {
   dsh::encoding encoding = dsh::encoding::active_runs;  // the most a piece may use
-  int tag_base = 7000;                                  // tags tag_base + stage % 16000
+  int tag_base = 7000;                                  // tags tag_base + stage % 16000 (detail::tag_period)
   std::size_t max_message_bytes = default_max_message_bytes;  // larger messages go in chunks of this size
 };
 
@@ -71,6 +76,10 @@ template <pixel_format Wire>
   return max_message_bytes<Wire>(regions) + (sizeof(Wire) + 4) * std::size_t(widest) + 32;
 }
 
+// Tags are tag_base + stage modulo this: below MPI's guaranteed MPI_TAG_UB
+// (32767) with the default tag_base.
+inline constexpr int tag_period = 16000;
+
 inline std::int64_t pixels_of(std::span<const rect> regions) {
   std::int64_t pixels = 0;
   for (const rect& r : regions) pixels += r.area();
@@ -78,30 +87,21 @@ inline std::int64_t pixels_of(std::span<const rect> regions) {
 }
 }  // namespace detail
 
-// Sizes ws for this rank's part of s in wire format Wire, every receive and
-// send buffer of every stage: after it, the exchange allocates no message
-// buffer, so running out of memory can happen here, where the ranks agree
-// on it (the compositor together with its working buffer), not halfway.
+// Sizes ws for this rank's part of s in wire format Wire: one receive and
+// one send buffer per message of the rank, every stage (the exchange runs
+// stages ahead, so messages of several stages are in flight at once).
+// After it, the exchange allocates no message buffer, so running out of
+// memory can happen here, where the ranks agree on it (the compositor
+// together with its working buffer), not halfway.
 template <pixel_format Wire>
 void reserve_exchange(exchange_workspace& ws, const layout& l, const schedule& s, int me) {
-  std::vector<std::size_t> in, out;
-  auto grow = [](std::vector<std::size_t>& v, std::size_t slot, std::size_t bytes) {
-    if (v.size() <= slot) v.resize(slot + 1, 0);
-    v[slot] = std::max(v[slot], bytes);
-  };
-  for (const dsh::detail::stage_plan& st : dsh::detail::plan_execution(s, l.order).stages) {
-    std::size_t receive = 0, send = 0;
-    for (const dsh::detail::message_plan& mp : st.messages) {
-      if (mp.dst != me && mp.src != me) continue;
-      const std::vector<rect> regions = dsh::detail::message_regions(s, mp);
-      if (mp.dst == me) grow(in, receive++, max_message_bytes<Wire>(regions));
-      if (mp.src == me) grow(out, send++, detail::message_capacity<Wire>(regions));
-    }
-  }
-  if (ws.in.size() < in.size()) ws.in.resize(in.size());
-  if (ws.out.size() < out.size()) ws.out.resize(out.size());
-  for (std::size_t i = 0; i < in.size(); ++i) ws.in[i].reserve(in[i]);
-  for (std::size_t i = 0; i < out.size(); ++i) ws.out[i].reserve(out[i]);
+  const dsh::detail::rank_flow flow = dsh::detail::plan_flow(s, l.order, me, detail::tag_period);
+  if (ws.in.size() < flow.in.size()) ws.in.resize(flow.in.size());
+  if (ws.out.size() < flow.out.size()) ws.out.resize(flow.out.size());
+  for (std::size_t i = 0; i < flow.in.size(); ++i)
+    ws.in[i].reserve(max_message_bytes<Wire>(dsh::detail::message_regions(s, flow.in[i].tasks)));
+  for (std::size_t i = 0; i < flow.out.size(); ++i)
+    ws.out[i].reserve(detail::message_capacity<Wire>(dsh::detail::message_regions(s, flow.out[i].tasks)));
 }
 
 // This rank's part of running s, holding its failures in `failure` instead
@@ -111,6 +111,12 @@ void reserve_exchange(exchange_workspace& ws, const layout& l, const schedule& s
 // rank of comm calls this with the same layout, schedule and options; the
 // caller must then agree on the failures (the compositor does so in its
 // frame statistics). Returns this rank's traffic.
+//
+// Dataflow (dsh::detail::plan_flow): every receive of every stage is posted
+// first; a send is built and posted as soon as the pieces it depends on are
+// applied; a piece is composited as soon as its message has arrived and the
+// sends and pieces before it on its pixels are done. There is no wait per
+// stage: a rank waits only in MPI_Waitsome, when nothing it holds is ready.
 template <pixel_format Wire, pixel_format Accum, blend_policy Blend = over_blend>
 traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>& buffer, const exchange_options& o,
                  exchange_workspace& ws, const partial_source<Accum>* source, held_failure& failure) {
@@ -118,110 +124,138 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
   const image_view<const Accum> partial = source ? source->partial : image_view<const Accum>{};
   int me = 0;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
-  const dsh::detail::execution_plan plan = dsh::detail::plan_execution(s, l.order);
+  const dsh::detail::rank_flow flow = dsh::detail::plan_flow(s, l.order, me, detail::tag_period);
+  const std::size_t n_in = flow.in.size(), n_out = flow.out.size(), n_pieces = flow.pieces.size();
+  auto tag_of = [&](int stage) { return o.tag_base + ((stage % detail::tag_period) + detail::tag_period) % detail::tag_period; };
   traffic t;
   std::vector<Wire> scratch;
   const dsh::detail::flush_guard no_subnormals;  // as the in-process engine does
-  for (const dsh::detail::stage_plan& st : plan.stages) {
-    std::vector<int> sends, receives;
-    for (std::size_t m = 0; m < st.messages.size(); ++m) {
-      if (st.messages[m].src == me) sends.push_back(int(m));
-      if (st.messages[m].dst == me) receives.push_back(int(m));
-    }
-    if (sends.empty() && receives.empty()) continue;
-    const int tag = o.tag_base + st.stage % 16000;
+  if (ws.in.size() < n_in) ws.in.resize(n_in);
+  if (ws.out.size() < n_out) ws.out.resize(n_out);
 
-    // Receives first, each bounded by the raw size of its regions.
-    if (ws.in.size() < receives.size()) ws.in.resize(receives.size());
-    std::vector<std::vector<rect>> in_regions(receives.size());
-    chunked_receives in(comm, tag, o.max_message_bytes);
-    for (std::size_t i = 0; i < receives.size(); ++i) {
-      const dsh::detail::message_plan& mp = st.messages[std::size_t(receives[i])];
-      in_regions[i] = dsh::detail::message_regions(s, mp);
-      const std::size_t bytes = max_message_bytes<Wire>(in_regions[i]);
-      ws.in[i].resize(bytes);  // within what reserve_exchange reserved
-      in.post(ws.in[i].data(), bytes, mp.src);
+  // Counters of what each send and piece still waits for (a piece also for
+  // its message; a send also for the earlier send with its peer and tag).
+  std::vector<int> send_waits = flow.send_waits, piece_waits = flow.piece_waits;
+  std::vector<int> next_out(n_out, -1), next_in(n_in, -1);
+  for (std::size_t m = 0; m < n_out; ++m)
+    if (flow.out_after[m] >= 0) {
+      next_out[std::size_t(flow.out_after[m])] = int(m);
+      ++send_waits[m];
     }
-    // Sends: built from the buffer as it is at the start of the stage; empty
-    // once this rank has failed.
-    if (ws.out.size() < sends.size()) ws.out.resize(sends.size());
-    chunked_sends out(comm, tag, o.max_message_bytes);
-    for (std::size_t i = 0; i < sends.size(); ++i) {
-      const dsh::detail::message_plan& mp = st.messages[std::size_t(sends[i])];
-      byte_buffer& msg = ws.out[i];
+  for (std::size_t m = 0; m < n_in; ++m)
+    if (flow.in_after[m] >= 0) next_in[std::size_t(flow.in_after[m])] = int(m);
+  std::vector<std::vector<int>> pieces_of(n_in);
+  for (std::size_t p = 0; p < n_pieces; ++p) {
+    pieces_of[std::size_t(flow.pieces[p].message)].push_back(int(p));
+    ++piece_waits[p];
+  }
+  std::vector<int> ready_sends, ready_pieces;
+  for (std::size_t m = 0; m < n_out; ++m)
+    if (send_waits[m] == 0) ready_sends.push_back(int(m));
+  std::reverse(ready_sends.begin(), ready_sends.end());  // popped from the back: stage order first
+
+  // Receives first, each bounded by the raw size of its regions; one with
+  // the same peer and tag as an earlier one is posted when that completes.
+  std::vector<std::vector<rect>> in_regions(n_in);
+  std::vector<int> in_of_slot;
+  chunked_receives in(comm, o.tag_base, o.max_message_bytes);
+  auto post_receive = [&](std::size_t m) {
+    in_regions[m] = dsh::detail::message_regions(s, flow.in[m].tasks);
+    const std::size_t bytes = max_message_bytes<Wire>(in_regions[m]);
+    ws.in[m].resize(bytes);  // within what reserve_exchange reserved
+    in.post(ws.in[m].data(), bytes, flow.in[m].peer, tag_of(flow.in[m].stage));
+    in_of_slot.push_back(int(m));
+  };
+  for (std::size_t m = 0; m < n_in; ++m)
+    if (flow.in_after[m] < 0) post_receive(m);
+
+  chunked_sends out(comm, o.tag_base, o.max_message_bytes);
+  std::vector<char> posted(n_out, 0);
+  std::size_t sends_left = n_out, pieces_left = n_pieces;
+  // Builds send m from the buffer as it is now (its pixels are final for
+  // its stage) and posts it; empty once this rank has failed.
+  auto post_send = [&](std::size_t m) {
+    const dsh::detail::flow_message& fm = flow.out[m];
+    byte_buffer& msg = ws.out[m];
+    if (!failure.any())
       attempt(failure, me, "exchange", [&] {
-        const std::vector<rect> regions = dsh::detail::message_regions(s, mp);
+        const std::vector<rect> regions = dsh::detail::message_regions(s, fm.tasks);
         if (fill != nullptr) {
           build_message<Wire, Accum, Blend>(msg, buffer.const_view(), partial, regions,
-                                            dsh::detail::message_flags(mp, fill->from_partial), o.encoding, scratch);
+                                            dsh::detail::message_flags(fm.tasks, fill->from_partial), o.encoding, scratch);
         } else {
           build_message<Wire, Accum, Blend>(msg, buffer.const_view(), regions, o.encoding, scratch);
         }
         t.note_sent(detail::pixels_of(regions), std::int64_t(msg.size()));
       });
-      if (failure.any()) {
-        out.post(nullptr, 0, mp.dst);
+    if (failure.any())
+      out.post(nullptr, 0, fm.peer, tag_of(fm.stage));
+    else
+      out.post(msg.data(), msg.size(), fm.peer, tag_of(fm.stage));
+    posted[m] = 1;
+    --sends_left;
+    for (int p : flow.send_then_piece[m])
+      if (--piece_waits[std::size_t(p)] == 0) ready_pieces.push_back(p);
+    if (next_out[m] >= 0 && --send_waits[std::size_t(next_out[m])] == 0) ready_sends.push_back(next_out[m]);
+  };
+  std::vector<std::vector<piece_view>> parsed(n_in);
+  auto apply_piece = [&](std::size_t p) {
+    const dsh::detail::flow_piece& fp = flow.pieces[p];
+    const task& tk = s.tasks[std::size_t(fp.task)];
+    attempt(failure, me, "exchange", [&] {  // a corrupt run is the sender's
+      composite_piece<Accum, Wire, Blend>(buffer.view(), parsed[std::size_t(fp.message)][std::size_t(fp.piece)],
+                                          tk.src_in_front);
+    }, tk.src);
+    --pieces_left;
+    for (int m : flow.piece_then_send[p])
+      if (--send_waits[std::size_t(m)] == 0) ready_sends.push_back(m);
+    for (int q : flow.piece_then_piece[p])
+      if (--piece_waits[std::size_t(q)] == 0) ready_pieces.push_back(q);
+  };
+  // Sends first (a peer waits for them), then pieces, until nothing is ready.
+  // After a failure every send left goes out empty, in order.
+  auto run_ready = [&] {
+    while (!failure.any() && (!ready_sends.empty() || !ready_pieces.empty())) {
+      if (!ready_sends.empty()) {
+        const int m = ready_sends.back();
+        ready_sends.pop_back();
+        post_send(std::size_t(m));
       } else {
-        out.post(msg.data(), msg.size(), mp.dst);
+        const int p = ready_pieces.back();
+        ready_pieces.pop_back();
+        apply_piece(std::size_t(p));
       }
     }
-
-    // This rank's pieces in canonical order; a piece waits for the earlier
-    // pieces it overlaps (same tile), never for unrelated ones.
-    std::vector<int> order;
-    for (int task_index : st.receives)
-      if (s.tasks[std::size_t(task_index)].dst == me) order.push_back(task_index);
-    std::vector<std::vector<int>> before(order.size());
-    for (std::size_t j = 0; j < order.size(); ++j)
-      for (std::size_t i = 0; i < j; ++i) {
-        const task &a = s.tasks[std::size_t(order[i])], &b = s.tasks[std::size_t(order[j])];
-        if (a.tile == b.tile && overlaps(a.region, b.region)) before[j].push_back(int(i));
-      }
-    std::vector<int> slot_of_message(st.messages.size(), -1);
-    for (std::size_t i = 0; i < receives.size(); ++i) slot_of_message[std::size_t(receives[i])] = int(i);
-    std::vector<std::vector<piece_view>> parsed(receives.size());
-    std::vector<char> arrived(receives.size(), 0), applied(order.size(), 0);
-    std::size_t remaining_pieces = order.size();
-    auto progress = [&] {
-      for (bool changed = true; changed && !failure.any();) {
-        changed = false;
-        for (std::size_t j = 0; j < order.size() && !failure.any(); ++j) {
-          if (applied[j]) continue;
-          const int ti = order[j];
-          const int slot = slot_of_message[std::size_t(plan.message_of[std::size_t(ti)])];
-          if (!arrived[std::size_t(slot)]) continue;
-          bool ready = true;
-          for (int i : before[j]) ready = ready && applied[std::size_t(i)];
-          if (!ready) continue;
-          const task& tk = s.tasks[std::size_t(ti)];
-          attempt(failure, me, "exchange", [&] {  // a corrupt run is the sender's
-            composite_piece<Accum, Wire, Blend>(buffer.view(),
-                                                parsed[std::size_t(slot)][std::size_t(plan.piece_of[std::size_t(ti)])],
-                                                tk.src_in_front);
-          }, tk.src);
-          applied[j] = 1;
-          --remaining_pieces;
-          changed = true;
-        }
-      }
-    };
-    auto arrive = [&](std::size_t slot, std::size_t bytes) {
-      const dsh::detail::message_plan& mp = st.messages[std::size_t(receives[slot])];
-      if (bytes == 0) {  // the sender failed
-        failure.peer = true;
-        return;
-      }
-      t.note_received(detail::pixels_of(in_regions[slot]), std::int64_t(bytes));
-      attempt(failure, me, "exchange", [&] {
-        parsed[slot] = parse_message<Wire>(std::span<const std::byte>(ws.in[slot].data(), bytes), in_regions[slot], mp.src);
-        arrived[slot] = 1;
-      });
-    };
-    while (in.wait_some(arrive)) progress();
-    if (!failure.any() && remaining_pieces != 0)
-      failure.own = error(me, "exchange", "", "internal: pieces left unapplied after all messages arrived");
-    out.wait();
+    if (failure.any())
+      for (std::size_t m = 0; m < n_out; ++m)
+        if (!posted[m]) post_send(m);
+  };
+  std::vector<std::size_t> chained;  // receives to post once wait_some returns
+  auto arrive = [&](std::size_t slot, std::size_t bytes) {
+    const std::size_t m = std::size_t(in_of_slot[slot]);
+    if (next_in[m] >= 0) chained.push_back(std::size_t(next_in[m]));
+    if (bytes == 0) {  // the sender failed
+      failure.peer = true;
+      return;
+    }
+    t.note_received(detail::pixels_of(in_regions[m]), std::int64_t(bytes));
+    attempt(failure, me, "exchange", [&] {
+      parsed[m] = parse_message<Wire>(std::span<const std::byte>(ws.in[m].data(), bytes), in_regions[m], flow.in[m].peer);
+      for (int p : pieces_of[m])
+        if (--piece_waits[std::size_t(p)] == 0) ready_pieces.push_back(p);
+    });
+  };
+  run_ready();
+  while (in.wait_some(arrive)) {
+    for (std::size_t m : chained) post_receive(m);
+    chained.clear();
+    run_ready();
   }
+  if (!failure.any() && (pieces_left != 0 || sends_left != 0)) {
+    failure.own = error(me, "exchange", "", "internal: the dataflow stalled with pieces or sends left");
+    run_ready();  // the sends left go out empty, so no peer waits for them
+  }
+  out.wait();
   return t;
 }
 
