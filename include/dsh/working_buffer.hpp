@@ -10,6 +10,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cstdint>
 #include <span>
 #include <string>
 #include <type_traits>
@@ -102,8 +103,9 @@ struct fill_plan {
 namespace detail {
 
 // Writes `area` of a working buffer: the partial inside r, identity elsewhere.
+// Returns the bytes copied from the partial (sizeof(Accum) per pixel).
 template <pixel_format Accum, class In, blend_policy Blend>
-void fill_buffer_area(image_view<Accum> v, const rect& r, const rect& area, image_view<const In> partial) {
+std::int64_t fill_buffer_area(image_view<Accum> v, const rect& r, const rect& area, image_view<const In> partial) {
   using P = std::remove_const_t<In>;
   const Accum none = Blend::template identity<Accum>();
   const rect inside = intersect(r, area);
@@ -127,6 +129,7 @@ void fill_buffer_area(image_view<Accum> v, const rect& r, const rect& area, imag
     }
     std::fill(row.begin() + (inside.x1 - area.x0), row.end(), none);
   }
+  return inside.empty() ? 0 : inside.area() * std::int64_t(sizeof(Accum));
 }
 
 }  // namespace detail
@@ -141,25 +144,29 @@ void check_partial_covers(const layout& l, int q, image_view<const In> partial) 
 }
 
 // Fills b as rank q's working buffer over `hull`: q's partial inside its
-// rect, the identity elsewhere. Reuses b's allocation; writes every pixel once.
+// rect, the identity elsewhere. Reuses b's allocation; writes every pixel
+// once. Returns the bytes copied from the partial (dsh/traffic.hpp).
 template <pixel_format Accum, class In, blend_policy Blend = over_blend>
-void fill_working_buffer(image<Accum>& b, const layout& l, const rect& hull, int q, image_view<const In> partial) {
+std::int64_t fill_working_buffer(image<Accum>& b, const layout& l, const rect& hull, int q, image_view<const In> partial) {
   check_partial_covers(l, q, partial);
   b.reshape(hull);
-  if (!hull.empty()) detail::fill_buffer_area<Accum, In, Blend>(b.view(), l.rects[std::size_t(q)], hull, partial);
+  if (hull.empty()) return 0;
+  return detail::fill_buffer_area<Accum, In, Blend>(b.view(), l.rects[std::size_t(q)], hull, partial);
 }
 
 // The same buffer shape, but only `areas` (plan_fill(l, s, q).regions) are
 // written; the rest keeps whatever b held, for engines that never read it.
 template <pixel_format Accum, class In, blend_policy Blend = over_blend>
-void fill_working_buffer(image<Accum>& b, const layout& l, const rect& hull, int q, image_view<const In> partial,
-                         std::span<const rect> areas) {
+std::int64_t fill_working_buffer(image<Accum>& b, const layout& l, const rect& hull, int q, image_view<const In> partial,
+                                 std::span<const rect> areas) {
   check_partial_covers(l, q, partial);
   b.reshape(hull);
+  std::int64_t copied = 0;
   for (const rect& a : areas) {
     const rect c = intersect(a, hull);
-    if (!c.empty()) detail::fill_buffer_area<Accum, In, Blend>(b.view(), l.rects[std::size_t(q)], c, partial);
+    if (!c.empty()) copied += detail::fill_buffer_area<Accum, In, Blend>(b.view(), l.rects[std::size_t(q)], c, partial);
   }
+  return copied;
 }
 
 }  // namespace dsh

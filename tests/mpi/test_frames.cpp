@@ -187,6 +187,56 @@ int main(int argc, char** argv) {
       }
     }
 
+    // 6. Bytes copied between images (dsh/traffic.hpp), as counted from the
+    // schedule: the partial into plan_fill's regions of the buffer, then the
+    // result: the root's final image (its own regions unless the result is
+    // float, which is the buffer itself; every other owner's from its
+    // message), a distributed rank's owned pieces, and a region that reaches
+    // past a sending rank's buffer when there is a background. Reduced as
+    // max and mean over ranks.
+    {
+      const scene s = dsh_mpi_test::make_scene(81u, n, 48);
+      for (const dsh::format final_format : {dsh::format::rgba32f, dsh::format::rgba8})
+        for (const bool gather : {true, false})
+          for (const bool opaque : {false, true})
+            for (const bool deliver : {true, false}) {
+              const std::string what = "bytes copied, final " + std::string(dsh::to_string(final_format)) +
+                                       (gather ? " gather" : " distributed") + (opaque ? " background" : "") +
+                                       (deliver ? " deliver_to_root" : "");
+              dsh::mpi::compositor c(world, {.method = dsh::method::dsh_rf, .tiles = {3, 3},
+                                             .result = gather ? dsh::mpi::result::gather(root) : dsh::mpi::result::distributed(),
+                                             .width = s.width, .height = s.height, .final_format = final_format,
+                                             .background = opaque ? dsh::rgba32f{0.1f, 0.2f, 0.3f, 1} : dsh::rgba32f{},
+                                             .deliver_to_root = deliver});
+              const dsh::mpi::frame g = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+              const dsh::layout& l = c.last_layout();
+              const dsh::schedule& sch = c.last_schedule();
+              const dsh::rect hull = gather && me == root ? l.screen() : dsh::buffer_hulls(l, sch)[std::size_t(me)];
+              const std::int64_t px = 16, final_px = final_format == dsh::format::rgba32f ? 16 : 4;
+              std::int64_t want = 0;
+              for (const dsh::rect& r : dsh::plan_fill(l, sch, me).regions)
+                want += dsh::intersect(dsh::intersect(r, hull), l.rects[std::size_t(me)]).area() * px;
+              for (const dsh::owner_region& o : sch.owners) {
+                if (gather && me == root) {
+                  // A float result is the root's buffer itself: its own regions are not copied.
+                  if (o.owner != root || final_format != dsh::format::rgba32f) want += o.region.area() * final_px;
+                } else if (o.owner == me) {
+                  if (!gather) want += dsh::intersect(o.region, hull).area() * final_px;
+                  else if (opaque && !hull.contains(o.region)) want += dsh::intersect(o.region, hull).area() * px;
+                }
+              }
+              check(g.stats.local.bytes_copied == want,
+                    what + ": rank " + std::to_string(me) + " copied " + std::to_string(g.stats.local.bytes_copied) +
+                        " bytes, expected " + std::to_string(want));
+              double mx = 0, sum = 0;
+              const double mine = double(g.stats.local.bytes_copied);
+              MPI_Allreduce(&mine, &mx, 1, MPI_DOUBLE, MPI_MAX, world);
+              MPI_Allreduce(&mine, &sum, 1, MPI_DOUBLE, MPI_SUM, world);
+              check(g.stats.bytes_copied.max == mx && g.stats.bytes_copied.mean == sum / n, what + ": reduced over ranks");
+              check(g.stats.to_json().find("\"bytes_copied\":{\"max\":") != std::string::npos, what + ": in the JSON");
+            }
+    }
+
     // 5. A method and an operator that dsh does not ship, through the MPI engine.
     {
       const scene s = dsh_mpi_test::make_scene(61u, n, 40);

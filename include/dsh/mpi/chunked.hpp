@@ -65,6 +65,13 @@ class chunked_sends {
     detail::check(MPI_Waitall(int(requests_.size()), requests_.data(), MPI_STATUSES_IGNORE), "MPI_Waitall");
     requests_.clear();
   }
+  // Whether every message posted so far has left (completed requests stay
+  // as MPI_REQUEST_NULL until wait()); does not block.
+  [[nodiscard]] bool test() {
+    int done = 0;
+    detail::check(MPI_Testall(int(requests_.size()), requests_.data(), &done, MPI_STATUSES_IGNORE), "MPI_Testall");
+    return done != 0;
+  }
 
  private:
   MPI_Comm comm_;

@@ -114,9 +114,9 @@ class basic_compositor {
       plan_frame(view, records, my_tiles, failure);
       prepare<In>(f, failure);
       const double t1 = MPI_Wtime();
-      const traffic t = run_exchange(view, failure);
+      traffic t = run_exchange(view, failure);
       const double t2 = MPI_Wtime();
-      finish(f, failure);
+      t.note_copied(finish(f, failure));
       const double t3 = MPI_Wtime();
       f.stats = frame_statistics(t, t1 - t0, t2 - t1, t3 - t2, t3 - t0, failure);
     } catch (...) {
@@ -197,41 +197,49 @@ class basic_compositor {
   // Step 5: the exchange. Float partials: only the pixels this rank receives
   // into or owns are copied into the buffer; what it only sends goes out
   // straight from the partial (plan_fill). Other formats: the whole buffer.
+  // The traffic returned includes the bytes copied into the buffer.
   template <class In>
   traffic run_exchange(image_view<const In> view, held_failure& failure) {
     const int me = rank();
     image<rgba32f>& buffer = buffers_.working;
     const fill_plan& fill = buffers_.fill;
     std::optional<partial_source<rgba32f>> source;
+    std::int64_t copied = 0;
     if constexpr (std::is_same_v<In, rgba32f>) {
-      fill_working_buffer<rgba32f, In, Blend>(buffer, layout_, buffer.bounds(), me, view, std::span<const rect>(fill.regions));
+      copied = fill_working_buffer<rgba32f, In, Blend>(buffer, layout_, buffer.bounds(), me, view,
+                                                       std::span<const rect>(fill.regions));
       const rect my_rect = intersect(layout_.rects[std::size_t(me)], view.bounds());
       source = partial_source<rgba32f>{view.subview(my_rect), &fill};
     } else {
-      fill_working_buffer<rgba32f, In, Blend>(buffer, layout_, buffer.bounds(), me, view);
+      copied = fill_working_buffer<rgba32f, In, Blend>(buffer, layout_, buffer.bounds(), me, view);
     }
     const exchange_options eo{options_.encoding, 7000, options_.max_message_bytes};
-    return visit_format(options_.wire, [&]<class W>() {
+    traffic t = visit_format(options_.wire, [&]<class W>() {
       return exchange<W, rgba32f, Blend>(comm_->get(), layout_, schedule_, buffer, eo, buffers_.exchange,
                                          source ? &*source : nullptr, failure);
     });
+    t.note_copied(copied);
+    return t;
   }
 
-  // Step 6: the result, in the final format, with the background.
-  void finish(frame& f, held_failure& failure) {
+  // Step 6: the result, in the final format, with the background. Returns
+  // the bytes this rank copied doing so.
+  std::int64_t finish(frame& f, held_failure& failure) {
+    std::int64_t copied = 0;
     visit_format(options_.final_format, [&]<class Final>() {
       if (options_.result.gather) {
         f.owned.clear();
-        gather<Final, Blend>(comm_->get(), layout_, schedule_, buffers_.working, options_.result.root,
+        copied = gather<Final, Blend>(comm_->get(), layout_, schedule_, buffers_.working, options_.result.root,
                              options_.encoding, options_.background, f.final_image, buffers_.gather, failure,
                              options_.max_message_bytes);
       } else {
         f.final_image = any_image();
         attempt(failure, rank(), "result", [&] {
-          keep_owned<Final, Blend>(schedule_, rank(), buffers_.working, options_.background, f.owned, buffers_.gather);
+          copied = keep_owned<Final, Blend>(schedule_, rank(), buffers_.working, options_.background, f.owned, buffers_.gather);
         });
       }
     });
+    return copied;
   }
 
   // Step 7 (throws on every rank if any rank holds a failure).

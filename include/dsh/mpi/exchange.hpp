@@ -49,6 +49,15 @@ struct exchange_options {
   dsh::encoding encoding = dsh::encoding::active_runs;  // the most a piece may use
   int tag_base = 7000;                                  // tags tag_base + stage % 16000 (detail::tag_period)
   std::size_t max_message_bytes = default_max_message_bytes;  // larger messages go in chunks of this size
+  // The wire stage by stage: a rank's sends of stage k leave once all of
+  // its sends of earlier stages have been posted and have left, and its
+  // receives of stage k are posted once all of its earlier ones have
+  // arrived (their buffers are reserved ahead either way); pieces still
+  // composite as they arrive and sends still leave once their pixels are
+  // final. Off, everything is posted as early as the pixels allow:
+  // messages of several stages then share a rank's links, and the one a
+  // peer waits for gets a fraction of them (docs/design.md measures both).
+  bool wire_in_stage_order = true;
 };
 
 // Message buffers kept between calls (so a frame allocates and zeroes nothing).
@@ -158,16 +167,31 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
   // the same peer and tag as an earlier one is posted when that completes.
   std::vector<std::vector<rect>> in_regions(n_in);
   std::vector<int> in_of_slot;
+  std::vector<char> in_posted(n_in, 0);
   chunked_receives in(comm, o.tag_base, o.max_message_bytes);
   auto post_receive = [&](std::size_t m) {
+    if (in_posted[m]) return;
+    in_posted[m] = 1;
     in_regions[m] = dsh::detail::message_regions(s, flow.in[m].tasks);
     const std::size_t bytes = max_message_bytes<Wire>(in_regions[m]);
     ws.in[m].resize(bytes);  // within what reserve_exchange reserved
     in.post(ws.in[m].data(), bytes, flow.in[m].peer, tag_of(flow.in[m].stage));
     in_of_slot.push_back(int(m));
   };
-  for (std::size_t m = 0; m < n_in; ++m)
-    if (flow.in_after[m] < 0) post_receive(m);
+  // With wire_in_stage_order, the receives of one stage at a time (flow.in
+  // is in stage order): next_stage_in is the first not yet posted.
+  std::size_t next_stage_in = 0, in_arrived = 0;
+  auto post_next_stage = [&] {
+    if (next_stage_in >= n_in) return;
+    const int stage = flow.in[next_stage_in].stage;
+    for (; next_stage_in < n_in && flow.in[next_stage_in].stage == stage; ++next_stage_in) post_receive(next_stage_in);
+  };
+  if (o.wire_in_stage_order) {
+    post_next_stage();
+  } else {
+    for (std::size_t m = 0; m < n_in; ++m)
+      if (flow.in_after[m] < 0) post_receive(m);
+  }
 
   chunked_sends out(comm, o.tag_base, o.max_message_bytes);
   std::vector<char> posted(n_out, 0);
@@ -212,19 +236,56 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
     for (int q : flow.piece_then_piece[p])
       if (--piece_waits[std::size_t(q)] == 0) ready_pieces.push_back(q);
   };
-  // Sends first (a peer waits for them), then pieces, until nothing is ready.
-  // After a failure every send left goes out empty, in order.
+  // With wire_in_stage_order, a ready send of stage k may go when every
+  // send of an earlier stage has been posted (first_unposted is in stage k)
+  // and has left (tested when the stage changes).
+  std::size_t first_unposted = 0;
+  int posting_stage = n_out ? flow.out[0].stage : 0;
+  auto may_post = [&](int m, bool block) {
+    if (!o.wire_in_stage_order) return true;
+    while (first_unposted < n_out && posted[first_unposted]) ++first_unposted;
+    const int stage = flow.out[std::size_t(m)].stage;
+    if (first_unposted < n_out && flow.out[first_unposted].stage < stage) return false;
+    if (stage == posting_stage) return true;
+    if (block) {
+      out.wait();
+    } else if (!out.test()) {
+      return false;
+    }
+    posting_stage = stage;
+    return true;
+  };
+  // Sends first (a peer waits for them), then pieces, until nothing is ready;
+  // a send held back only by its rank's earlier sends still on the wire is
+  // waited for when nothing else is ready. After a failure every send left
+  // goes out empty, in order.
   auto run_ready = [&] {
     while (!failure.any() && (!ready_sends.empty() || !ready_pieces.empty())) {
-      if (!ready_sends.empty()) {
-        const int m = ready_sends.back();
-        ready_sends.pop_back();
-        post_send(std::size_t(m));
-      } else {
+      bool sent_one = false;
+      for (std::size_t i = ready_sends.size(); i-- > 0 && !sent_one;)
+        if (may_post(ready_sends[i], false)) {
+          const int m = ready_sends[i];
+          ready_sends.erase(ready_sends.begin() + std::ptrdiff_t(i));
+          post_send(std::size_t(m));
+          sent_one = true;
+        }
+      if (sent_one) continue;
+      if (!ready_pieces.empty()) {
         const int p = ready_pieces.back();
         ready_pieces.pop_back();
         apply_piece(std::size_t(p));
+        continue;
       }
+      // Only held-back sends: wait for the wire if one of them is next in stage order.
+      bool waited = false;
+      for (std::size_t i = ready_sends.size(); i-- > 0 && !waited;)
+        if (may_post(ready_sends[i], true)) {
+          const int m = ready_sends[i];
+          ready_sends.erase(ready_sends.begin() + std::ptrdiff_t(i));
+          post_send(std::size_t(m));
+          waited = true;
+        }
+      if (!waited) break;  // they wait for pieces still to arrive
     }
     if (failure.any())
       for (std::size_t m = 0; m < n_out; ++m)
@@ -233,7 +294,8 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
   std::vector<std::size_t> chained;  // receives to post once wait_some returns
   auto arrive = [&](std::size_t slot, std::size_t bytes) {
     const std::size_t m = std::size_t(in_of_slot[slot]);
-    if (next_in[m] >= 0) chained.push_back(std::size_t(next_in[m]));
+    if (!o.wire_in_stage_order && next_in[m] >= 0) chained.push_back(std::size_t(next_in[m]));
+    if (o.wire_in_stage_order && ++in_arrived == next_stage_in) chained.push_back(next_stage_in);  // the next stage
     if (bytes == 0) {  // the sender failed
       failure.peer = true;
       return;
@@ -247,7 +309,9 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
   };
   run_ready();
   while (in.wait_some(arrive)) {
-    for (std::size_t m : chained) post_receive(m);
+    for (std::size_t m : chained)
+      if (!o.wire_in_stage_order) post_receive(m);
+      else post_next_stage();
     chained.clear();
     run_ready();
   }

@@ -32,6 +32,7 @@ struct frame_stats {
   traffic local;
   double plan_seconds = 0, exchange_seconds = 0, gather_seconds = 0, total_seconds = 0;
   summary bytes_sent, bytes_received, pixels_sent, pixels_received, messages_sent, messages_received;
+  summary bytes_copied;  // between images, per rank (dsh/traffic.hpp)
   // Seconds, each reduced over ranks on its own (so plan.max + exchange.max
   // can exceed composite.max): composite = plan + exchange on one rank,
   // total = composite + gather on one rank.
@@ -50,7 +51,8 @@ struct frame_stats {
            std::to_string(tile_columns) + "," + std::to_string(tile_rows) + "],\"bytes_sent\":" + sum(bytes_sent) +
            ",\"bytes_received\":" + sum(bytes_received) + ",\"pixels_sent\":" + sum(pixels_sent) +
            ",\"pixels_received\":" + sum(pixels_received) + ",\"messages_sent\":" + sum(messages_sent) +
-           ",\"messages_received\":" + sum(messages_received) + ",\"seconds\":{\"plan\":" + sum(plan) +
+           ",\"messages_received\":" + sum(messages_received) + ",\"bytes_copied\":" + sum(bytes_copied) +
+           ",\"seconds\":{\"plan\":" + sum(plan) +
            ",\"exchange\":" + sum(exchange) + ",\"gather\":" + sum(gather) + ",\"composite\":" + sum(composite) +
            ",\"total\":" + sum(total) + "}}";
   }
@@ -77,7 +79,7 @@ struct frame_stats {
 }
 
 namespace detail {
-inline constexpr int reduced_fields = 12;  // each reduced by max, then the same by sum
+inline constexpr int reduced_fields = 13;  // each reduced by max, then the same by sum
 
 // MPI user operation on blocks of 2 * reduced_fields doubles: max of the first half, sum of the second.
 inline void max_then_sum(void* in, void* inout, int* len, MPI_Datatype*) {
@@ -103,7 +105,7 @@ inline void reduce_frame_stats(MPI_Comm comm, frame_stats& st, const held_failur
   // The last field, by max: n - (lowest failing rank), 0 if none failed.
   std::array<double, 2 * fields> v{double(t.bytes_sent), double(t.bytes_received), double(t.pixels_sent),
                                    double(t.pixels_received), double(t.messages_sent), double(t.messages_received),
-                                   st.plan_seconds, st.exchange_seconds, st.gather_seconds,
+                                   double(t.bytes_copied), st.plan_seconds, st.exchange_seconds, st.gather_seconds,
                                    st.plan_seconds + st.exchange_seconds, st.total_seconds,
                                    failure.own ? double(n - me) : 0.0};
   for (int i = 0; i < fields; ++i) v[std::size_t(fields + i)] = v[std::size_t(i)];
@@ -115,7 +117,7 @@ inline void reduce_frame_stats(MPI_Comm comm, frame_stats& st, const held_failur
   detail::check(rc, "MPI_Allreduce");
   if (const int first = n - int(r[std::size_t(fields - 1)]); first < n) throw_everywhere(comm, first, failure.own);
   summary* out[fields - 1] = {&st.bytes_sent, &st.bytes_received, &st.pixels_sent, &st.pixels_received,
-                          &st.messages_sent, &st.messages_received, &st.plan, &st.exchange, &st.gather,
+                          &st.messages_sent, &st.messages_received, &st.bytes_copied, &st.plan, &st.exchange, &st.gather,
                           &st.composite, &st.total};
   for (int i = 0; i < fields - 1; ++i) *out[i] = {r[std::size_t(i)], r[std::size_t(fields + i)] / double(n)};
 }

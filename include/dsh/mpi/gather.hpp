@@ -123,33 +123,43 @@ void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, in
 // as an image<Final> of the whole screen in `out` (root) or an empty image
 // (elsewhere). The root's buffer must cover the screen; ws (and out) must be
 // reserved (reserve_gather). Failures are held in `failure`, for the caller
-// to agree on (the compositor does so in its frame statistics).
+// to agree on (the compositor does so in its frame statistics). Every final
+// pixel is written once: the root's own from its buffer (in place with an
+// rgba32f result), the others' from their messages, the background where no
+// owner draws. Returns the bytes this rank copied (dsh/traffic.hpp).
 template <pixel_format Final, blend_policy Blend = over_blend>
-void gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& buffer, int root, encoding enc,
+std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& buffer, int root, encoding enc,
             const rgba32f& background, any_image& out, gather_workspace& ws, held_failure& failure,
             std::size_t chunk_limit = default_max_message_bytes, int tag = 6001) {
   int me = 0, n = 1;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
   detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
   const std::vector<std::vector<rect>> regions = detail::regions_by_owner(s, n);
+  std::int64_t copied = 0;
   if (me != root) {
     out = any_image();
     const std::vector<rect>& mine = regions[std::size_t(me)];
-    if (mine.empty()) return;
+    if (mine.empty()) return 0;
     attempt(failure, me, "gather", [&] {
       std::vector<Final> scratch;
       if (Blend::is_identity(background)) {
         build_message<Final, rgba32f, Blend>(ws.message, buffer.const_view(), mine, enc, scratch);
         return;
       }
-      // An owner region may reach past this rank's buffer (pixels nobody
-      // drew): those get the background too, so each piece goes through a
-      // region-sized float copy.
+      // The background goes in place, as on the root (the buffer is not
+      // read again this frame). An owner region that reaches past this
+      // rank's buffer (pixels nobody drew, which get the background too)
+      // goes through a region-sized float copy.
       start_message(ws.message, mine.size(), max_message_bytes<Final>(mine));
       for (const rect& r : mine) {
+        if (buffer.bounds().contains(r)) {
+          composite_background<Blend>(buffer.view(), std::span<const rect>(&r, 1), background, ws.background_row);
+          append_piece<Final, rgba32f, Blend>(ws.message, buffer.const_view().subview(r), r, enc, scratch);
+          continue;
+        }
         ws.region.reshape(r);
         std::fill(ws.region.pixels().begin(), ws.region.pixels().end(), Blend::template identity<rgba32f>());
-        copy_pixels(buffer.const_view(), ws.region.view());
+        copied += copy_pixels(buffer.const_view(), ws.region.view()).area() * std::int64_t(sizeof(rgba32f));
         composite_background<Blend>(ws.region.view(), std::span<const rect>(&r, 1), background, ws.background_row);
         append_piece<Final, rgba32f, Blend>(ws.message, ws.region.const_view(), r, enc, scratch);
       }
@@ -161,7 +171,7 @@ void gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& b
       send.post(ws.message.data(), ws.message.size(), root);
     }
     send.wait();
-    return;
+    return copied;
   }
   if (ws.in.size() < std::size_t(n)) ws.in.resize(std::size_t(n));
   chunked_receives in(comm, tag, chunk_limit);
@@ -183,7 +193,8 @@ void gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& b
       image<Final>& img = out.emplace<Final>();
       img.reshape(l.screen());
       for (const rect& r : regions[std::size_t(me)])
-        copy_pixels(buffer.const_view().subview(intersect(r, buffer.bounds())), img.view());
+        copied += copy_pixels(buffer.const_view().subview(intersect(r, buffer.bounds())), img.view()).area() *
+                  std::int64_t(sizeof(Final));
       screen = img.view();
     }
     detail::fill_uncovered<Final>(screen, s, convert<Final, rgba32f>(background));
@@ -198,7 +209,10 @@ void gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& b
     }
     attempt(failure, me, "gather", [&] {
       const std::span<const std::byte> msg(ws.in[std::size_t(q)].data(), bytes);
-      for (const piece_view& p : parse_message<Final>(msg, regions[std::size_t(q)], q)) copy_piece<Final, Final, Blend>(screen, p);
+      for (const piece_view& p : parse_message<Final>(msg, regions[std::size_t(q)], q)) {
+        copy_piece<Final, Final, Blend>(screen, p);
+        copied += p.region.area() * std::int64_t(sizeof(Final));
+      }
     });
   })) {
   }
@@ -206,13 +220,14 @@ void gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& b
     image<rgba32f>& img = out.emplace<rgba32f>();
     std::swap(buffer, img);
   }
+  return copied;
 }
 
 // Collective: the gather above with its errors made collective (two one-int
 // MPI_Allreduce: after sizing the buffers and at the end), so a failure on
 // any rank is the same dsh::error on every rank.
 template <pixel_format Final, blend_policy Blend = over_blend>
-void gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& buffer, int root, encoding enc,
+std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& buffer, int root, encoding enc,
             const rgba32f& background, any_image& out, gather_workspace& ws, int tag = 6001,
             std::size_t chunk_limit = default_max_message_bytes) {
   int me = 0, n = 1;
@@ -224,14 +239,16 @@ void gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& b
     reserve_gather<Final, Blend>(ws, l, s, me, n, root, background, out);
   });
   agree(comm, failure.own);
-  gather<Final, Blend>(comm, l, s, buffer, root, enc, background, out, ws, failure, chunk_limit, tag);
+  const std::int64_t copied = gather<Final, Blend>(comm, l, s, buffer, root, enc, background, out, ws, failure, chunk_limit, tag);
   agree(comm, failure.own);
+  return copied;
 }
 
 // This rank's owner regions of `buffer`, background composited, as images of
-// format Final (reusing `pieces`' images where it can).
+// format Final (reusing `pieces`' images where it can). Returns the bytes
+// copied (dsh/traffic.hpp).
 template <pixel_format Final, blend_policy Blend = over_blend>
-void keep_owned(const schedule& s, int me, image<rgba32f>& buffer, const rgba32f& background,
+std::int64_t keep_owned(const schedule& s, int me, image<rgba32f>& buffer, const rgba32f& background,
                 std::vector<any_image>& pieces, gather_workspace& ws) {
   std::vector<rect> mine;
   for (const owner_region& o : s.owners)
@@ -239,13 +256,15 @@ void keep_owned(const schedule& s, int me, image<rgba32f>& buffer, const rgba32f
   composite_background<Blend>(buffer.view(), mine, background, ws.background_row);
   pieces.resize(mine.size());
   const Final outside = convert<Final, rgba32f>(background);  // owner pixels its buffer does not cover hold nothing
+  std::int64_t copied = 0;
   for (std::size_t i = 0; i < mine.size(); ++i) {
     image<Final>& piece = pieces[i].emplace<Final>();
     piece.reshape(mine[i]);
     const rect inside = intersect(mine[i], buffer.bounds());
     if (inside != mine[i]) std::fill(piece.pixels().begin(), piece.pixels().end(), outside);
-    copy_pixels(buffer.const_view(), piece.view());
+    copied += copy_pixels(buffer.const_view(), piece.view()).area() * std::int64_t(sizeof(Final));
   }
+  return copied;
 }
 
 }  // namespace dsh::mpi
