@@ -107,6 +107,85 @@ void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string&
   }
 }
 
+// The exchange engine on its own, both ways of running the wire (stage by
+// stage, and everything posted as early as the pixels allow) and with chunks
+// of the smallest size, so that chunked messages of several stages are in
+// flight together: every rank's working buffer equals the in-process
+// engine's, bit for bit.
+void direct_exchange(const scene& s, checker& check, MPI_Comm comm) {
+  int me = 0;
+  MPI_Comm_rank(comm, &me);
+  const auto v = dsh_mpi_test::views(s);
+  for (const dsh::strategy& m : dsh::strategies) {
+    dsh::mpi::compositor c(comm, {.method = m, .tiles = {3, 2}, .result = dsh::mpi::result::distributed(),
+                                  .width = s.width, .height = s.height});
+    (void)c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+    const dsh::layout& l = c.last_layout();
+    // As planned, and reshaped for a root (one pair then talks in several stages).
+    for (const dsh::schedule& sched : {c.last_schedule(), dsh::deliver_to(l, c.last_schedule(), int(s.frames.size()) - 1)})
+    for (const bool staged : {true, false})
+      for (const std::size_t chunk : {dsh::mpi::min_max_message_bytes, dsh::mpi::default_max_message_bytes})
+        dsh::visit_format(chunk == dsh::mpi::min_max_message_bytes ? dsh::format::rgba32f : dsh::format::rgba16f, [&]<class W>() {
+          const std::string what = "exchange " + std::string(m.name) + (staged ? " staged" : " posted ahead") + " chunks " +
+                                   std::to_string(chunk) + " " + std::string(dsh::pixel_traits<W>::name) +
+                                   (sched.tasks.size() == c.last_schedule().tasks.size() ? "" : " delivered");
+          dsh::image<dsh::rgba32f> buffer;
+          dsh::fill_working_buffer<dsh::rgba32f, dsh::rgba32f>(buffer, l, dsh::buffer_hulls(l, sched)[std::size_t(me)], me,
+                                                               s.frames[std::size_t(me)].const_view());
+          const dsh::traffic t = dsh::mpi::exchange<W, dsh::rgba32f>(
+              comm, l, sched, buffer, {dsh::encoding::active_runs, 7000, chunk, staged});
+          std::vector<dsh::traffic> per_rank;
+          const auto want = dsh::serial::run<dsh::rgba32f, W, dsh::rgba32f>(
+              l, sched, std::span<const dsh::image_view<const dsh::rgba32f>>(v), {}, &per_rank);
+          check(buffer == want[std::size_t(me)], what + ": buffer differs from the in-process engine's");
+          check(t == per_rank[std::size_t(me)], what + ": traffic differs from the in-process engine's");
+        });
+  }
+}
+
+// One pair that talks in several stages, in both directions, with messages
+// of many chunks: posted ahead, they are in flight together, and only their
+// tags keep their chunks apart.
+void pair_in_several_stages(checker& check, MPI_Comm comm) {
+  int me = 0, n = 1;
+  MPI_Comm_rank(comm, &me);
+  MPI_Comm_size(comm, &n);
+  if (n < 2) return;
+  const int w = 48, h = 40;
+  dsh::layout l{.width = w, .height = h, .order = {}, .rects = {}};
+  std::vector<dsh::image<dsh::rgba32f>> partials;
+  for (int q = 0; q < n; ++q) {
+    l.order.push_back(n - 1 - q);
+    l.rects.push_back({0, 0, w, h});
+    dsh::image<dsh::rgba32f> img(l.rects.back());
+    for (std::size_t i = 0; i < img.pixels().size(); ++i) {
+      const float a = float((i * 7 + std::size_t(q) * 13) % 97) / 97.0f;
+      img.pixels()[i] = {a * 0.5f, a * 0.25f, a * 0.125f, a};
+    }
+    partials.push_back(std::move(img));
+  }
+  dsh::schedule sched;
+  sched.ranks = n;
+  sched.width = w;
+  sched.height = h;
+  const dsh::rect left{0, 0, w / 2, h}, right{w / 2, 0, w, h}, all{0, 0, w, h};
+  sched.tasks = {dsh::task{0, 0, 0, 1, left, true}, dsh::task{0, 0, 1, 0, right, false}, dsh::task{0, 1, 0, 1, right, true},
+                 dsh::task{0, 2, 1, 0, all, false}, dsh::task{0, 3, 0, 1, left, true}};
+  sched.owners = {{all, 0}};
+  std::vector<dsh::image_view<const dsh::rgba32f>> v;
+  for (const auto& p : partials) v.push_back(p.const_view());
+  const auto want = dsh::serial::run<dsh::rgba32f, dsh::rgba32f, dsh::rgba32f>(l, sched, std::span<const dsh::image_view<const dsh::rgba32f>>(v));
+  for (const bool staged : {true, false}) {
+    dsh::image<dsh::rgba32f> buffer;
+    dsh::fill_working_buffer<dsh::rgba32f, dsh::rgba32f>(buffer, l, dsh::buffer_hulls(l, sched)[std::size_t(me)], me,
+                                                         partials[std::size_t(me)].const_view());
+    (void)dsh::mpi::exchange<dsh::rgba32f, dsh::rgba32f>(comm, l, sched, buffer,
+                                                         {dsh::encoding::raw, 7000, dsh::mpi::min_max_message_bytes, staged});
+    check(buffer == want[std::size_t(me)], std::string("one pair in four stages, ") + (staged ? "staged" : "posted ahead") +
+                                               ": buffer differs from the in-process engine's");
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -126,6 +205,8 @@ int main(int argc, char** argv) {
     for (int seed = 0; seed < seeds; ++seed)
       run_scene(scene_for(unsigned(1000 * n + seed), max_side), check, MPI_COMM_WORLD, "seed " + std::to_string(seed), true, all);
     run_scene(scene_for(7u, max_side, true), check, MPI_COMM_WORLD, "all empty", false, all);
+    pair_in_several_stages(check, MPI_COMM_WORLD);
+    for (unsigned seed = 0; seed < 2; ++seed) direct_exchange(dsh_mpi_test::make_scene(300u + seed, n, 40), check, MPI_COMM_WORLD);
     // Only rank 0 has pixels.
     scene one = dsh_mpi_test::make_scene(8u, n, max_side, false, me == root ? -1 : 0);
     for (std::size_t q = 1; q < one.frames.size(); ++q) one.frames[q] = dsh::image<dsh::rgba32f>(one.width, one.height);
