@@ -238,7 +238,7 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
   };
   // With wire_in_stage_order, a ready send of stage k may go when every
   // send of an earlier stage has been posted (first_unposted is in stage k)
-  // and has left (tested when the stage changes).
+  // and has left (waited for when the stage changes).
   std::size_t first_unposted = 0;
   int posting_stage = n_out ? flow.out[0].stage : 0;
   auto may_post = [&](int m, bool block) {
@@ -247,11 +247,10 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
     const int stage = flow.out[std::size_t(m)].stage;
     if (first_unposted < n_out && flow.out[first_unposted].stage < stage) return false;
     if (stage == posting_stage) return true;
-    if (block) {
-      out.wait();
-    } else if (!out.test()) {
-      return false;
-    }
+    // Ready pieces go first; then the earlier sends are waited for (no
+    // MPI_Test polling: under SimGrid each test costs simulated time).
+    if (!block) return false;
+    out.wait();
     posting_stage = stage;
     return true;
   };
