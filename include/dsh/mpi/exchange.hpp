@@ -1,13 +1,16 @@
 // dsh/mpi/exchange.hpp — runs any schedule over an MPI communicator.
 //
-// As a dataflow, not stage by stage: each rank posts the receives of all its
-// stages at once, builds and posts a message (one per (me, dst, stage),
-// holding all of that pair's regions, dsh/wire.hpp) as soon as every pixel
-// it carries is final for its stage, and composites pieces as they arrive
-// (MPI_Waitsome), in the order the schedule fixes per pixel. The
-// dependencies come once from the schedule (dsh::detail::plan_flow), so
-// nothing waits for a whole stage: a rank waits only when nothing it holds
-// is ready. Pieces that cover the same pixels are applied in the schedule's
+// As a dataflow, not stage by stage: each rank builds and posts a message
+// (one per (me, dst, stage), holding all of that pair's regions,
+// dsh/wire.hpp) as soon as every pixel it carries is final for its stage,
+// and composites pieces as they arrive (MPI_Waitsome), in the order the
+// schedule fixes per pixel. The dependencies come once from the schedule
+// (dsh::detail::plan_flow); a rank waits only when nothing it holds is
+// ready. By default the wire itself stays in stage order (a rank's sends of
+// stage k leave after its earlier ones have left, its receives of stage k
+// are posted once its earlier ones are in: posting everything ahead made
+// messages of several stages share links, see exchange_options); with
+// wire_in_stage_order off, every receive of every stage is posted first. Pieces that cover the same pixels are applied in the schedule's
 // canonical order whatever the arrival order, which makes the result bitwise
 // identical to the in-process engine's (dsh/serial/execute.hpp) for the same
 // schedule, options and blend policy. Stages have their own tags, so a
@@ -121,11 +124,11 @@ void reserve_exchange(exchange_workspace& ws, const layout& l, const schedule& s
 // caller must then agree on the failures (the compositor does so in its
 // frame statistics). Returns this rank's traffic.
 //
-// Dataflow (dsh::detail::plan_flow): every receive of every stage is posted
-// first; a send is built and posted as soon as the pieces it depends on are
-// applied; a piece is composited as soon as its message has arrived and the
-// sends and pieces before it on its pixels are done. There is no wait per
-// stage: a rank waits only in MPI_Waitsome, when nothing it holds is ready.
+// Dataflow (dsh::detail::plan_flow): a send is built and posted as soon as
+// the pieces it depends on are applied (and, with wire_in_stage_order, the
+// rank's sends of earlier stages have left); a piece is composited as soon
+// as its message has arrived and the sends and pieces before it on its
+// pixels are done. A rank waits only when nothing it holds is ready.
 template <pixel_format Wire, pixel_format Accum, blend_policy Blend = over_blend>
 traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>& buffer, const exchange_options& o,
                  exchange_workspace& ws, const partial_source<Accum>* source, held_failure& failure) {
