@@ -33,6 +33,7 @@ struct frame_stats {
   traffic local;
   double plan_seconds = 0, exchange_seconds = 0, gather_seconds = 0, total_seconds = 0;
   summary bytes_sent, bytes_received, pixels_sent, pixels_received, messages_sent, messages_received;
+  summary bytes_copied;  // between images, per rank (dsh/traffic.hpp)
   // Seconds, each reduced over ranks on its own (so plan.max + exchange.max
   // can exceed composite.max): composite = plan + exchange on one rank,
   // total = composite + gather on one rank.
@@ -62,7 +63,8 @@ struct frame_stats {
            ",\"plan_reused\":" + std::to_string(plan_reused) + ",\"bytes_sent\":" + sum(bytes_sent) +
            ",\"bytes_received\":" + sum(bytes_received) + ",\"pixels_sent\":" + sum(pixels_sent) +
            ",\"pixels_received\":" + sum(pixels_received) + ",\"messages_sent\":" + sum(messages_sent) +
-           ",\"messages_received\":" + sum(messages_received) + ",\"seconds\":{\"plan\":" + sum(plan) + ",\"metadata\":" + sum(metadata) + ",\"planning\":" + sum(planning) +
+           ",\"messages_received\":" + sum(messages_received) + ",\"bytes_copied\":" + sum(bytes_copied) +
+           ",\"seconds\":{\"plan\":" + sum(plan) + ",\"metadata\":" + sum(metadata) + ",\"planning\":" + sum(planning) +
            ",\"exchange\":" + sum(exchange) + ",\"gather\":" + sum(gather) + ",\"composite\":" + sum(composite) +
            ",\"total\":" + sum(total) + "}}";
   }
@@ -89,7 +91,7 @@ struct frame_stats {
 }
 
 namespace detail {
-inline constexpr int reduced_fields = 17;  // each reduced by max, then the same by sum
+inline constexpr int reduced_fields = 18;  // each reduced by max, then the same by sum
 
 // MPI user operation on blocks of 2 * reduced_fields doubles: max of the first half, sum of the second.
 inline void max_then_sum(void* in, void* inout, int* len, MPI_Datatype*) {
@@ -115,7 +117,7 @@ inline void reduce_frame_stats(MPI_Comm comm, frame_stats& st, const held_failur
   // The last field, by max: n - (lowest failing rank), 0 if none failed.
   std::array<double, 2 * fields> v{double(t.bytes_sent), double(t.bytes_received), double(t.pixels_sent),
                                    double(t.pixels_received), double(t.messages_sent), double(t.messages_received),
-                                   st.plan_seconds, st.exchange_seconds, st.gather_seconds,
+                                   double(t.bytes_copied), st.plan_seconds, st.exchange_seconds, st.gather_seconds,
                                    st.plan_seconds + st.exchange_seconds, st.total_seconds,
                                    double(st.local_metadata_bytes), st.metadata_seconds, st.planning_seconds,
                                    st.local_plan_reused ? 1.0 : 0.0, double(st.stages),
@@ -129,7 +131,7 @@ inline void reduce_frame_stats(MPI_Comm comm, frame_stats& st, const held_failur
   detail::check(rc, "MPI_Allreduce");
   if (const int first = n - int(r[std::size_t(fields - 1)]); first < n) throw_everywhere(comm, first, failure.own);
   summary* out[] = {&st.bytes_sent, &st.bytes_received, &st.pixels_sent, &st.pixels_received,
-                          &st.messages_sent, &st.messages_received, &st.plan, &st.exchange, &st.gather,
+                          &st.messages_sent, &st.messages_received, &st.bytes_copied, &st.plan, &st.exchange, &st.gather,
                           &st.composite, &st.total, &st.metadata_bytes, &st.metadata, &st.planning};
   constexpr int summaries = int(sizeof out / sizeof out[0]);
   for (int i = 0; i < summaries; ++i) *out[i] = {r[std::size_t(i)], r[std::size_t(fields + i)] / double(n)};
