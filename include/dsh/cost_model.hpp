@@ -40,12 +40,21 @@ struct cost_model {
   double seconds_per_piece = 0;  // packing, parsing and applying one region, beyond its pixels
 };
 
-[[nodiscard]] inline double estimate_seconds(const schedule& s, const layout& l, const cost_model& m,
-                                             std::size_t wire_bytes_per_pixel, std::size_t tile_rects = 0) {
+// The estimate and, beside it, the messages on its critical path (per stage
+// the most message ends of any rank, summed over stages): what a fitted
+// per-message term multiplies (dsh/cost_fit.hpp).
+struct schedule_cost {
+  double seconds = 0;
+  double critical_messages = 0;
+};
+
+[[nodiscard]] inline schedule_cost estimate_cost(const schedule& s, const layout& l, const cost_model& m,
+                                                 std::size_t wire_bytes_per_pixel, std::size_t tile_rects = 0) {
   const detail::execution_plan plan = detail::plan_execution(s, l.order);
   const std::size_t n = std::size_t(s.ranks);
   std::vector<double> msgs(n), sent(n), received(n), pixels(n), pieces(n);
   double total = m.seconds_per_piece * double(s.tasks.size()) + m.seconds_per_byte * 20.0 * double(tile_rects);
+  double critical = 0;
   for (const detail::stage_plan& st : plan.stages) {
     std::fill(msgs.begin(), msgs.end(), 0.0);
     std::fill(sent.begin(), sent.end(), 0.0);
@@ -65,13 +74,21 @@ struct cost_model {
       pieces[std::size_t(mp.src)] += double(mp.tasks.size());
       pieces[std::size_t(mp.dst)] += double(mp.tasks.size());
     }
-    double slowest = 0;
-    for (std::size_t r = 0; r < n; ++r)
+    double slowest = 0, most = 0;
+    for (std::size_t r = 0; r < n; ++r) {
       slowest = std::max(slowest, m.latency * msgs[r] + m.seconds_per_byte * std::max(sent[r], received[r]) +
                                       m.seconds_per_pixel * pixels[r] + m.seconds_per_piece * pieces[r]);
+      most = std::max(most, msgs[r]);
+    }
     total += slowest;
+    critical += most;
   }
-  return total;
+  return {total, critical};
+}
+
+[[nodiscard]] inline double estimate_seconds(const schedule& s, const layout& l, const cost_model& m,
+                                             std::size_t wire_bytes_per_pixel, std::size_t tile_rects = 0) {
+  return estimate_cost(s, l, m, wire_bytes_per_pixel, tile_rects).seconds;
 }
 
 struct tiles_estimate {

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "common.hpp"
 #include "dsh/mpi/compositor.hpp"
@@ -141,6 +142,35 @@ int main(int argc, char** argv) {
     const auto again = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
     if (me == root) check(again.final_image == f.final_image, "auto tiles: second frame");
     if (me == root) std::printf("auto tiles chose %dx%d; stats %s\n", f.stats.tile_columns, f.stats.tile_rows, f.stats.to_json().c_str());
+    // Frame after frame the search explores and refits from measured times
+    // (dsh/tile_search.hpp): every rank must choose the same tiling and hold
+    // the same estimates, and the image must be bitwise the one fixed tiles
+    // with that tiling give.
+    std::vector<int> seen;
+    for (int frame = 0; frame < 12; ++frame) {
+      const auto g = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+      std::vector<double> mine{double(g.stats.tile_columns), double(g.stats.tile_rows)};
+      for (const auto& e : c.last_tile_estimates()) mine.push_back(e.seconds);
+      std::vector<double> first = mine;
+      MPI_Bcast(first.data(), int(first.size()), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+      int same = first == mine, all_same = 0;
+      MPI_Allreduce(&same, &all_same, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+      check(all_same == 1, "auto tiles: frame " + std::to_string(frame) + ": ranks differ in tiling or estimates");
+      dsh::mpi::compositor fixed(MPI_COMM_WORLD, {.method = dsh::method::dsh_rf,
+                                                  .tiles = {g.stats.tile_columns, g.stats.tile_rows},
+                                                  .result = dsh::mpi::result::gather(root), .width = s.width,
+                                                  .height = s.height, .validate = true});
+      const auto h = fixed.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+      if (me == root)
+        check(h.final_image == g.final_image, "auto tiles: frame " + std::to_string(frame) + ": differs from fixed " +
+                                                  std::to_string(g.stats.tile_columns) + "x" + std::to_string(g.stats.tile_rows));
+      seen.push_back(g.stats.tile_columns);
+    }
+    if (me == root) {
+      std::printf("auto tiles, frames 2-13 chose sides");
+      for (int side : seen) std::printf(" %d", side);
+      std::printf("\n");
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rank %d: unexpected exception: %s\n", me, e.what());
     MPI_Abort(MPI_COMM_WORLD, 3);

@@ -74,7 +74,9 @@ class basic_compositor {
   // The layout and schedule of the last frame (the same on every rank).
   [[nodiscard]] const layout& last_layout() const noexcept { return layout_; }
   [[nodiscard]] const schedule& last_schedule() const noexcept { return schedule_; }
-  // Estimates of every candidate tiling when tiles are automatic (the latest).
+  // Scores of every candidate tiling when tiles are automatic (the latest):
+  // the cost model's estimates, corrected by the fit to the frames measured
+  // so far (dsh/tile_search.hpp); the same on every rank.
   [[nodiscard]] const std::vector<tiles_estimate>& last_tile_estimates() const noexcept { return auto_.estimates; }
 
   // Collective: the cost model's parameters, measured on the first call
@@ -119,6 +121,8 @@ class basic_compositor {
       finish(f, failure);
       const double t3 = MPI_Wtime();
       f.stats = frame_statistics(t, t1 - t0, t2 - t1, t3 - t2, t3 - t0, failure);
+      // Automatic tiles learn from this frame's time (reduced: the same on every rank).
+      if (options_.method.tiled && options_.tiles.automatic) auto_.observe(f.stats.composite.max);
     } catch (...) {
       // Every rank gets here alike (the errors above are collective): the
       // next frame estimates tilings afresh on every rank.
