@@ -31,6 +31,14 @@
 
 namespace dsh::mpi {
 
+// The scene's size for tile_search: the ranks' rects' areas, summed (from
+// the shared layout, so the same on every rank).
+[[nodiscard]] inline double scene_pixels(const layout& l) {
+  double sum = 0;
+  for (const rect& r : l.rects) sum += double(r.area());
+  return sum;
+}
+
 struct auto_tiles_state {
   tile_search search;
   std::vector<tiles_estimate> estimates;  // the latest score of every candidate tiling
@@ -80,10 +88,10 @@ struct auto_tiles_state {
         for (int i = 0; i < int(sides.size()); ++i)
           if (settled < 0 || std::abs(i - settled) <= 2)
             fresh.push_back(features_of(o.method, l, model, bytes_per_pixel(o.wire), sides[std::size_t(i)], o.k));
-        search.set_candidates(fresh);
+        search.set_candidates(fresh, scene_pixels(l));
         frames_since = 0;
       }
-      const int chosen = search.choose();
+      const int chosen = search.choose(scene_pixels(l));
       if (estimate) search.recheck();
       estimates = search.estimates();
       const tiling_features& c = search.candidates()[std::size_t(chosen)];

@@ -77,14 +77,15 @@ struct options {
   // false: use it directly (dsh then uses tags 6001, 6002 and 7000..22999 on
   // it); for simulators where MPI_Comm_dup is expensive.
   bool duplicate_communicator = true;
-  int auto_interval = 8;  // tiles = auto: re-estimate every this many frames
+  int auto_interval = 8;  // tiles = auto: re-estimate every this many frames (not measured)
   // A message larger than this goes as several MPI messages of at most this
   // many bytes (dsh/mpi/chunked.hpp), so screens of any size composite;
   // smaller ones go as one. 1024 .. 2^31 - 1 (MPI counts are ints).
   std::size_t max_message_bytes = default_max_message_bytes;
   // tiles = auto: pick the tiling with this model instead of measuring one on
-  // the communicator (dsh/mpi/calibration.hpp), so that identical runs pick
-  // identical tilings. Unset: measured once per compositor.
+  // the communicator (dsh/mpi/calibration.hpp) and fitting it to measured
+  // frame times (dsh/tile_search.hpp), so that identical runs pick identical
+  // tilings. Unset: measured once per compositor, then fitted frame by frame.
   std::optional<dsh::cost_model> cost_model;
 };
 
