@@ -8,7 +8,8 @@
 //    latest layout plus the median of its own recent residuals (so it tracks
 //    what was measured); for one not measured, the fitted estimate alone
 //    (dsh/cost_fit.hpp). If the best has never been measured it is tried
-//    next (at most max_explored tilings in all), else the search settles; it
+//    next (at most max_explored tilings in all; one far from every measured
+//    tiling is approached a neighbour at a time), else the search settles; it
 //    moves off the settled tiling only for a score switch_margin lower.
 //  * Re-check (recheck(), at every re-estimate): one tiling is measured once
 //    more on the next frame: a neighbour of the settled tiling (side x 2 or
@@ -93,6 +94,18 @@ class tile_search {
     if (!queue_.empty()) return pending_ = queue_.front();
     const std::vector<double> score = scores();
     int best = argmin(score, false);
+    if (measured(best) == 0 && !(measured(best - 1) > 0 || measured(best + 1) > 0)) {
+      // A fitted best far from every measurement is an extrapolation: step
+      // toward it instead, to the unmeasured neighbour of a measured tiling
+      // with the lowest score (if that beats every measured one).
+      int step = -1;
+      for (int i = 0; i < int(candidates_.size()); ++i)
+        if (measured(i) == 0 && (measured(i - 1) > 0 || measured(i + 1) > 0) &&
+            (step < 0 || score[std::size_t(i)] < score[std::size_t(step)]))
+          step = i;
+      const int known = argmin(score, true);
+      best = step >= 0 && score[std::size_t(step)] < score[std::size_t(known)] ? step : known;
+    }
     if (measured(best) == 0) {
       if (explored() < options_.max_explored) return pending_ = best;
       best = argmin(score, true);
