@@ -3,9 +3,10 @@
 // behind automatic tiles (dsh/mpi/auto_tiles.hpp), pure and deterministic.
 //
 //  * First frame: the model's best tiling D0 (no measurement yet).
-//  * Exploration: D0, then D0 x 4 and D0 / 4 (side x 2 and / 2), one frame each.
+//  * Exploration: D0 / 4 (side / 2), then D0, one frame each: the model
+//    omits per-tile and per-message work and errs toward too many tiles.
 //  * Then the best score: for a tiling measured, its fitted estimate on the
-//    latest layout plus the median of its own recent residuals (so it tracks
+//    latest layout plus the lower median of its own recent residuals (so it tracks
 //    what was measured); for one not measured, the fitted estimate alone
 //    (dsh/cost_fit.hpp). If the best has never been measured it is tried
 //    next (at most max_explored tilings in all; one far from every measured
@@ -74,13 +75,18 @@ class tile_search {
 
   // The tiling (index into candidates()) for this frame; observe() records
   // its time. Requires candidates.
-  [[nodiscard]] int choose(double scene_pixels = 0) {
+  // learning = false: the model's best, always (nothing will be measured).
+  [[nodiscard]] int choose(double scene_pixels = 0, bool learning = true) {
     pending_scale_ = scene_ > 0 && scene_pixels > 0 ? scene_pixels / scene_ : 1.0;
     if (candidates_.empty()) return pending_ = -1;
+    if (!learning) return pending_ = current_ = prior_best();
     if (current_ < 0 || current_ >= int(candidates_.size())) {
       current_ = prior_best();
       queue_.clear();
-      for (int i : {current_, current_ + 1, current_ - 1})
+      // The model leaves out per-tile and per-message work, so it errs
+      // toward too many tiles: D0 / 4 first, then D0; D0 x 4 only if the
+      // fit then says so (a short run spends few frames exploring).
+      for (int i : {current_ - 1, current_})
         if (i >= 0 && i < int(candidates_.size())) queue_.push_back(i);
       return pending_ = current_;
     }
@@ -118,7 +124,7 @@ class tile_search {
 
   // Schedules a re-measurement of a close rival for the next frame.
   void recheck() {
-    if (current_ < 0 || candidates_.size() < 2) return;
+    if (current_ < 0 || candidates_.size() < 2 || observations_.empty()) return;
     const std::vector<double> score = scores();
     int neighbour = -1;
     for (int i : {current_ - 1, current_ + 1})

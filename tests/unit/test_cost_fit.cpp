@@ -214,10 +214,12 @@ TEST_CASE("tile_search: a given-model run that never observes keeps the model's 
   dsh::tile_search s;
   const dsh::layout l = frame_layout(0);
   s.set_candidates(candidates(l));
-  const int first = s.choose();
+  const int first = s.choose(0, false);
+  CHECK(s.candidates()[std::size_t(first)].columns ==
+        dsh::best_tiles(dsh::estimate_tilings(dsh::method::dsh_rf, l, prior, 16)).columns);
   for (int f = 0; f < 10; ++f) {
     s.observe(1.0, false);
-    CHECK(s.choose() == first);
+    CHECK(s.choose(0, false) == first);
   }
   CHECK(s.observations().empty());
   s.reset();

@@ -91,8 +91,8 @@ struct auto_tiles_state {
         search.set_candidates(fresh, scene_pixels(l));
         frames_since = 0;
       }
-      const int chosen = search.choose(scene_pixels(l));
-      if (estimate) search.recheck();
+      const int chosen = search.choose(scene_pixels(l), learn);
+      if (estimate && learn) search.recheck();
       estimates = search.estimates();
       const tiling_features& c = search.candidates()[std::size_t(chosen)];
       t = tiling(l.width, l.height, c.columns, c.rows);
