@@ -122,8 +122,10 @@ void direct_exchange(const scene& s, checker& check, MPI_Comm comm) {
   MPI_Comm_rank(comm, &me);
   const auto v = dsh_mpi_test::views(s);
   for (const dsh::strategy& m : dsh::strategies) {
+    // validate: every rank plans (and checks) the whole screen, so that
+    // last_schedule() is the whole schedule, not this rank's tiles of it.
     dsh::mpi::compositor c(comm, {.method = m, .tiles = {3, 2}, .result = dsh::mpi::result::distributed(),
-                                  .width = s.width, .height = s.height});
+                                  .width = s.width, .height = s.height, .validate = true});
     (void)c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
     const dsh::layout& l = c.last_layout();
     // As planned, and reshaped for a root (one pair then talks in several stages).
