@@ -262,7 +262,9 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
             args += ["--save-view0", os.path.join(a.results, "view0", name)]
         w, h = (int(v) for v in size.split("x"))
         # measured at 1024 ranks (IceT's and dsh's buffers, the privatized libraries): 4.9 GB at 512x512, 14 GB at 3840x2160
-        mem = 0.5 if plat == "real" else 0.3 + n / 1024 * (4.6 + 1.13 * w * h / 1e6)
+        # in one run, but 16.5 GB resident at 3840x2160 in the first full run (killed for memory beside a 2048x2048
+        # n = 256 run): hence the 1.25 margin
+        mem = 0.5 if plat == "real" else 1.25 * (0.3 + n / 1024 * (4.6 + 1.13 * w * h / 1e6))
         runs.append(dict(name=name, platform=plat, n=n, binary=binary, args=args, size=size, dataset=dataset, mem_gb=round(mem, 1),
                          view0="view0/" + name if view0 else None))
 
