@@ -62,6 +62,14 @@ OPTIONAL = ("metadata_s", "planning_s", "metadata_bytes_max", "metadata_bytes_me
             "plan_reused")
 
 
+def write_rows(path, rows, float_format):
+    """rows (dicts with the same keys) as a CSV file, floats in float_format."""
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ((float_format % v) if isinstance(v, float) else v) for k, v in r.items()})
+
 def platform_network(name):
     """alpha (s, host to host) and beta (s/byte) of a SimGrid cluster file."""
     text = open(os.path.join(PLATFORMS, PLATFORM_FILES[name])).read()
@@ -252,11 +260,7 @@ def main():
                                                         default=float("nan")),
                                     alpha_s=v[0]["alpha"], beta_s_per_byte=v[0]["beta"], gamma_s_per_pixel=v[0]["gamma"]))
     if summary:
-        with open(os.path.join(res, "summary.csv"), "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(summary[0]))
-            w.writeheader()
-            for s in summary:
-                w.writerow({k: (("%.4g" % v) if isinstance(v, float) else v) for k, v in s.items()})
+        write_rows(os.path.join(res, "summary.csv"), summary, "%.4g")
 
     # --- dsh against IceT: every gathered configuration, per platform and size -------------
     head_rows = []
@@ -353,11 +357,7 @@ def main():
                     fig.savefig(os.path.join(res, "time-vs-n-%s.png" % tag), dpi=100)
                     plt.close(fig)
     if head_rows:
-        with open(os.path.join(res, "summary-headline.csv"), "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(head_rows[0]))
-            w.writeheader()
-            for h in head_rows:
-                w.writerow({k: (("%.6g" % v) if isinstance(v, float) else v) for k, v in h.items()})
+        write_rows(os.path.join(res, "summary-headline.csv"), head_rows, "%.6g")
         order = {"real": 0, "paper": 1, "modern": 2}
         head_rows.sort(key=lambda h: (order[h["platform"]], h["dataset"], eval(h["size"].replace("x", "*")), h["ranks"]))
         tf = ["| platform | size | dataset | n | dsh best, float result | ms (plan / exchange / gather) | IceT best float | ms | "

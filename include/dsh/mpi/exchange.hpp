@@ -257,21 +257,25 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
     posting_stage = stage;
     return true;
   };
+  // Posts the latest ready send that may go now (waiting for the wire if
+  // `wait`); false if none may.
+  auto post_one = [&](bool wait) {
+    for (std::size_t i = ready_sends.size(); i-- > 0;)
+      if (may_post(ready_sends[i], wait)) {
+        const int m = ready_sends[i];
+        ready_sends.erase(ready_sends.begin() + std::ptrdiff_t(i));
+        post_send(std::size_t(m));
+        return true;
+      }
+    return false;
+  };
   // Sends first (a peer waits for them), then pieces, until nothing is ready;
   // a send held back only by its rank's earlier sends still on the wire is
   // waited for when nothing else is ready. After a failure every send left
   // goes out empty, in order.
   auto run_ready = [&] {
     while (!failure.any() && (!ready_sends.empty() || !ready_pieces.empty())) {
-      bool sent_one = false;
-      for (std::size_t i = ready_sends.size(); i-- > 0 && !sent_one;)
-        if (may_post(ready_sends[i], false)) {
-          const int m = ready_sends[i];
-          ready_sends.erase(ready_sends.begin() + std::ptrdiff_t(i));
-          post_send(std::size_t(m));
-          sent_one = true;
-        }
-      if (sent_one) continue;
+      if (post_one(false)) continue;
       if (!ready_pieces.empty()) {
         const int p = ready_pieces.back();
         ready_pieces.pop_back();
@@ -279,15 +283,7 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
         continue;
       }
       // Only held-back sends: wait for the wire if one of them is next in stage order.
-      bool waited = false;
-      for (std::size_t i = ready_sends.size(); i-- > 0 && !waited;)
-        if (may_post(ready_sends[i], true)) {
-          const int m = ready_sends[i];
-          ready_sends.erase(ready_sends.begin() + std::ptrdiff_t(i));
-          post_send(std::size_t(m));
-          waited = true;
-        }
-      if (!waited) break;  // they wait for pieces still to arrive
+      if (!post_one(true)) break;  // they wait for pieces still to arrive
     }
     if (failure.any())
       for (std::size_t m = 0; m < n_out; ++m)
