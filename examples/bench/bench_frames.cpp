@@ -8,13 +8,17 @@
 //        --configs "dsh-rf,8x8,rgba32f,runs;bswap,-,rgba32f,runs,distributed;dsh-rf,8x8,rgba8,runs,gather,rgba8;..."
 //        --csv out.csv [--grids all|BXxBYxBZ] [--early-termination T] [--save-view0 DIR]
 //        [--icet] [--icet-strategies bswap,radixk,radixkr,tree,automatic] [--icet-colors float,ubyte]
-//        [--calibrate FILE.json] [--first-view K] [--no-dup]
+//        [--calibrate FILE.json] [--first-view K] [--no-dup] [--warmup W]
 //
 // A config is method,tiles,wire,encoding[,gather|distributed[,final format]].
 // Per view: every rank renders its block (timed; a barrier follows), then
 // every configuration composites the same partial images in turn, the
 // starting configuration rotating from view to view, then each IceT
-// configuration. One CSV row per composited frame: the maxima (and means)
+// configuration. The first view of each block grid is first composited W
+// times (default 1) by every configuration, dsh's and IceT's, unrecorded: a
+// renderer's first frame allocates the buffers that later frames reuse, and
+// both libraries are measured in that steady state. One CSV row per recorded
+// frame: the maxima (and means)
 // over ranks from the compositor's statistics, the view's active pixels
 // (summed and max over ranks, and of the composite) for the alpha-beta-gamma
 // floor, and for gathered images the max abs difference from dsh's gathered
@@ -289,7 +293,7 @@ int main(int argc, char** argv) {
   MPI_Comm_size(MPI_COMM_WORLD, &n);
   std::string volume_path, scene_path, configs_text, csv_path, grids_text = "all", save_dir, calibrate_path;
   std::string icet_strategies = "bswap,radixk,radixkr,tree,automatic", icet_colors = "float,ubyte";
-  int views = 24, reps = 1, first_view = 0;
+  int views = 24, reps = 1, first_view = 0, warmup = 1;
   double early = 2.0;
   bool with_icet = false, duplicate = true;
   const bool trace = std::getenv("DSH_BENCH_TRACE") != nullptr;  // real-time progress on stderr
@@ -304,6 +308,7 @@ int main(int argc, char** argv) {
     else if (a == "--views") views = std::stoi(next());
     else if (a == "--first-view") first_view = std::stoi(next());  // views first..first+views-1: a long run in parts
     else if (a == "--reps") reps = std::stoi(next());
+    else if (a == "--warmup") warmup = std::stoi(next());
     else if (a == "--early-termination") early = std::stod(next());
     else if (a == "--save-view0") save_dir = next();
     else if (a == "--icet") with_icet = true;
@@ -495,8 +500,10 @@ int main(int argc, char** argv) {
           for (int q = 0; q < n; ++q) front_to_back[std::size_t(bl.order[std::size_t(q)])] = q;
         }
 #endif
-        for (int rep = 0; rep < reps; ++rep) {
-          const std::size_t start = std::size_t(v * reps + rep) % std::max<std::size_t>(configs.size(), 1);
+        // rep < 0: warm-up frames (composited alike, not recorded)
+        for (int rep = v == first_view ? -warmup : 0; rep < reps; ++rep) {
+          const bool record = rep >= 0;
+          const std::size_t start = std::size_t(v * reps + std::max(rep, 0)) % std::max<std::size_t>(configs.size(), 1);
           for (std::size_t k = 0; k < configs.size(); ++k) {  // composite; rows are written below
             const std::size_t c = (start + k) % configs.size();
             MPI_Barrier(MPI_COMM_WORLD);
@@ -510,13 +517,13 @@ int main(int argc, char** argv) {
           // Each frame keeps its image and statistics until the config's next
           // frame: compare the gathered images with the reference, write rows.
           std::vector<float> ref;
-          if (me == 0 && reference < configs.size())
+          if (me == 0 && record && reference < configs.size())
             ref = to_float_screen(frames[reference].final_image, sc.width, sc.height);
           for (std::size_t k = 0; k < configs.size(); ++k) {
             const std::size_t c = (start + k) % configs.size();
             dsh::mpi::frame& f = frames[c];
             const auto& s = f.stats;
-            if (me == 0) {
+            if (me == 0 && record) {
               const optional_stats extra = read_optional_stats(s);
               double diff = std::nan("");
               if (configs[c].gather && !ref.empty()) {
@@ -570,7 +577,7 @@ int main(int argc, char** argv) {
             MPI_Allreduce(&bytes_sent, &bytes_max, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
             MPI_Allreduce(&bytes_sent, &bytes_sum, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
             const std::string wire = ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "float" : "ubyte";
-            if (me == 0) {
+            if (me == 0 && record) {
               const IceTSizeType w = icetImageGetWidth(image), h = icetImageGetHeight(image);
               std::vector<float> bottom_up(std::size_t(w) * std::size_t(h) * 4), rgba(bottom_up.size());
               if (ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT) {

@@ -77,13 +77,19 @@ int main(int argc, char** argv) {
                                                                                           : dsh::mpi::result::distributed(),
                                          .width = first.width, .height = first.height, .validate = true});
           // The same compositor for three layouts on its screen.
+          const dsh::rgba32f* screen = nullptr;  // the root's final pixels: allocated once, then reused
           for (unsigned frame_no = 0; frame_no < 3; ++frame_no) {
             const scene s = dsh_mpi_test::make_scene(unsigned(900 + 17 * seed) + frame_no, n, 40, false, -1, first.width, first.height);
             c.composite_into(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)], f);
             const std::string what = "seed " + std::to_string(seed) + " " + std::string(m.name) + (gather ? " gather" : " distributed") +
                                      " frame " + std::to_string(frame_no);
             const dsh::image<dsh::rgba32f> want = in_process(c, s);
-            if (gather && me == root) check(f.final_image.as<dsh::rgba32f>() == want, what + ": differs from in-process");
+            if (gather && me == root) {
+              check(f.final_image.as<dsh::rgba32f>() == want, what + ": differs from in-process");
+              const dsh::rgba32f* now = f.final_image.as<dsh::rgba32f>().pixels().data();
+              if (frame_no > 0) check(now == screen, what + ": the root allocated its screen again");
+              screen = now;
+            }
             if (gather && me != root) check(f.final_image.empty() && f.owned.empty(), what + ": non-root holds images");
             if (!gather) {
               check(f.final_image.empty(), what + ": distributed result has a final image");

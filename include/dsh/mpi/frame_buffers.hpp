@@ -49,6 +49,13 @@ struct frame_buffers {
       const bool root_gathers = o.result.gather && me == o.result.root;
       const rect r = root_gathers ? l.screen() : buffer_hulls(l, s)[std::size_t(me)];
       bytes = std::size_t(r.area()) * sizeof(rgba32f);
+      // A gathering root's rgba32f result is its working buffer, handed over
+      // to f at the end of the frame (gather.hpp): take last frame's back, so
+      // that a renderer reusing f allocates the screen once, not per frame
+      // (at 512x512 a fresh 4 MB buffer costs more than the whole plan phase).
+      if (root_gathers && o.final_format == format::rgba32f && f.final_image.format() == format::rgba32f &&
+          f.final_image.as<rgba32f>().pixels().size() > working.pixels().size())
+        std::swap(working, f.final_image.as<rgba32f>());
       working.reshape(r);
       step = "exchange buffers";
       bytes = 0;
