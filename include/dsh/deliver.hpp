@@ -44,8 +44,14 @@ namespace dsh {
 
 // add_transfers = false leaves tiles the root has no pixels in to the gather
 // (for a lossy wire: an added transfer would quantize those pixels once more,
-// the gather sends them in float).
-[[nodiscard]] inline schedule deliver_to(const layout& l, schedule s, int root, bool add_transfers = true) {
+// the gather sends them in float). root_tiles_only = true touches only the
+// tiles the root takes part in (its rect overlaps them, or a transfer of
+// them involves it) and leaves every other tile to the gather: for a root
+// that plans only its own tiles (dsh/participation.hpp), which cannot know
+// the transfers of tiles it is not in. Whether a tile is the root's follows
+// from the tile's own inputs, so every rank that plans it decides alike.
+[[nodiscard]] inline schedule deliver_to(const layout& l, schedule s, int root, bool add_transfers = true,
+                                         bool root_tiles_only = false) {
   if (root < 0 || root >= s.ranks)
     throw error(-1, "root", std::to_string(root), "outside 0.." + std::to_string(s.ranks - 1));
   const tiling t(l.width, l.height, s.tile_columns, s.tile_rows);
@@ -92,6 +98,7 @@ namespace dsh {
     // A root without pixels can still take part (a binary tree passes
     // pixels through ranks that have none): then it is handled as one that has.
     for (std::size_t i : mine) root_here = root_here || s.tasks[i].src == root || s.tasks[i].dst == root;
+    if (!root_here && root_tiles_only) continue;
     if (!root_here && own.empty()) {
       // Neither has pixels here (a direct-send owner): the root takes the
       // owner's place in every transfer of the tile.

@@ -6,11 +6,13 @@
 //    and schedule, bit for bit;
 //  * it is within the documented bound of the exact front-to-back composite;
 //  * distributed results equal the gathered image;
+//  * a root that plans only its own tiles (no validation) gathers the same image;
 //  * all-empty and single-contributor scenes, and automatic tiles, work.
 // usage: test_compositor [seeds] [max_side] [all]   (all = 0: fewer format/encoding
 // combinations, for large simulated runs)
 #include <mpi.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -85,6 +87,27 @@ void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string&
             check(ratio <= 1.0, how + ": error " + std::to_string(ratio) + " x the bound");
           } else {
             check(f.final_image.empty(), how + ": non-root got an image");
+          }
+          // Without validation the root plans only its own tiles too, and
+          // places the other owners' regions from their messages: the same image.
+          o.validate = false;
+          dsh::mpi::compositor own(comm, o);
+          const dsh::mpi::frame h = own.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+          o.validate = true;
+          if (me == n - 1) {
+            check(h.final_image.as<dsh::rgba32f>() == f.final_image.as<dsh::rgba32f>(),
+                  how + ": the root planning its own tiles changed the image");
+            if (m.plans_tile_subsets) {
+              const dsh::schedule& rs = own.last_schedule();
+              const std::vector<int> part = dsh::tiles_taking_part(
+                  m, own.last_layout(), dsh::tiling(s.width, s.height, rs.tile_columns, rs.tile_rows), me);
+              bool only_own = true;
+              const dsh::tiling rt(s.width, s.height, rs.tile_columns, rs.tile_rows);
+              for (const dsh::task& k : rs.tasks) only_own = only_own && std::binary_search(part.begin(), part.end(), k.tile);
+              for (const dsh::owner_region& ow : rs.owners)
+                only_own = only_own && std::binary_search(part.begin(), part.end(), rt.tile_of(ow.region.x0, ow.region.y0));
+              check(only_own, how + ": without validation the root planned tiles it takes no part in");
+            }
           }
         }
         // Lossless on the wire, reversing transfers changes no bit.

@@ -15,6 +15,7 @@
 #include "../support/toys.hpp"
 #include "common.hpp"
 #include "dsh/mpi/compositor.hpp"
+#include "dsh/mpi/frame_plan.hpp"
 
 using dsh_mpi_test::checker;
 using dsh_mpi_test::scene;
@@ -27,14 +28,51 @@ int rank_of(MPI_Comm comm) {
   return me;
 }
 
-// What the in-process engine gives for the compositor's last layout and
-// schedule, with its options' wire and encoding, from float partials.
+// The whole screen's layout and schedule under o (fixed tiles), planned
+// here from every rank's partial as the compositor plans each rank's part of
+// it (dsh/mpi/frame_plan.hpp). Ranks, a gathering root included, plan only
+// their own tiles unless o.validate, so a rank's last_schedule() is not the
+// reference.
+template <class Blend = dsh::over_blend>
+std::pair<dsh::layout, dsh::schedule> whole_plan(const dsh::mpi::options& o, const scene& s) {
+  dsh::layout l;
+  l.width = s.width;
+  l.height = s.height;
+  l.order = s.order;
+  const dsh::tiling t = dsh::mpi::fixed_tiling(o);
+  const bool tight = dsh::mpi::fixed_tight_tiles(o);
+  for (const auto& f : s.frames) {
+    if (!tight) {
+      l.rects.push_back(dsh::active_bounds<Blend>(f.const_view()));
+      continue;
+    }
+    l.tight.push_back(dsh::active_bounds_per_tile<Blend>(f.const_view(), t));
+    dsh::rect a{};
+    for (const dsh::tile_rect& tr : l.tight.back()) a = dsh::unite(a, tr.bounds);
+    l.rects.push_back(a);
+  }
+  if (tight) {
+    l.tight_columns = t.columns();
+    l.tight_rows = t.rows();
+  }
+  dsh::plan_options po{1, 1, o.k, std::nullopt};
+  if (o.method.tiled) {
+    po.tile_columns = t.columns();
+    po.tile_rows = t.rows();
+  }
+  dsh::schedule sch = dsh::mpi::frame_plan(o, l, po);
+  return {std::move(l), std::move(sch)};
+}
+
+// What the in-process engine gives for the whole plan of the compositor's
+// options, with its wire and encoding, from float partials.
 template <class Blend = dsh::over_blend, class Compositor>
 dsh::image<dsh::rgba32f> in_process(const Compositor& c, const scene& s) {
   const auto v = dsh_mpi_test::views(s);
+  const auto [l, sch] = whole_plan<Blend>(c.settings(), s);
   return dsh::visit_format(c.settings().wire, [&]<class W>() {
     return dsh::serial::composite<dsh::rgba32f, W, dsh::rgba32f, Blend>(
-        c.last_layout(), c.last_schedule(), std::span<const dsh::image_view<const dsh::rgba32f>>(v),
+        l, sch, std::span<const dsh::image_view<const dsh::rgba32f>>(v),
         dsh::engine_options{.encoding = c.settings().encoding});
   });
 }
@@ -222,7 +260,9 @@ int main(int argc, char** argv) {
               std::int64_t want = 0;
               for (const dsh::rect& r : dsh::plan_fill(l, sch, me).regions)
                 want += dsh::intersect(dsh::intersect(r, hull), l.rects[std::size_t(me)]).area() * px;
-              for (const dsh::owner_region& o : sch.owners) {
+              // A gathering root places every owner's region: the whole plan's.
+              const dsh::schedule whole = whole_plan(c.settings(), s).second;
+              for (const dsh::owner_region& o : (gather && me == root ? whole : sch).owners) {
                 if (gather && me == root) {
                   // A float result is the root's buffer itself: its own regions are not copied.
                   if (o.owner != root || final_format != dsh::format::rgba32f) want += o.region.area() * final_px;

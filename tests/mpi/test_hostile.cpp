@@ -116,6 +116,14 @@ int chunks(MPI_Comm comm, int me, int n, checker& check) {
             const dsh::image<dsh::rgba32f> want = dsh::visit_format(
                 wire, [&]<class W>() { return in_process<W>(c.last_layout(), c.last_schedule(), s, o.encoding); });
             if (me == root) check(f.final_image.as<dsh::rgba32f>() == want, what + ": differs from the in-process engine");
+            // The root planning its own tiles: owners' messages name their
+            // regions, in chunks too (point to point: a chunk limit this small
+            // rules out the collective gather).
+            o.validate = false;
+            dsh::mpi::compositor own(comm, o);
+            const dsh::mpi::frame h = own.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+            o.validate = true;
+            if (me == root) check(h.final_image.as<dsh::rgba32f>() == want, what + ": root planning its own tiles differs");
             largest = std::max(largest, largest_message(c.last_layout(), c.last_schedule(), dsh::bytes_per_pixel(wire)));
             o.result = dsh::mpi::result::distributed();
             dsh::mpi::compositor d(comm, o);

@@ -206,6 +206,31 @@ TEST_CASE("deliver_to: the root receives its tiles' last transfers; same image, 
     RC_ASSERT(reversed_only.stage_count() <= s.stage_count());
     RC_ASSERT((dsh::serial::composite<dsh::rgba32f, dsh::rgba32f>(l, reversed_only, partials)) ==
               (dsh::serial::composite<dsh::rgba32f, dsh::rgba32f>(l, s, partials)));
+    // For a root that plans only its tiles: the same image; a tile no task
+    // or pixel of the root is in keeps its tasks and its owner.
+    const dsh::schedule own = dsh::deliver_to(l, s, root, true, true);
+    dsh::validate(l, own);
+    RC_ASSERT((dsh::serial::composite<dsh::rgba32f, dsh::rgba32f>(l, own, partials)) ==
+              (dsh::serial::composite<dsh::rgba32f, dsh::rgba32f>(l, s, partials)));
+    {
+      const dsh::tiling tt(l.width, l.height, tx, ty);
+      const dsh::tile_participants pp = dsh::participants(l, tt);
+      std::vector<char> roots(std::size_t(tt.count()), 0);
+      for (int tile = 0; tile < tt.count(); ++tile)
+        for (int j = pp.offsets[std::size_t(tile)]; j < pp.offsets[std::size_t(tile) + 1]; ++j)
+          roots[std::size_t(tile)] = roots[std::size_t(tile)] || pp.ranks[std::size_t(j)] == root;
+      for (const dsh::task& k : s.tasks)
+        if (k.src == root || k.dst == root) roots[std::size_t(k.tile)] = 1;
+      auto rootless_part = [&](const dsh::schedule& x) {
+        std::pair<std::vector<dsh::task>, std::vector<dsh::owner_region>> out;
+        for (const dsh::task& k : x.tasks)
+          if (!roots[std::size_t(k.tile)]) out.first.push_back(k);
+        for (const dsh::owner_region& o : x.owners)
+          if (!roots[std::size_t(tt.tile_of(o.region.x0, o.region.y0))]) out.second.push_back(o);
+        return out;
+      };
+      RC_ASSERT(rootless_part(own) == rootless_part(s));
+    }
     // Reversed, dropped where the owner adds nothing, or one added per tile the root has no pixels in.
     const dsh::tiling tl(l.width, l.height, tx, ty);
     const dsh::tile_participants parts = dsh::participants(l, tl);
@@ -369,10 +394,13 @@ void per_rank_plans_match(const dsh::layout& l, const dsh::strategy& m, int tx, 
   dsh::sort_tasks_by_tile(whole);
   dsh::schedule whole_delivered = dsh::deliver_to(l, whole, root);
   dsh::sort_tasks_by_tile(whole_delivered);
+  dsh::schedule whole_root_tiles = dsh::deliver_to(l, whole, root, true, true);
+  dsh::sort_tasks_by_tile(whole_root_tiles);
   const int n = l.size();
   std::vector<dsh::tile_sharing> share;
   for (int q = 0; q < n; ++q) share.push_back(dsh::share_tiles(m, l, t, q));
-  std::vector<dsh::schedule> mine(static_cast<std::size_t>(n)), delivered(static_cast<std::size_t>(n));
+  std::vector<dsh::schedule> mine(static_cast<std::size_t>(n)), delivered(static_cast<std::size_t>(n)),
+      root_tiles(static_cast<std::size_t>(n));
   std::vector<std::vector<char>> plans_own(static_cast<std::size_t>(n), std::vector<char>(std::size_t(t.count()), 0));
   for (int q = 0; q < n; ++q) {
     const dsh::tile_sharing& sh = share[std::size_t(q)];
@@ -396,16 +424,19 @@ void per_rank_plans_match(const dsh::layout& l, const dsh::strategy& m, int tx, 
     dsh::sort_tasks_by_tile(mine[std::size_t(q)]);
     delivered[std::size_t(q)] = dsh::deliver_to(lq, mine[std::size_t(q)], root);
     dsh::sort_tasks_by_tile(delivered[std::size_t(q)]);
+    root_tiles[std::size_t(q)] = dsh::deliver_to(lq, mine[std::size_t(q)], root, true, true);
+    dsh::sort_tasks_by_tile(root_tiles[std::size_t(q)]);
   }
-  // Gathering to the root: the root knows every tight rect and plans every
-  // tile (it receives every owner's region); the others plan their own.
+  // Gathering to a root that validates: it knows every tight rect and plans
+  // every tile; the others plan their own. Otherwise the root plans its own
+  // tiles like any rank, and only those are reshaped (root_tiles_only).
   delivered[std::size_t(root)] = whole_delivered;
   std::vector<std::vector<char>> plans_delivered = plans_own;
   plans_delivered[std::size_t(root)].assign(std::size_t(t.count()), 1);
-  for (const bool deliver : {false, true}) {
-    const dsh::schedule& w = deliver ? whole_delivered : whole;
-    const auto& part = deliver ? delivered : mine;
-    const auto& plans = deliver ? plans_delivered : plans_own;
+  for (const int mode : {0, 1, 2}) {
+    const dsh::schedule& w = mode == 0 ? whole : mode == 1 ? whole_delivered : whole_root_tiles;
+    const auto& part = mode == 0 ? mine : mode == 1 ? delivered : root_tiles;
+    const auto& plans = mode == 1 ? plans_delivered : plans_own;
     dsh::schedule united = w;
     united.tasks.clear();
     united.owners.clear();

@@ -10,6 +10,7 @@
 #include "dsh/mpi/compositor.hpp"
 #include "dsh/mpi/error.hpp"
 #include "dsh/mpi/exchange.hpp"
+#include "dsh/mpi/frame_plan.hpp"
 #include "dsh/mpi/frame_stats.hpp"
 #include "dsh/mpi/gather.hpp"
 #include "dsh/mpi/metadata.hpp"

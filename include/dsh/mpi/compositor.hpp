@@ -11,12 +11,15 @@
 //     rank sees the same first problem — options that differ, a local error,
 //     positions that are not a permutation — and throws the same dsh::error
 //     before any pixel moves (agreement.hpp);
-//  3. tight per-tile rects, only to the ranks that share a tile, all to a
-//     gathering root (metadata.hpp); planning of the tiles this rank takes
-//     part in (dsh/participation.hpp; the strategy table, dsh/plan.hpp;
-//     dsh::deliver_to when gathering; validation if asked), or the last
-//     frame's schedule again when its inputs did not change;
-//  4. every large buffer of the frame, allocated at once and agreed on;
+//  3. tight per-tile rects, only to the ranks that share a tile
+//     (metadata.hpp); planning of the tiles this rank takes part in, a
+//     gathering root's too (frame_plan.hpp: the strategy table, dsh/plan.hpp;
+//     dsh::deliver_to when gathering; validation if asked, for which a
+//     gathering root plans every tile), or the last frame's schedule again
+//     when its inputs did not change;
+//  4. every large buffer of the frame, allocated at once and agreed on (the
+//     root first learns each rank's gather message size when it does not
+//     plan every tile);
 //  5. the exchange engine (exchange.hpp) over this rank's working buffer;
 //  6. background and final format, gathered or kept (gather.hpp);
 //  7. statistics reduced over ranks (frame_stats.hpp), which also tell every
@@ -37,7 +40,6 @@
 #include "dsh/any_image.hpp"
 #include "dsh/blend.hpp"
 #include "dsh/cost_model.hpp"
-#include "dsh/deliver.hpp"
 #include "dsh/image.hpp"
 #include "dsh/layout.hpp"
 #include "dsh/mpi/agreement.hpp"
@@ -47,6 +49,7 @@
 #include "dsh/mpi/error.hpp"
 #include "dsh/mpi/exchange.hpp"
 #include "dsh/mpi/frame_buffers.hpp"
+#include "dsh/mpi/frame_plan.hpp"
 #include "dsh/mpi/frame_stats.hpp"
 #include "dsh/mpi/gather.hpp"
 #include "dsh/mpi/metadata.hpp"
@@ -84,10 +87,10 @@ class basic_compositor {
   [[nodiscard]] int size() const noexcept { return comm_->size(); }
   [[nodiscard]] const options& settings() const noexcept { return options_; }
   // The layout and schedule of the last frame, as this rank planned it: the
-  // whole screen on a gathering root, with options.validate, and for
-  // strategies that plan every tile on every rank; otherwise the tiles this
-  // rank takes part in (and the tight rects of them), as the whole
-  // screen's plan has them (dsh/participation.hpp).
+  // whole screen for strategies that plan every tile on every rank, and on
+  // a gathering root (every rank, distributed) with options.validate;
+  // otherwise the tiles this rank takes part in (and the tight rects of
+  // them), as the whole screen's plan has them (dsh/participation.hpp).
   [[nodiscard]] const layout& last_layout() const noexcept { return layout_; }
   [[nodiscard]] const schedule& last_schedule() const noexcept { return schedule_; }
   // Scores of every candidate tiling when tiles are automatic (the latest):
@@ -134,7 +137,7 @@ class basic_compositor {
       agree_on_records(records);
       held_failure failure;  // local failures from here on, agreed in steps 4 and 7
       plan_frame(view, records, my_tiles, failure, times);
-      prepare<In>(f, failure);
+      prepare<In>(f, failure, times);
       const double t1 = MPI_Wtime();
       traffic t = run_exchange(view, failure);
       const double t2 = MPI_Wtime();
@@ -175,8 +178,9 @@ class basic_compositor {
 
   // Step 3: the layout and the schedule. With a strategy that plans tile
   // subsets (DSH, direct send), each rank learns the tight rects of, and
-  // plans, only the tiles it takes part in (dsh/participation.hpp); a
-  // gathering root, which receives every owner's region, plans them all.
+  // plans, only the tiles it takes part in (dsh/participation.hpp), a
+  // gathering root too (it learns the other owners' regions from their
+  // gather messages), unless it is to validate the whole schedule.
   // The schedule is reused when its inputs (this rank's layout and plan
   // options) are what they were last frame: planning is deterministic.
   template <class In>
@@ -200,7 +204,8 @@ class basic_compositor {
       }
       po.tile_columns = t.columns();
       po.tile_rows = t.rows();
-      if (plans_own_tiles(options_) && rank() != root) po.only_tiles = tiles_taking_part(options_.method, l, t, rank());
+      if (plans_own_tiles(options_) && !(rank() == root && root_plans_every_tile(options_)))
+        po.only_tiles = tiles_taking_part(options_.method, l, t, rank());
     }
     // Planning, reshaping and checking reach the same verdict on every rank
     // that plans a tile (they see the same inputs for it); running out of
@@ -210,10 +215,7 @@ class basic_compositor {
     if (!reused_) {
       plan_valid_ = false;
       attempt(failure, rank(), "planning", [&] {
-        schedule s = make_plan(options_.method, l, po);
-        if (options_.result.gather && options_.deliver_to_root && options_.wire == format::rgba32f)
-          s = deliver_to(l, std::move(s), options_.result.root);
-        if (options_.method.tiled) sort_tasks_by_tile(s);  // messages list their pieces alike on both ends
+        schedule s = frame_plan(options_, l, po);
         if (options_.validate && !po.only_tiles) validate(l, s);  // a rank's own tiles are not the whole screen
         check_piece_sizes(s, bytes_per_pixel(options_.wire), bytes_per_pixel(options_.final_format),
                           options_.result.gather ? options_.result.root : -1);
@@ -233,11 +235,29 @@ class basic_compositor {
 
   // Step 4: every large buffer of the frame at once (frame_buffers), then
   // one MPI_Allreduce: a rank out of memory, or a failure held from step 3,
-  // is the same error on every rank before any pixel moves.
+  // is the same error on every rank before any pixel moves. A gathering root
+  // that planned only its own tiles first learns each rank's gather message
+  // size (one MPI_Gather of an integer, counted as metadata).
   template <class In>
-  void prepare(frame& f, held_failure& failure) {
+  void prepare(frame& f, held_failure& failure, frame_times& times) {
+    std::vector<std::size_t> sizes;
+    const bool sized = options_.result.gather && !root_knows_owners(options_);
+    if (sized) {
+      std::size_t mine = 0;
+      if (!failure.any())
+        attempt(failure, rank(), "gather sizes", [&] {
+          std::vector<rect> owned;
+          for (const owner_region& o : schedule_.owners)
+            if (o.owner == rank()) owned.push_back(o.region);
+          mine = visit_format(options_.final_format, [&]<class Final>() { return gather_message_bytes<Final>(owned); });
+        });
+      const double m0 = MPI_Wtime();
+      sizes = gather_message_sizes(comm_->get(), mine, options_.result.root);
+      times.metadata += MPI_Wtime() - m0;
+      times.metadata_bytes += std::int64_t(sizeof(unsigned long long)) * (rank() == options_.result.root ? size() - 1 : 1);
+    }
     attempt(failure, rank(), "buffers", [&] {
-      buffers_.template reserve<In, Blend>(options_, layout_, schedule_, rank(), size(), f);
+      buffers_.template reserve<In, Blend>(options_, layout_, schedule_, rank(), size(), f, sized ? &sizes : nullptr);
     });
     agree(comm_->get(), failure.own);
   }

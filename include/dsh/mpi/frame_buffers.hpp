@@ -39,10 +39,12 @@ struct frame_buffers {
   // keeping) its result: the working buffer (a gathering root's covers the
   // screen and becomes the final image, so its own tiles are never copied),
   // the exchange's and the gather's message buffers, and the root's final
-  // image in f. Throws the error rank me reports: the step that ran out of
-  // memory, with its size when known.
+  // image in f (with `gather_sizes`, each rank's gather message size, when
+  // the root's plan does not hold every owner region). Throws the error rank
+  // me reports: the step that ran out of memory, with its size when known.
   template <class In, blend_policy Blend>
-  void reserve(const options& o, const layout& l, const schedule& s, int me, int n, frame& f) {
+  void reserve(const options& o, const layout& l, const schedule& s, int me, int n, frame& f,
+               const std::vector<std::size_t>* gather_sizes = nullptr) {
     const char* step = "working buffer";
     std::size_t bytes = 0;
     try {
@@ -64,7 +66,8 @@ struct frame_buffers {
       step = "gather buffers";
       if (o.result.gather)
         visit_format(o.final_format, [&]<class Final>() {
-          reserve_gather<Final, Blend>(gather, l, s, me, n, o.result.root, o.background, f.final_image);
+          reserve_gather<Final, Blend>(gather, l, s, me, n, o.result.root, o.background, f.final_image, gather_sizes,
+                                       o.max_message_bytes);
         });
     } catch (...) {
       throw detail::current_error(me, step, bytes);

@@ -5,7 +5,10 @@
 //
 // The root's buffer covers the screen and already holds its own regions: it
 // receives the others' into the final image and sets what no owner covers
-// to the background. With an rgba32f result the buffer itself becomes the
+// to the background. Each message names the regions it carries (a trailer
+// after its pieces), so the root places them without the sender's plan: a
+// root that plans only its own tiles learns just each rank's message size
+// beforehand (gather_message_sizes, one MPI_Gather of an integer). With an rgba32f result the buffer itself becomes the
 // final image (swapped, not copied; the old image is the next frame's buffer).
 // Messages of any size go in chunks (dsh/mpi/chunked.hpp); a rank that
 // failed sends an empty message, and a failed root still receives every
@@ -15,6 +18,7 @@
 #include <mpi.h>
 
 #include <algorithm>
+#include <climits>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -42,9 +46,116 @@ namespace dsh::mpi {
 struct gather_workspace {
   byte_buffer message;
   std::vector<byte_buffer> in;
+  std::vector<std::size_t> expected;  // root: each rank's message bytes at most (0: it sends none)
+  std::vector<rect> covered;          // root: the owner regions placed this frame
+  byte_buffer all;                    // root: every message, one after another (MPI_Gatherv)
   std::vector<rgba32f> background_row;
   image<rgba32f> region;  // one owner region with its background, when it reaches past the buffer
 };
+
+// A gather message is a message of pieces (dsh/wire.hpp) followed by the
+// regions they fill, then their count (uint32 fields, rects as int32 bits):
+//   [pieces...] [x0 y0 x1 y1] per region [region count]
+[[nodiscard]] constexpr std::size_t region_trailer_bytes(std::size_t regions) noexcept { return 16 * regions + 4; }
+
+// The most bytes rank me's gather message of these owner regions can take (0: none).
+template <pixel_format Final>
+[[nodiscard]] std::size_t gather_message_bytes(std::span<const rect> mine) noexcept {
+  return mine.empty() ? 0 : max_message_bytes<Final>(mine) + region_trailer_bytes(mine.size());
+}
+
+namespace detail {
+inline void append_region_trailer(byte_buffer& out, std::span<const rect> regions) {
+  for (const rect& r : regions)
+    for (const int v : {r.x0, r.y0, r.x1, r.y1}) dsh::detail::put_u32(out, std::uint32_t(v));
+  dsh::detail::put_u32(out, dsh::detail::checked_u32(regions.size(), "the region count"));
+}
+
+// The regions a gather message from rank q names, each inside `screen`; msg
+// is cut to its pieces. Throws dsh::error naming q if it is malformed.
+inline std::vector<rect> read_region_trailer(std::span<const std::byte>& msg, const rect& screen, int q) {
+  auto bad = [&](const std::string& why) { throw error(q, "gather message", std::to_string(msg.size()) + " bytes", why); };
+  if (msg.size() < 4) bad("truncated message");
+  const std::size_t count = dsh::detail::get_u32(msg.data() + msg.size() - 4);
+  if (count > (msg.size() - 4) / 16) bad("region count " + std::to_string(count) + " does not fit the message");
+  const std::byte* at = msg.data() + msg.size() - 4 - 16 * count;
+  std::vector<rect> regions(count);
+  for (rect& r : regions) {
+    const auto v = [&](int i) { return int(std::int32_t(dsh::detail::get_u32(at + 4 * i))); };
+    r = rect{v(0), v(1), v(2), v(3)};
+    at += 16;
+    if (r.empty() || !screen.contains(r)) bad("region " + to_string(r) + " is empty or outside the screen " + to_string(screen));
+  }
+  msg = msg.first(msg.size() - region_trailer_bytes(count));
+  return regions;
+}
+
+// The collective gather moves messages in units of 16 bytes (so that MPI's
+// int counts and displacements reach 32 GiB), each padded to whole units.
+inline constexpr std::size_t gather_unit = 16;
+[[nodiscard]] constexpr std::size_t gather_units(std::size_t bytes) noexcept { return (bytes + gather_unit - 1) / gather_unit; }
+
+// Whether the gather goes by MPI_Gatherv (one collective, whatever the
+// number of owners: each message the root posted by itself costs it a call,
+// which at 1024 ranks dominated the gather) or by point-to-point messages
+// in chunks. The same on every rank: Gatherv only when no message can
+// exceed the chunk limit, however the owner regions fall (at most the whole
+// screen in Final, 24 bytes of headers per pixel-sized region, and the unit).
+template <pixel_format Final>
+[[nodiscard]] constexpr bool gather_collectively(const rect& screen, std::size_t chunk_limit) noexcept {
+  const std::int64_t bound = screen.area() * std::int64_t(sizeof(Final) + 24) + 4 + std::int64_t(gather_unit);
+  return bound <= std::int64_t(std::min<std::size_t>(chunk_limit, std::size_t(INT_MAX)));
+}
+
+// MPI_Gatherv of every rank's message (bytes of it; 0: none, or it failed)
+// to root, after one MPI_Gather of the sizes (no more than
+// gather_collectively allows, so counts and displacements fit an int). On the root, sizes[q] and
+// at[q] give rank q's message in ws.all.
+inline void gather_messages(MPI_Comm comm, int me, int n, int root, byte_buffer& message, std::size_t bytes,
+                            byte_buffer& all, std::vector<unsigned long long>& sizes, std::vector<std::size_t>& at) {
+  const unsigned long long mine = bytes;
+  sizes.assign(me == root ? std::size_t(n) : 0, 0);
+  check(MPI_Gather(&mine, 1, MPI_UNSIGNED_LONG_LONG, sizes.data(), 1, MPI_UNSIGNED_LONG_LONG, root, comm), "MPI_Gather");
+  std::vector<int> counts, displs;
+  if (me == root) {
+    counts.resize(std::size_t(n));
+    displs.resize(std::size_t(n));
+    at.assign(std::size_t(n), 0);
+    std::size_t units = 0;
+    for (int q = 0; q < n; ++q) {
+      const std::size_t u = q == root ? 0 : gather_units(std::size_t(sizes[std::size_t(q)]));
+      counts[std::size_t(q)] = int(u);
+      displs[std::size_t(q)] = int(units);
+      at[std::size_t(q)] = units * gather_unit;
+      units += u;
+    }
+    all.resize(units * gather_unit);  // within what reserve_gather reserved
+  }
+  const std::size_t padded = gather_units(bytes) * gather_unit;
+  if (me != root)
+    while (message.size() < padded) dsh::detail::put_u32(message, 0);
+  MPI_Datatype unit = MPI_DATATYPE_NULL;
+  check(MPI_Type_contiguous(int(gather_unit), MPI_BYTE, &unit), "MPI_Type_contiguous");
+  check(MPI_Type_commit(&unit), "MPI_Type_commit");
+  const int rc = MPI_Gatherv(message.data(), me == root ? 0 : int(gather_units(bytes)), unit, all.data(), counts.data(),
+                             displs.data(), unit, root, comm);
+  MPI_Type_free(&unit);
+  check(rc, "MPI_Gatherv");
+}
+}  // namespace detail
+
+// Collective: every rank's gather message size at the root (`mine` there
+// is ignored), for a root whose plan does not hold every owner region.
+[[nodiscard]] inline std::vector<std::size_t> gather_message_sizes(MPI_Comm comm, std::size_t mine, int root) {
+  int me = 0, n = 1;
+  detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
+  detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
+  const unsigned long long v = me == root ? 0ull : static_cast<unsigned long long>(mine);
+  std::vector<unsigned long long> all(me == root ? std::size_t(n) : 0);
+  detail::check(MPI_Gather(&v, 1, MPI_UNSIGNED_LONG_LONG, all.data(), 1, MPI_UNSIGNED_LONG_LONG, root, comm),
+                "MPI_Gather");
+  return std::vector<std::size_t>(all.begin(), all.end());
+}
 
 // v's pixels in regions = Blend(pixel in front, background behind), in place.
 // A transparent background over_blend leaves alone (nothing to do).
@@ -61,16 +172,16 @@ void composite_background(image_view<rgba32f> v, std::span<const rect> regions, 
 }
 
 namespace detail {
-// Sets every pixel of img that no owner region covers to `value`.
+// Sets every pixel of img that none of the (disjoint, inside) owner regions covers to `value`.
 template <pixel_format P>
-void fill_uncovered(image_view<P> img, const schedule& s, const P& value) {
+void fill_uncovered(image_view<P> img, std::span<const rect> owners, const P& value) {
   std::int64_t covered = 0;
-  for (const owner_region& o : s.owners) covered += o.region.area();
-  if (covered == img.bounds().area()) return;  // owner regions are disjoint and inside the screen
+  for (const rect& o : owners) covered += o.area();
+  if (covered == img.bounds().area()) return;
   const rect b = img.bounds();
   std::vector<std::vector<std::pair<int, int>>> spans(static_cast<std::size_t>(b.height()));
-  for (const owner_region& o : s.owners)
-    for (int y = o.region.y0; y < o.region.y1; ++y) spans[std::size_t(y - b.y0)].emplace_back(o.region.x0, o.region.x1);
+  for (const rect& o : owners)
+    for (int y = o.y0; y < o.y1; ++y) spans[std::size_t(y - b.y0)].emplace_back(o.x0, o.x1);
   for (int y = b.y0; y < b.y1; ++y) {
     auto& row_spans = spans[std::size_t(y - b.y0)];
     std::sort(row_spans.begin(), row_spans.end());
@@ -95,9 +206,13 @@ inline std::vector<std::vector<rect>> regions_by_owner(const schedule& s, int n)
 
 // Sizes ws (and, on the root, out) for gathering s's owner regions in Final
 // to root: after it, the gather allocates nothing large (see reserve_exchange).
+// On the root, `sizes` (from gather_message_sizes) gives each rank's message
+// size when its plan does not hold every owner region; without it the plan
+// gives them. chunk_limit is the gather's (it decides how messages go).
 template <pixel_format Final, blend_policy Blend = over_blend>
 void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, int me, int n, int root,
-                    const rgba32f& background, any_image& out) {
+                    const rgba32f& background, any_image& out, const std::vector<std::size_t>* sizes = nullptr,
+                    std::size_t chunk_limit = default_max_message_bytes) {
   const std::vector<std::vector<rect>> regions = detail::regions_by_owner(s, n);
   int widest = 0;
   for (const owner_region& o : s.owners) widest = std::max(widest, o.region.width());
@@ -105,7 +220,7 @@ void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, in
   if (me != root) {
     const std::vector<rect>& mine = regions[std::size_t(me)];
     if (mine.empty()) return;
-    ws.message.reserve(detail::message_capacity<Final>(mine));
+    ws.message.reserve(detail::message_capacity<Final>(mine) + region_trailer_bytes(mine.size()));
     if (Blend::is_identity(background)) return;
     rect largest{};
     for (const rect& r : mine)
@@ -114,19 +229,34 @@ void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, in
     return;
   }
   if (ws.in.size() < std::size_t(n)) ws.in.resize(std::size_t(n));
-  for (int q = 0; q < n; ++q)
-    if (q != root && !regions[std::size_t(q)].empty()) ws.in[std::size_t(q)].reserve(max_message_bytes<Final>(regions[std::size_t(q)]));
+  ws.expected.assign(std::size_t(n), 0);
+  const bool collective = detail::gather_collectively<Final>(l.screen(), chunk_limit);
+  std::size_t total = 0;
+  for (int q = 0; q < n; ++q) {
+    if (q == root) continue;
+    std::size_t& bytes = ws.expected[std::size_t(q)];
+    bytes = sizes != nullptr ? (*sizes)[std::size_t(q)] : gather_message_bytes<Final>(regions[std::size_t(q)]);
+    if (bytes == 0) continue;
+    if (collective)
+      total += detail::gather_units(bytes) * detail::gather_unit;
+    else
+      ws.in[std::size_t(q)].reserve(bytes);
+  }
+  ws.all.reserve(total);
+  ws.covered.reserve(s.owners.size() + std::size_t(n));
   if constexpr (!std::is_same_v<Final, rgba32f>) out.emplace<Final>().reshape(l.screen());
 }
 
-// Collective: gathers s's owner regions of every rank's `buffer` to `root`
-// as an image<Final> of the whole screen in `out` (root) or an empty image
-// (elsewhere). The root's buffer must cover the screen; ws (and out) must be
-// reserved (reserve_gather). Failures are held in `failure`, for the caller
-// to agree on (the compositor does so in its frame statistics). Every final
-// pixel is written once: the root's own from its buffer (in place with an
-// rgba32f result), the others' from their messages, the background where no
-// owner draws. Returns the bytes this rank copied (dsh/traffic.hpp).
+// Collective: gathers every rank's owner regions of s from its `buffer` to
+// `root` as an image<Final> of the whole screen in `out` (root) or an empty
+// image (elsewhere). The root's buffer must cover the screen; ws (and out)
+// must be reserved (reserve_gather), which tells the root each message's
+// size. The root's s needs to hold only its own owner regions: the others'
+// come named in their messages. Failures are held in `failure`, for the
+// caller to agree on (the compositor does so in its frame statistics). Every
+// final pixel is written once: the root's own from its buffer (in place with
+// an rgba32f result), the others' from their messages, the background where
+// no owner draws. Returns the bytes this rank copied (dsh/traffic.hpp).
 template <pixel_format Final, blend_policy Blend = over_blend>
 std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& buffer, int root, encoding enc,
             const rgba32f& background, any_image& out, gather_workspace& ws, held_failure& failure,
@@ -134,23 +264,31 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
   int me = 0, n = 1;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
   detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
-  const std::vector<std::vector<rect>> regions = detail::regions_by_owner(s, n);
+  std::vector<rect> mine;
+  for (const owner_region& o : s.owners)
+    if (o.owner == me) mine.push_back(o.region);
   std::int64_t copied = 0;
+  const bool collective = detail::gather_collectively<Final>(l.screen(), chunk_limit);
+  std::vector<unsigned long long> sizes;
+  std::vector<std::size_t> at;
   if (me != root) {
     out = any_image();
-    const std::vector<rect>& mine = regions[std::size_t(me)];
-    if (mine.empty()) return 0;
+    if (mine.empty()) {
+      if (collective) detail::gather_messages(comm, me, n, root, ws.message, 0, ws.all, sizes, at);
+      return 0;
+    }
     attempt(failure, me, "gather", [&] {
       std::vector<Final> scratch;
       if (Blend::is_identity(background)) {
         build_message<Final, rgba32f, Blend>(ws.message, buffer.const_view(), mine, enc, scratch);
+        detail::append_region_trailer(ws.message, mine);
         return;
       }
       // The background goes in place, as on the root (the buffer is not
       // read again this frame). An owner region that reaches past this
       // rank's buffer (pixels nobody drew, which get the background too)
       // goes through a region-sized float copy.
-      start_message(ws.message, mine.size(), max_message_bytes<Final>(mine));
+      start_message(ws.message, mine.size(), gather_message_bytes<Final>(mine));
       for (const rect& r : mine) {
         if (buffer.bounds().contains(r)) {
           composite_background<Blend>(buffer.view(), std::span<const rect>(&r, 1), background, ws.background_row);
@@ -163,7 +301,12 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
         composite_background<Blend>(ws.region.view(), std::span<const rect>(&r, 1), background, ws.background_row);
         append_piece<Final, rgba32f, Blend>(ws.message, ws.region.const_view(), r, enc, scratch);
       }
+      detail::append_region_trailer(ws.message, mine);
     });
+    if (collective) {
+      detail::gather_messages(comm, me, n, root, ws.message, failure.any() ? 0 : ws.message.size(), ws.all, sizes, at);
+      return copied;
+    }
     chunked_sends send(comm, tag, chunk_limit);
     if (failure.any()) {
       send.post(nullptr, 0, root);
@@ -173,49 +316,67 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
     send.wait();
     return copied;
   }
-  if (ws.in.size() < std::size_t(n)) ws.in.resize(std::size_t(n));
-  chunked_receives in(comm, tag, chunk_limit);
-  std::vector<int> from;
-  for (int q = 0; q < n; ++q) {
-    if (q == root || regions[std::size_t(q)].empty()) continue;
-    const std::size_t bytes = max_message_bytes<Final>(regions[std::size_t(q)]);
-    ws.in[std::size_t(q)].resize(bytes);  // within what reserve_gather reserved
-    in.post(ws.in[std::size_t(q)].data(), bytes, q);
-    from.push_back(q);
-  }
+  if (ws.in.size() < std::size_t(n) || ws.expected.size() != std::size_t(n))
+    throw error(me, "gather", "workspace", "not reserved for " + std::to_string(n) + " ranks (reserve_gather)");
   // The final image: the buffer itself (float), or the root's regions rounded once.
   image_view<Final> screen;
+  bool ready = false;  // the screen is there to receive into
+  const rect whole = l.screen();
+  ws.covered.assign(mine.begin(), mine.end());
   attempt(failure, me, "gather", [&] {
-    composite_background<Blend>(buffer.view(), regions[std::size_t(me)], background, ws.background_row);  // the screen
+    composite_background<Blend>(buffer.view(), mine, background, ws.background_row);  // the screen
     if constexpr (std::is_same_v<Final, rgba32f>) {
       screen = buffer.view();
     } else {
       image<Final>& img = out.emplace<Final>();
-      img.reshape(l.screen());
-      for (const rect& r : regions[std::size_t(me)])
+      img.reshape(whole);
+      for (const rect& r : mine)
         copied += copy_pixels(buffer.const_view().subview(intersect(r, buffer.bounds())), img.view()).area() *
                   std::int64_t(sizeof(Final));
       screen = img.view();
     }
-    detail::fill_uncovered<Final>(screen, s, convert<Final, rgba32f>(background));
+    ready = true;
   });
-  // Chunks complete as MPI_Waitsome reports them: one call can complete many
-  // messages (and SimGrid's Waitany costs O(pending) per call, O(n^2) for a gather).
-  while (in.wait_some([&](std::size_t slot, std::size_t bytes) {
-    const int q = from[slot];
-    if (bytes == 0) {  // rank q failed
+  // Rank q's message of `bytes` (0: it failed) into the final image.
+  auto place = [&](int q, const std::byte* data, std::size_t bytes) {
+    if (bytes == 0) {
       failure.peer = true;
       return;
     }
     attempt(failure, me, "gather", [&] {
-      const std::span<const std::byte> msg(ws.in[std::size_t(q)].data(), bytes);
-      for (const piece_view& p : parse_message<Final>(msg, regions[std::size_t(q)], q)) {
+      std::span<const std::byte> msg(data, bytes);
+      const std::vector<rect> regions = detail::read_region_trailer(msg, whole, q);
+      if (!ready) return;  // the root failed above: it only receives
+      for (const piece_view& p : parse_message<Final>(msg, regions, q)) {
         copy_piece<Final, Final, Blend>(screen, p);
         copied += p.region.area() * std::int64_t(sizeof(Final));
       }
+      ws.covered.insert(ws.covered.end(), regions.begin(), regions.end());
     });
-  })) {
+  };
+  if (collective) {
+    detail::gather_messages(comm, me, n, root, ws.message, 0, ws.all, sizes, at);
+    for (int q = 0; q < n; ++q)
+      if (q != root && ws.expected[std::size_t(q)] != 0)
+        place(q, ws.all.data() + at[std::size_t(q)], std::size_t(sizes[std::size_t(q)]));
+  } else {
+    chunked_receives in(comm, tag, chunk_limit);
+    std::vector<int> from;
+    for (int q = 0; q < n; ++q) {
+      const std::size_t bytes = ws.expected[std::size_t(q)];
+      if (q == root || bytes == 0) continue;
+      ws.in[std::size_t(q)].resize(bytes);  // within what reserve_gather reserved
+      in.post(ws.in[std::size_t(q)].data(), bytes, q);
+      from.push_back(q);
+    }
+    // Chunks complete as MPI_Waitsome reports them: one call can complete many
+    // messages (and SimGrid's Waitany costs O(pending) per call, O(n^2) for a gather).
+    while (in.wait_some([&](std::size_t slot, std::size_t bytes) {
+      place(from[slot], ws.in[std::size_t(from[slot])].data(), bytes);
+    })) {
+    }
   }
+  if (!failure.any()) detail::fill_uncovered<Final>(screen, ws.covered, convert<Final, rgba32f>(background));
   if constexpr (std::is_same_v<Final, rgba32f>) {
     image<rgba32f>& img = out.emplace<rgba32f>();
     std::swap(buffer, img);
@@ -236,7 +397,7 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
   held_failure failure;
   attempt(failure, me, "gather buffers", [&] {
     detail::check_chunk_limit(chunk_limit);
-    reserve_gather<Final, Blend>(ws, l, s, me, n, root, background, out);
+    reserve_gather<Final, Blend>(ws, l, s, me, n, root, background, out, nullptr, chunk_limit);
   });
   agree(comm, failure.own);
   const std::int64_t copied = gather<Final, Blend>(comm, l, s, buffer, root, enc, background, out, ws, failure, chunk_limit, tag);

@@ -3,8 +3,9 @@
 // and, for tiled methods, the tight per-tile rects. Those go only where they
 // are planned with (share_tight_rects_sparse, dsh/participation.hpp): each
 // rank sends its rect in a tile to the ranks that take part in the tile, point
-// to point, with sizes both ends know from the records; a gathering root,
-// which plans every tile, gets them all in one MPI_Gatherv. Strategies that
+// to point, with sizes both ends know from the records (a gathering root
+// too: it plans its own tiles, unless it validates, and then it gets them
+// all in one MPI_Gatherv). Strategies that
 // plan the whole screen on every rank get every rank's (MPI_Allgatherv,
 // share_tight_rects). Buffers whose size follows from the records are
 // allocated under agreement when large (many ranks, many tiles), so that a
@@ -214,9 +215,24 @@ inline std::int64_t share_tight_rects_sparse(MPI_Comm comm, layout& l, const std
 
 // Whether ranks plan only the tiles they take part in under o: a tiled
 // strategy that plans subsets, unless every rank is to validate the whole
-// schedule (with a gathered result the root still does).
+// schedule (with a gathered result only the root does).
 [[nodiscard]] inline bool plans_own_tiles(const options& o) noexcept {
   return o.method.tiled && o.method.plans_tile_subsets && (o.result.gather || !o.validate);
+}
+
+// Whether, under o, a gathering root plans every tile while the other ranks
+// plan their own: only to validate the whole schedule. Otherwise the root
+// plans its own tiles like any rank, and learns the other owners' regions
+// from their gather messages (gather.hpp), so no rank's metadata or
+// planning grows with the whole screen.
+[[nodiscard]] inline bool root_plans_every_tile(const options& o) noexcept {
+  return plans_own_tiles(o) && o.result.gather && o.validate;
+}
+
+// Whether, under o, a gathering root's plan holds every owner region (it
+// plans the whole screen), so that it knows every gather message's size.
+[[nodiscard]] inline bool root_knows_owners(const options& o) noexcept {
+  return !plans_own_tiles(o) || root_plans_every_tile(o);
 }
 
 // Collective: the tight rects each rank plans with under o, sparse or to
@@ -224,7 +240,7 @@ inline std::int64_t share_tight_rects_sparse(MPI_Comm comm, layout& l, const std
 inline std::int64_t share_tight_rects(MPI_Comm comm, layout& l, const std::vector<frame_record>& records,
                                       const std::vector<tile_rect>& mine, const tiling& t, const options& o) {
   if (!plans_own_tiles(o)) return share_tight_rects(comm, l, records, mine, t);
-  return share_tight_rects_sparse(comm, l, records, mine, t, o.method, o.result.gather ? o.result.root : -1);
+  return share_tight_rects_sparse(comm, l, records, mine, t, o.method, root_plans_every_tile(o) ? o.result.root : -1);
 }
 
 }  // namespace dsh::mpi
