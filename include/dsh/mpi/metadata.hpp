@@ -2,11 +2,11 @@
 // frame records (one MPI_Allgather: every rank's rect, position and verdict)
 // and, for tiled methods, the tight per-tile rects. Those go only where they
 // are planned with (share_tight_rects_sparse, dsh/participation.hpp): each
-// rank sends its rect in a tile to the ranks that take part in the tile, in
-// one MPI_Alltoallv with zero counts for the others (sizes both ends know
-// from the records). A gathering root is one of them, unless it validates:
-// then it plans every tile and gets every rank's in one MPI_Gatherv.
-// Strategies that plan the whole screen on every rank get every rank's (MPI_Allgatherv,
+// rank sends its rect in a tile to the ranks that take part in the tile, point
+// to point, with sizes both ends know from the records (a gathering root
+// too: it plans its own tiles, unless it validates, and then it gets them
+// all in one MPI_Gatherv). Strategies that
+// plan the whole screen on every rank get every rank's (MPI_Allgatherv,
 // share_tight_rects). Buffers whose size follows from the records are
 // allocated under agreement when large (many ranks, many tiles), so that a
 // rank out of memory does not leave the others waiting (agreement.hpp).
@@ -159,38 +159,19 @@ inline std::int64_t share_tight_rects_sparse(MPI_Comm comm, layout& l, const std
       *v++ = r.x0, *v++ = r.y0, *v++ = r.x1, *v++ = r.y1;
     }
   }
-  // One MPI_Alltoallv (zero counts for the ranks that share no tile) when
-  // its int displacements hold any rank's lists, else a message per peer.
-  // The data are the same; the collective saves a call per message, which
-  // costs about 40 us of simulated time on SimGrid's paper cluster (at 1024
-  // ranks a rank may share tiles with hundreds).
   std::vector<MPI_Request> requests;
-  if (bound <= INT_MAX) {
-    const std::size_t ranks = static_cast<std::size_t>(n);
-    std::vector<int> send_counts(ranks), send_at(ranks), receive_counts(ranks), receive_at(ranks);
-    for (std::size_t q = 0; q < std::size_t(n); ++q) {
-      send_counts[q] = int(out_at[q + 1] - out_at[q]);
-      send_at[q] = int(out_at[q]);
-      receive_counts[q] = int(in_at[q + 1] - in_at[q]);
-      receive_at[q] = int(in_at[q]);
+  for (int q = 0; q < n; ++q)
+    if (const std::size_t c = in_at[std::size_t(q) + 1] - in_at[std::size_t(q)]; c != 0) {
+      requests.emplace_back();
+      detail::check(MPI_Irecv(in.data() + in_at[std::size_t(q)], int(c), MPI_INT, q, tag, comm, &requests.back()),
+                    "MPI_Irecv");
     }
-    detail::check(MPI_Alltoallv(out.data(), send_counts.data(), send_at.data(), MPI_INT, in.data(), receive_counts.data(),
-                                receive_at.data(), MPI_INT, comm),
-                  "MPI_Alltoallv");
-  } else {
-    for (int q = 0; q < n; ++q)
-      if (const std::size_t c = in_at[std::size_t(q) + 1] - in_at[std::size_t(q)]; c != 0) {
-        requests.emplace_back();
-        detail::check(MPI_Irecv(in.data() + in_at[std::size_t(q)], int(c), MPI_INT, q, tag, comm, &requests.back()),
-                      "MPI_Irecv");
-      }
-    for (int q = 0; q < n; ++q)
-      if (const std::size_t c = out_at[std::size_t(q) + 1] - out_at[std::size_t(q)]; c != 0) {
-        requests.emplace_back();
-        detail::check(MPI_Isend(out.data() + out_at[std::size_t(q)], int(c), MPI_INT, q, tag, comm, &requests.back()),
-                      "MPI_Isend");
-      }
-  }
+  for (int q = 0; q < n; ++q)
+    if (const std::size_t c = out_at[std::size_t(q) + 1] - out_at[std::size_t(q)]; c != 0) {
+      requests.emplace_back();
+      detail::check(MPI_Isend(out.data() + out_at[std::size_t(q)], int(c), MPI_INT, q, tag, comm, &requests.back()),
+                    "MPI_Isend");
+    }
   std::int64_t bytes = std::int64_t(sizeof(int)) * std::int64_t(out.size() + in.size());
   if (root >= 0) {
     std::vector<int> send;
