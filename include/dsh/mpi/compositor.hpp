@@ -246,9 +246,7 @@ class basic_compositor {
       std::size_t mine = 0;
       if (!failure.any())
         attempt(failure, rank(), "gather sizes", [&] {
-          std::vector<rect> owned;
-          for (const owner_region& o : schedule_.owners)
-            if (o.owner == rank()) owned.push_back(o.region);
+          const std::vector<rect> owned = detail::owned_regions(schedule_, rank());
           mine = visit_format(options_.final_format, [&]<class Final>() { return gather_message_bytes<Final>(owned); });
         });
       const double m0 = MPI_Wtime();

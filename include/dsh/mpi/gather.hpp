@@ -197,6 +197,13 @@ void fill_uncovered(image_view<P> img, std::span<const rect> owners, const P& va
 }  // namespace detail
 
 namespace detail {
+// Rank me's owner regions of s, in list order.
+inline std::vector<rect> owned_regions(const schedule& s, int me) {
+  std::vector<rect> mine;
+  for (const owner_region& o : s.owners)
+    if (o.owner == me) mine.push_back(o.region);
+  return mine;
+}
 inline std::vector<std::vector<rect>> regions_by_owner(const schedule& s, int n) {
   std::vector<std::vector<rect>> regions(static_cast<std::size_t>(n));
   for (const owner_region& o : s.owners) regions[std::size_t(o.owner)].push_back(o.region);
@@ -264,9 +271,7 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
   int me = 0, n = 1;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
   detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
-  std::vector<rect> mine;
-  for (const owner_region& o : s.owners)
-    if (o.owner == me) mine.push_back(o.region);
+  const std::vector<rect> mine = detail::owned_regions(s, me);
   std::int64_t copied = 0;
   const bool collective = detail::gather_collectively<Final>(l.screen(), chunk_limit);
   std::vector<unsigned long long> sizes;
@@ -411,9 +416,7 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
 template <pixel_format Final, blend_policy Blend = over_blend>
 std::int64_t keep_owned(const schedule& s, int me, image<rgba32f>& buffer, const rgba32f& background,
                 std::vector<any_image>& pieces, gather_workspace& ws) {
-  std::vector<rect> mine;
-  for (const owner_region& o : s.owners)
-    if (o.owner == me) mine.push_back(o.region);
+  const std::vector<rect> mine = detail::owned_regions(s, me);
   composite_background<Blend>(buffer.view(), mine, background, ws.background_row);
   pieces.resize(mine.size());
   const Final outside = convert<Final, rgba32f>(background);  // owner pixels its buffer does not cover hold nothing
