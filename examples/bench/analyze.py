@@ -140,6 +140,8 @@ def config_key(r):
     if r["library"] == "icet":
         return ("icet", r["method"], "-", r["wire"], "active", "gather", r["final_format"])
     tiles = "auto" if r["tiles_requested"] == "auto" else (r["tiles"] if r["method"] in ("dsh-rf", "dsh-sf", "direct") else "-")
+    if ":" in r["tiles_requested"]:  # "8x8:tight": options.tight_tiles set, not the default
+        tiles += r["tiles_requested"][r["tiles_requested"].index(":"):]
     return ("dsh", r["method"], tiles, r["wire"], r["encoding"], r["result"], r["final_format"])
 
 
@@ -454,8 +456,8 @@ def main():
                     n, name, ms(med(rs, "composite_s")), ms(med(rs, "exchange_s")), ms(bound),
                     sig(med(rs, "exchange_s") / bound) if bound > 0 else "-", ms(med(rs, "floor_s")), sig(med(rs, "ratio"))))
             xs, ys = [], []
-            for d in sorted({r["d"] for k, rs in g.items() if k[1] == "dsh-rf" and k[2] != "auto" for r in rs}):
-                v = [r for k, rs in g.items() if k[1] == "dsh-rf" and k[2] != "auto" and k[3] == "rgba32f" and k[4] == "runs" for r in rs
+            for d in sorted({r["d"] for k, rs in g.items() if k[1] == "dsh-rf" and k[2] != "auto" and ":" not in k[2] for r in rs}):
+                v = [r for k, rs in g.items() if k[1] == "dsh-rf" and k[2] != "auto" and ":" not in k[2] and k[3] == "rgba32f" and k[4] == "runs" for r in rs
                      if r["d"] == d]
                 if v:
                     xs.append(d)

@@ -10,7 +10,9 @@
 //        [--icet] [--icet-strategies bswap,radixk,radixkr,tree,automatic] [--icet-colors float,ubyte]
 //        [--calibrate FILE.json] [--first-view K] [--no-dup] [--warmup W]
 //
-// A config is method,tiles,wire,encoding[,gather|distributed[,final format]].
+// A config is method,tiles,wire,encoding[,gather|distributed[,final format]];
+// tiles TXxTY, "auto" or "-"; ":tight" or ":loose" after a grid sets
+// options.tight_tiles (true, false; without it the library's default).
 // Per view: every rank renders its block (timed; a barrier follows), then
 // every configuration composites the same partial images in turn, the
 // starting configuration rotating from view to view, then each IceT
@@ -87,6 +89,7 @@ struct config {
   std::string text;
   dsh::strategy method;
   std::string tiles;  // "TXxTY", "auto" or "-"
+  std::string tightness;  // "", ":tight" (options.tight_tiles = true) or ":loose" (false)
   dsh::format wire;
   bool runs;
   bool gather = true;  // result::gather(0) (dsh::deliver_to reshapes tiled schedules), or result::distributed()
@@ -341,8 +344,15 @@ int main(int argc, char** argv) {
       if (f[3] != "runs" && f[3] != "raw") throw dsh::error(-1, "--configs", c, "encoding must be runs or raw");
       if (f.size() >= 5 && f[4] != "gather" && f[4] != "distributed")
         throw dsh::error(-1, "--configs", c, "result must be gather or distributed");
-      configs.push_back({c, dsh::find_strategy(f[0], "--configs"), f[1], dsh::parse_format(f[2], "--configs"), f[3] == "runs",
-                         f.size() == 4 || f[4] == "gather",
+      std::string tiles = f[1], tightness;
+      if (const auto colon = tiles.find(':'); colon != std::string::npos) {
+        tightness = tiles.substr(colon);
+        tiles.resize(colon);
+        if (tightness != ":tight" && tightness != ":loose")
+          throw dsh::error(-1, "--configs", c, "tiles may end in :tight or :loose only");
+      }
+      configs.push_back({c, dsh::find_strategy(f[0], "--configs"), tiles, tightness, dsh::parse_format(f[2], "--configs"),
+                         f[3] == "runs", f.size() == 4 || f[4] == "gather",
                          f.size() == 6 ? dsh::parse_format(f[5], "--configs") : dsh::format::rgba32f});
     }
     std::vector<std::unique_ptr<dsh::mpi::compositor>> comps;
@@ -358,6 +368,7 @@ int main(int argc, char** argv) {
       o.width = sc.width;
       o.height = sc.height;
       o.duplicate_communicator = duplicate;
+      if (!c.tightness.empty()) o.tight_tiles = c.tightness == ":tight";
       if (c.tiles == "auto") {
         o.tiles = dsh::mpi::auto_tiles;
       } else if (c.tiles != "-") {
@@ -533,7 +544,7 @@ int main(int argc, char** argv) {
               std::fprintf(out.f, "dsh,%d,%s,%d,%d,%zu,%s,%s,%dx%d,%s,%s,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%.0f,%d,%s,"
                            "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f\n",
                            n, grid_text.c_str(), v, rep, c, std::string(configs[c].method.name).c_str(),
-                           configs[c].tiles.c_str(), s.tile_columns, s.tile_rows, std::string(dsh::to_string(configs[c].wire)).c_str(),
+                           (configs[c].tiles + configs[c].tightness).c_str(), s.tile_columns, s.tile_rows, std::string(dsh::to_string(configs[c].wire)).c_str(),
                            configs[c].runs ? "runs" : "raw", early_text.c_str(), render_s, s.plan.max, s.exchange.max,
                            s.gather.max, s.composite.max, s.total.max, s.bytes_sent.max, s.bytes_sent.mean, s.pixels_sent.max,
                            s.pixels_sent.mean, s.pixels_received.max, std::max(s.messages_sent.max, s.messages_received.max),

@@ -172,7 +172,8 @@ def versus(n, quick, sweep=False):
     composited in float and rounded once (rgba32f wire), or an 8-bit wire at every stage."""
     big = 32 if n >= 128 else 16
     direct = 8 if n <= 64 else 32
-    floats = [("dsh-rf", "8x8"), ("dsh-rf", "1x1"), ("dsh-rf", "2x2"), ("dsh-rf", "4x4"), ("dsh-rf", "%dx%d" % (big, big)),
+    # 8x8:tight: the same with options.tight_tiles (off by default), for what tight rects cost and save
+    floats = [("dsh-rf", "8x8"), ("dsh-rf", "8x8:tight"), ("dsh-rf", "1x1"), ("dsh-rf", "2x2"), ("dsh-rf", "4x4"), ("dsh-rf", "%dx%d" % (big, big)),
               ("dsh-sf", "2x2"), ("bswap", "-"), ("radixk", "-"), ("tree", "-"), ("direct", "%dx%d" % (direct, direct))]
     eight = [configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8")], result="gather", final="rgba8"),
              configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8"), ("bswap", "-")], [("rgba8", "runs")], result="gather", final="rgba8")]

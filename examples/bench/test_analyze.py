@@ -56,6 +56,17 @@ def write_run(res, name, rows, optional):
                 date="2026-12-15", wall_s=12.5, cpu_s=11.0, load=[0.5, 0.6])
 
 
+def test_tight_rects_are_their_own_config():
+    """A config with tiles "8x8:tight" (options.tight_tiles set) is kept apart from plain 8x8, and labelled so."""
+    plain = row("dsh", "dsh-rf", 0.01, 0)
+    tight = dict(plain, tiles_requested="2x2:tight")
+    assert analyze.config_key(plain) != analyze.config_key(tight)
+    assert analyze.config_key(tight)[2] == "2x2:tight"
+    assert "2x2:tight" in analyze.label(analyze.config_key(tight))
+    assert "dsh-rf,8x8:tight," in dsh_bench.versus(64, quick=False)
+    assert ":tight" not in dsh_bench.versus(64, quick=True)
+
+
 def test_floor_formula():
     alpha, beta = analyze.platform_network("paper")
     assert alpha == pytest.approx(7e-6)  # 3.5 us per private link, charged at both ends

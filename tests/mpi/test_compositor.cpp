@@ -61,6 +61,7 @@ void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string&
         o.wire = wire;
         o.encoding = runs ? dsh::encoding::active_runs : dsh::encoding::raw;
         o.validate = true;
+        o.tight_tiles = runs;  // tight per-tile rects, and the ranks' rects alone, for every method
         o.result = dsh::mpi::result::gather(n - 1);  // a root other than 0 (when n > 1)
         // Gathered with the schedule reshaped for the root (the default) and as planned.
         dsh::image<dsh::rgba32f> gathered(s.width, s.height), delivered;

@@ -113,7 +113,8 @@ int main(int argc, char** argv) {
         for (const bool gather : {true, false}) {
           dsh::mpi::compositor c(world, {.method = m, .tiles = {3, 2}, .result = gather ? dsh::mpi::result::gather(root)
                                                                                           : dsh::mpi::result::distributed(),
-                                         .width = first.width, .height = first.height, .validate = true});
+                                         .width = first.width, .height = first.height, .validate = true,
+                                         .tight_tiles = seed % 2 == 0});  // both ways of planning tiles
           // The same compositor for three layouts on its screen.
           const dsh::rgba32f* screen = nullptr;  // the root's final pixels: allocated once, then reused
           for (unsigned frame_no = 0; frame_no < 3; ++frame_no) {
@@ -199,7 +200,7 @@ int main(int argc, char** argv) {
             dsh::mpi::compositor c(world, {.method = dsh::method::dsh_rf, .tiles = {4, 4}, .wire = wire,
                                            .result = gather ? dsh::mpi::result::gather(root) : dsh::mpi::result::distributed(),
                                            .width = s.width, .height = s.height, .final_format = final_format,
-                                           .background = background});
+                                           .background = background, .tight_tiles = gather});
             const dsh::mpi::frame g = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
             const dsh::image<dsh::rgba32f> plain = in_process(c, s);
             check(g.stats.final_format == dsh::to_string(final_format), what + ": stats name the final format");
@@ -251,7 +252,7 @@ int main(int argc, char** argv) {
                                              .result = gather ? dsh::mpi::result::gather(root) : dsh::mpi::result::distributed(),
                                              .width = s.width, .height = s.height, .final_format = final_format,
                                              .background = opaque ? dsh::rgba32f{0.1f, 0.2f, 0.3f, 1} : dsh::rgba32f{},
-                                             .deliver_to_root = deliver});
+                                             .tight_tiles = opaque, .deliver_to_root = deliver});
               const dsh::mpi::frame g = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
               const dsh::layout& l = c.last_layout();
               const dsh::schedule& sch = c.last_schedule();
@@ -328,7 +329,7 @@ int main(int argc, char** argv) {
         for (const bool gather : {true, false}) {
           const dsh::mpi::options o{.method = m, .tiles = {3, 2},
                                     .result = gather ? dsh::mpi::result::gather(root) : dsh::mpi::result::distributed(),
-                                    .width = w, .height = h};
+                                    .width = w, .height = h, .tight_tiles = m != dsh::method::direct || gather};
           dsh::mpi::compositor c(world, o);
           dsh::mpi::frame g;
           for (std::size_t k = 0; k < frames.size(); ++k) {

@@ -65,7 +65,17 @@ struct options {
   // (it is the same in every build: no NDEBUG dependence); turn it on while
   // developing a renderer and in CI.
   bool validate = false;
-  bool tight_tiles = true;  // share tight per-tile rects (tiled methods): fewer pixels, more metadata
+  // Tiled methods: plan with each rank's tight rect in every tile it
+  // touches (its active pixels there), sent point to point to the ranks it
+  // shares the tile with, instead of its one bounding rect (from the
+  // records). Tight rects leave ranks out of tiles where they have no pixels
+  // and shrink raw pieces; they cost a message per peer and a per-tile
+  // bounds scan every frame. Off by default: with active-runs encoding the
+  // wire already carries only active pixels, and on the benchmark's CT
+  // (SimGrid, 64 and 1024 ranks, both clusters) the metadata cost more than
+  // tight rects saved (docs/design.md, step 3). Turn on for sparse scenes
+  // with raw encoding, where a rank's rect is mostly empty in many tiles.
+  bool tight_tiles = false;
   // With result::gather and the rgba32f wire, reshape the schedule with
   // dsh::deliver_to: a tile's last transfer out of the root is reversed, and
   // tiles the root has no pixels in are sent to it inside the exchange, so
