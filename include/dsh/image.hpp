@@ -5,11 +5,15 @@
 // at() and row() are SCREEN coordinates, not offsets into the buffer.
 #pragma once
 
+#include <algorithm>
 #include <cassert>
+#include <cstdint>
 #include <cstddef>
+#include <memory>
+#include <new>
 #include <span>
 #include <type_traits>
-#include <vector>
+#include <utility>
 
 #include "dsh/error.hpp"
 #include "dsh/convert.hpp"
@@ -90,22 +94,64 @@ using const_image_view = image_view<const P>;
 // are transparent.
 template <pixel_format P>
 class image {
+  static_assert(std::is_trivially_copyable_v<P> && std::is_trivially_destructible_v<P>,
+                "pixels are plain values (reshape leaves them unwritten)");
+
  public:
   image() = default;
-  explicit image(rect bounds) : bounds_(bounds.empty() ? rect{} : bounds), pixels_(std::size_t(bounds_.area())) {
+  explicit image(rect bounds) {
     if (bounds.x1 < bounds.x0 || bounds.y1 < bounds.y0)
       throw error(-1, "image bounds", to_string(bounds), "inverted rect");
+    reshape(bounds);
+    std::fill_n(data_.get(), size_, P{});
   }
   image(int width, int height) : image(rect{0, 0, width, height}) {}
+  image(const image& o) : image() {
+    reshape(o.bounds_);
+    std::copy_n(o.data_.get(), size_, data_.get());
+  }
+  image& operator=(const image& o) {
+    if (this != &o) {
+      reshape(o.bounds_);
+      std::copy_n(o.data_.get(), size_, data_.get());
+    }
+    return *this;
+  }
+  image(image&& o) noexcept { swap(o); }
+  image& operator=(image&& o) noexcept {
+    image(std::move(o)).swap(*this);
+    return *this;
+  }
+  ~image() = default;
 
   // Moves the image to new bounds, keeping the allocation when it is large
-  // enough (no new pages, no zeroing): the pixel values are unspecified
-  // afterwards and the caller must write every one of them.
+  // enough: no new pages, no zeroing, no copy of the old pixels (a larger one
+  // is allocated afresh). The pixel values are unspecified afterwards and the
+  // caller must write every one of them before reading it. Working buffers
+  // change shape every frame; zeroing the growth cost a simulated rank more
+  // than planning did (docs/design.md, step 4).
   void reshape(rect bounds) {
     if (bounds.x1 < bounds.x0 || bounds.y1 < bounds.y0)
       throw error(-1, "image bounds", to_string(bounds), "inverted rect");
-    bounds_ = bounds.empty() ? rect{} : bounds;
-    pixels_.resize(std::size_t(bounds_.area()));
+    const rect b = bounds.empty() ? rect{} : bounds;
+    const std::size_t area = std::size_t(b.area());
+    if (area > capacity_) {
+      // Half as much again as before (at least what is needed), so that a
+      // buffer whose shape drifts from frame to frame is allocated a few
+      // times, not every frame: fresh pages cost a fault each on first touch.
+      // Raw storage: P is an implicit-lifetime type, so allocating creates
+      // its objects (C++20), without running its initializers.
+      constexpr std::size_t most = std::size_t(PTRDIFF_MAX) / sizeof(P);
+      if (area > most) throw std::bad_array_new_length();
+      const std::size_t grown = std::min(most, std::max(area, capacity_ + capacity_ / 2));
+      data_.reset();  // the old pixels are not kept: an empty image if allocating fails
+      bounds_ = rect{};
+      size_ = capacity_ = 0;
+      data_.reset(static_cast<P*>(::operator new(grown * sizeof(P), std::align_val_t(alignof(P)))));
+      capacity_ = grown;
+    }
+    bounds_ = b;
+    size_ = area;
   }
 
   [[nodiscard]] const rect& bounds() const noexcept { return bounds_; }
@@ -113,21 +159,36 @@ class image {
   [[nodiscard]] int height() const noexcept { return bounds_.height(); }
   [[nodiscard]] bool empty() const noexcept { return bounds_.empty(); }
 
-  [[nodiscard]] image_view<P> view() noexcept { return {pixels_.data(), bounds_, bounds_.width()}; }
-  [[nodiscard]] image_view<const P> view() const noexcept { return {pixels_.data(), bounds_, bounds_.width()}; }
+  [[nodiscard]] image_view<P> view() noexcept { return {data_.get(), bounds_, bounds_.width()}; }
+  [[nodiscard]] image_view<const P> view() const noexcept { return {data_.get(), bounds_, bounds_.width()}; }
   [[nodiscard]] image_view<const P> const_view() const noexcept { return view(); }
 
   [[nodiscard]] P& at(int x, int y) noexcept { return view().at(x, y); }
   [[nodiscard]] const P& at(int x, int y) const noexcept { return view().at(x, y); }
 
-  [[nodiscard]] std::span<P> pixels() noexcept { return pixels_; }
-  [[nodiscard]] std::span<const P> pixels() const noexcept { return pixels_; }
+  [[nodiscard]] std::span<P> pixels() noexcept { return {data_.get(), size_}; }
+  [[nodiscard]] std::span<const P> pixels() const noexcept { return {data_.get(), size_}; }
 
-  friend bool operator==(const image& a, const image& b) { return a.bounds_ == b.bounds_ && a.pixels_ == b.pixels_; }
+  friend bool operator==(const image& a, const image& b) {
+    return a.bounds_ == b.bounds_ && std::equal(a.data_.get(), a.data_.get() + a.size_, b.data_.get());
+  }
+
+  void swap(image& o) noexcept {
+    std::swap(bounds_, o.bounds_);
+    std::swap(data_, o.data_);
+    std::swap(size_, o.size_);
+    std::swap(capacity_, o.capacity_);
+  }
+  friend void swap(image& a, image& b) noexcept { a.swap(b); }
 
  private:
+  struct release {
+    void operator()(P* p) const noexcept { ::operator delete(p, std::align_val_t(alignof(P))); }
+  };
   rect bounds_{};
-  std::vector<P> pixels_;
+  std::unique_ptr<P, release> data_;
+  std::size_t size_ = 0;      // bounds_.area()
+  std::size_t capacity_ = 0;  // pixels allocated
 };
 
 // Copies src into dst where they overlap (converting the format); returns the

@@ -2,6 +2,8 @@
 #include <catch2/catch.hpp>
 
 #include <random>
+#include <utility>
+#include <vector>
 
 #include "dsh/bounds.hpp"
 #include "dsh/image.hpp"
@@ -35,6 +37,42 @@ TEST_CASE("owning images start transparent and copy between formats", "[image]")
   const dsh::rect copied = dsh::copy_pixels(a.const_view(), b.view());
   CHECK(copied == dsh::rect{2, 2, 4, 4});
   CHECK(dsh::decode(b.at(3, 3)) == dsh::rgba32f{0.25f, 0.5f, 0, 0.5f});
+}
+
+TEST_CASE("reshape keeps the allocation while it is large enough, and copies and moves keep the pixels", "[image]") {
+  dsh::image<dsh::rgba32f> a(dsh::rect{0, 0, 8, 8});
+  for (auto& p : a.pixels()) p = {0.5f, 0.5f, 0.5f, 0.5f};
+  const dsh::rgba32f* storage = a.pixels().data();
+  a.reshape({10, 10, 14, 12});  // smaller, elsewhere on the screen: same storage, no pixels rewritten
+  CHECK(a.pixels().data() == storage);
+  CHECK(a.pixels().size() == 8);
+  CHECK(a.bounds() == dsh::rect{10, 10, 14, 12});
+  CHECK(a.pixels()[0] == dsh::rgba32f{0.5f, 0.5f, 0.5f, 0.5f});
+  a.reshape({0, 0, 8, 8});  // back to the size allocated: still the same storage
+  CHECK(a.pixels().data() == storage);
+  a.reshape({0, 0, 9, 8});  // larger: new storage, half as much again (96 pixels), so 12x8 fits it too
+  const dsh::rgba32f* grown = a.pixels().data();
+  a.reshape({0, 0, 12, 8});
+  CHECK(a.pixels().data() == grown);
+  for (int i = 0; i < 96; ++i) a.pixels()[std::size_t(i)] = {float(i), 0, 0, 1};
+  a.reshape({});
+  CHECK((a.empty() && a.pixels().empty()));
+  a.reshape({0, 0, 12, 8});
+  const dsh::image<dsh::rgba32f> copy = a;  // copies the pixels in bounds only
+  CHECK(copy == a);
+  CHECK(copy.pixels().data() != a.pixels().data());
+  CHECK(copy.at(11, 7).r == 95);
+  dsh::image<dsh::rgba32f> moved = std::move(a);
+  CHECK(moved == copy);
+  CHECK(moved.pixels().data() == grown);
+  CHECK(a.empty());  // NOLINT(bugprone-use-after-move): a moved-from image is empty
+  moved.at(0, 0).r = -1;
+  CHECK_FALSE(moved == copy);
+  dsh::image<dsh::rgba32f> assigned(dsh::rect{0, 0, 1, 1});
+  assigned = copy;
+  CHECK(assigned == copy);
+  CHECK_THROWS_WITH(assigned.reshape({5, 5, 4, 6}), Catch::Contains("inverted"));
+  CHECK(assigned == copy);  // a bad shape changes nothing
 }
 
 TEST_CASE("active bounds are tight, globally and per tile", "[image][bounds]") {
