@@ -89,8 +89,9 @@ void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string&
           } else {
             check(f.final_image.empty(), how + ": non-root got an image");
           }
-          // Without validation the root plans only its own tiles too, and
-          // places the other owners' regions from their messages: the same image.
+          // Without validation the root plans only its own tiles too (with tight
+          // rects, or from collective_gather_ranks ranks on), and places the other
+          // owners' regions from their messages: the same image.
           o.validate = false;
           dsh::mpi::compositor own(comm, o);
           const dsh::mpi::frame h = own.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
@@ -98,7 +99,7 @@ void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string&
           if (me == n - 1) {
             check(h.final_image.as<dsh::rgba32f>() == f.final_image.as<dsh::rgba32f>(),
                   how + ": the root planning its own tiles changed the image");
-            if (m.plans_tile_subsets) {
+            if (m.plans_tile_subsets && !dsh::mpi::root_plans_every_tile(own.settings(), n)) {
               const dsh::schedule& rs = own.last_schedule();
               const std::vector<int> part = dsh::tiles_taking_part(
                   m, own.last_layout(), dsh::tiling(s.width, s.height, rs.tile_columns, rs.tile_rows), me);

@@ -204,7 +204,7 @@ class basic_compositor {
       }
       po.tile_columns = t.columns();
       po.tile_rows = t.rows();
-      if (plans_own_tiles(options_) && !(rank() == root && root_plans_every_tile(options_)))
+      if (plans_own_tiles(options_) && !(rank() == root && root_plans_every_tile(options_, size())))
         po.only_tiles = tiles_taking_part(options_.method, l, t, rank());
     }
     // Planning, reshaping and checking reach the same verdict on every rank
@@ -241,7 +241,7 @@ class basic_compositor {
   template <class In>
   void prepare(frame& f, held_failure& failure, frame_times& times) {
     std::vector<std::size_t> sizes;
-    const bool sized = options_.result.gather && !root_knows_owners(options_);
+    const bool sized = options_.result.gather && !root_knows_owners(options_, size());
     if (sized) {
       std::size_t mine = 0;
       if (!failure.any())

@@ -19,11 +19,12 @@ namespace dsh::mpi {
 
 // With a float wire and a gathered result, tiles end at the root where the
 // schedule allows (deliver_to_root); a root that plans only its own tiles
-// reshapes just those, leaving the others' owners to the gather.
+// (root_knows_owners, metadata.hpp) reshapes just those, leaving the others'
+// owners to the gather.
 [[nodiscard]] inline schedule frame_plan(const options& o, const layout& l, const plan_options& po) {
   schedule s = make_plan(o.method, l, po);
   if (o.result.gather && o.deliver_to_root && o.wire == format::rgba32f)
-    s = deliver_to(l, std::move(s), o.result.root, true, !root_knows_owners(o));
+    s = deliver_to(l, std::move(s), o.result.root, true, !root_knows_owners(o, l.size()));
   if (o.method.tiled) sort_tasks_by_tile(s);  // messages list their pieces alike on both ends
   return s;
 }

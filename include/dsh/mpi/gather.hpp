@@ -64,6 +64,18 @@ template <pixel_format Final>
   return mine.empty() ? 0 : max_message_bytes<Final>(mine) + region_trailer_bytes(mine.size());
 }
 
+// Below this many ranks a gathering root that needs no tight rects plans
+// every tile (dsh::deliver_to then ends every tile at the root inside the
+// exchange), and the gather goes point to point; from it on the root plans
+// its own tiles and the gather is one MPI_Gatherv (below). Measured
+// under SimGrid (paper cluster, 512^2, gathered rgba32f): at n = 64 the
+// point-to-point gather and whole-screen delivery were faster (binary swap's
+// gather 25 ms against 38, DSH-RF 2x2's 0.1 against 38); at n = 1024 one
+// MPI_Gatherv of 1023 messages took 22.6 ms against 41.5 for a receive each,
+// and the root's whole-screen plan at D = 1024 cost ~20 ms more than its
+// own tiles'. n = 256 lies between and was not measured.
+inline constexpr int collective_gather_ranks = 256;
+
 namespace detail {
 inline void append_region_trailer(byte_buffer& out, std::span<const rect> regions) {
   for (const rect& r : regions)
@@ -98,13 +110,15 @@ inline constexpr std::size_t gather_unit = 16;
 // Whether the gather goes by MPI_Gatherv (one collective, whatever the
 // number of owners: each message the root posted by itself costs it a call,
 // which at 1024 ranks dominated the gather) or by point-to-point messages
-// in chunks. The same on every rank: Gatherv only when no message can
-// exceed the chunk limit, however the owner regions fall (at most the whole
-// screen in Final, 24 bytes of headers per pixel-sized region, and the unit).
+// in chunks, which the root places as they arrive (faster with few ranks:
+// collective_gather_ranks). The same on every rank: Gatherv
+// from that many ranks on, and only when no message can exceed the chunk
+// limit, however the owner regions fall (at most the whole screen in Final,
+// 24 bytes of headers per pixel-sized region, and the unit).
 template <pixel_format Final>
-[[nodiscard]] constexpr bool gather_collectively(const rect& screen, std::size_t chunk_limit) noexcept {
+[[nodiscard]] constexpr bool gather_collectively(const rect& screen, std::size_t chunk_limit, int ranks) noexcept {
   const std::int64_t bound = screen.area() * std::int64_t(sizeof(Final) + 24) + 4 + std::int64_t(gather_unit);
-  return bound <= std::int64_t(std::min<std::size_t>(chunk_limit, std::size_t(INT_MAX)));
+  return ranks >= collective_gather_ranks && bound <= std::int64_t(std::min<std::size_t>(chunk_limit, std::size_t(INT_MAX)));
 }
 
 // MPI_Gatherv of every rank's message (bytes of it; 0: none, or it failed)
@@ -237,7 +251,7 @@ void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, in
   }
   if (ws.in.size() < std::size_t(n)) ws.in.resize(std::size_t(n));
   ws.expected.assign(std::size_t(n), 0);
-  const bool collective = detail::gather_collectively<Final>(l.screen(), chunk_limit);
+  const bool collective = detail::gather_collectively<Final>(l.screen(), chunk_limit, n);
   std::size_t total = 0;
   for (int q = 0; q < n; ++q) {
     if (q == root) continue;
@@ -273,7 +287,7 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
   detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
   const std::vector<rect> mine = detail::owned_regions(s, me);
   std::int64_t copied = 0;
-  const bool collective = detail::gather_collectively<Final>(l.screen(), chunk_limit);
+  const bool collective = detail::gather_collectively<Final>(l.screen(), chunk_limit, n);
   std::vector<unsigned long long> sizes;
   std::vector<std::size_t> at;
   if (me != root) {

@@ -24,6 +24,7 @@
 #include "dsh/layout.hpp"
 #include "dsh/mpi/agreement.hpp"
 #include "dsh/mpi/error.hpp"
+#include "dsh/mpi/gather.hpp"
 #include "dsh/mpi/options.hpp"
 #include "dsh/mpi/record.hpp"
 #include "dsh/participation.hpp"
@@ -220,19 +221,27 @@ inline std::int64_t share_tight_rects_sparse(MPI_Comm comm, layout& l, const std
   return o.method.tiled && o.method.plans_tile_subsets && (o.result.gather || !o.validate);
 }
 
-// Whether, under o, a gathering root plans every tile while the other ranks
-// plan their own: only to validate the whole schedule. Otherwise the root
+
+// Whether, under o on `ranks` ranks, a gathering root plans every tile while
+// the other ranks plan their own: to validate the whole schedule, or with no
+// tight rects to learn, below collective_gather_ranks, and with a fixed grid
+// of no more tiles than ranks (each delivered tile is a message into the
+// root: at n = 64, paper cluster, DSH-RF 8x8 gathered went from 51.8 to 42.1
+// ms with whole delivery, 16x16 from 47.8 to 56.8). Otherwise the root
 // plans its own tiles like any rank, and learns the other owners' regions
 // from their gather messages (gather.hpp), so no rank's metadata or
 // planning grows with the whole screen.
-[[nodiscard]] inline bool root_plans_every_tile(const options& o) noexcept {
-  return plans_own_tiles(o) && o.result.gather && o.validate;
+[[nodiscard]] inline bool root_plans_every_tile(const options& o, int ranks) noexcept {
+  const bool few_tiles = !o.tiles.automatic && std::int64_t(o.tiles.columns) * o.tiles.rows <= ranks;
+  return plans_own_tiles(o) && o.result.gather &&
+         (o.validate || (!o.tight_tiles && ranks < collective_gather_ranks && few_tiles));
 }
 
-// Whether, under o, a gathering root's plan holds every owner region (it
-// plans the whole screen), so that it knows every gather message's size.
-[[nodiscard]] inline bool root_knows_owners(const options& o) noexcept {
-  return !plans_own_tiles(o) || root_plans_every_tile(o);
+// Whether, under o on `ranks` ranks, a gathering root's plan holds every
+// owner region (it plans the whole screen), so that it knows every gather
+// message's size.
+[[nodiscard]] inline bool root_knows_owners(const options& o, int ranks) noexcept {
+  return !plans_own_tiles(o) || root_plans_every_tile(o, ranks);
 }
 
 // Collective: the tight rects each rank plans with under o, sparse or to
@@ -240,7 +249,8 @@ inline std::int64_t share_tight_rects_sparse(MPI_Comm comm, layout& l, const std
 inline std::int64_t share_tight_rects(MPI_Comm comm, layout& l, const std::vector<frame_record>& records,
                                       const std::vector<tile_rect>& mine, const tiling& t, const options& o) {
   if (!plans_own_tiles(o)) return share_tight_rects(comm, l, records, mine, t);
-  return share_tight_rects_sparse(comm, l, records, mine, t, o.method, root_plans_every_tile(o) ? o.result.root : -1);
+  return share_tight_rects_sparse(comm, l, records, mine, t, o.method,
+                                  root_plans_every_tile(o, int(records.size())) ? o.result.root : -1);
 }
 
 }  // namespace dsh::mpi
