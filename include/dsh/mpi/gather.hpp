@@ -36,6 +36,7 @@
 #include "dsh/mpi/chunked.hpp"
 #include "dsh/mpi/error.hpp"
 #include "dsh/mpi/exchange.hpp"
+#include "dsh/mpi/options.hpp"
 #include "dsh/schedule.hpp"
 #include "dsh/receive.hpp"
 #include "dsh/wire.hpp"
@@ -63,18 +64,6 @@ template <pixel_format Final>
 [[nodiscard]] std::size_t gather_message_bytes(std::span<const rect> mine) noexcept {
   return mine.empty() ? 0 : max_message_bytes<Final>(mine) + region_trailer_bytes(mine.size());
 }
-
-// Below this many ranks a gathering root that needs no tight rects plans
-// every tile (dsh::deliver_to then ends every tile at the root inside the
-// exchange), and the gather goes point to point; from it on the root plans
-// its own tiles and the gather is one MPI_Gatherv (below). Measured
-// under SimGrid (paper cluster, 512^2, gathered rgba32f): at n = 64 the
-// point-to-point gather and whole-screen delivery were faster (binary swap's
-// gather 25 ms against 38, DSH-RF 2x2's 0.1 against 38); at n = 1024 one
-// MPI_Gatherv of 1023 messages took 22.6 ms against 41.5 for a receive each,
-// and the root's whole-screen plan at D = 1024 cost ~20 ms more than its
-// own tiles'. n = 256 lies between and was not measured.
-inline constexpr int collective_gather_ranks = 256;
 
 namespace detail {
 inline void append_region_trailer(byte_buffer& out, std::span<const rect> regions) {
@@ -111,7 +100,7 @@ inline constexpr std::size_t gather_unit = 16;
 // number of owners: each message the root posted by itself costs it a call,
 // which at 1024 ranks dominated the gather) or by point-to-point messages
 // in chunks, which the root places as they arrive (faster with few ranks:
-// collective_gather_ranks). The same on every rank: Gatherv
+// collective_gather_ranks, options.hpp). The same on every rank: Gatherv
 // from that many ranks on, and only when no message can exceed the chunk
 // limit, however the owner regions fall (at most the whole screen in Final,
 // 24 bytes of headers per pixel-sized region, and the unit).

@@ -24,7 +24,6 @@
 #include "dsh/layout.hpp"
 #include "dsh/mpi/agreement.hpp"
 #include "dsh/mpi/error.hpp"
-#include "dsh/mpi/gather.hpp"
 #include "dsh/mpi/options.hpp"
 #include "dsh/mpi/record.hpp"
 #include "dsh/participation.hpp"
@@ -220,7 +219,6 @@ inline std::int64_t share_tight_rects_sparse(MPI_Comm comm, layout& l, const std
 [[nodiscard]] inline bool plans_own_tiles(const options& o) noexcept {
   return o.method.tiled && o.method.plans_tile_subsets && (o.result.gather || !o.validate);
 }
-
 
 // Whether, under o on `ranks` ranks, a gathering root plans every tile while
 // the other ranks plan their own: to validate the whole schedule, or with no

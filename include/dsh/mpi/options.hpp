@@ -46,6 +46,18 @@ struct tiles_spec {
 };
 inline constexpr tiles_spec auto_tiles{1, 1, true};
 
+// Below this many ranks a gathering root that needs no tight rects plans
+// every tile (dsh::deliver_to then ends every tile at the root inside the
+// exchange), and the gather goes point to point; from it on the root plans
+// its own tiles and the gather is one MPI_Gatherv (gather.hpp, metadata.hpp). Measured
+// under SimGrid (paper cluster, 512^2, gathered rgba32f): at n = 64 the
+// point-to-point gather and whole-screen delivery were faster (binary swap's
+// gather 25 ms against 38, DSH-RF 2x2's 0.1 against 38); at n = 1024 one
+// MPI_Gatherv of 1023 messages took 22.6 ms against 41.5 for a receive each,
+// and the root's whole-screen plan at D = 1024 cost ~20 ms more than its
+// own tiles'. n = 256 lies between and was not measured.
+inline constexpr int collective_gather_ranks = 256;
+
 struct options {
   strategy method = dsh::method::dsh_rf;      // a row of dsh::strategies, or your own strategy
   tiles_spec tiles{8, 8};                     // for tiled strategies
