@@ -33,11 +33,11 @@ Phases (--only takes a comma list; default all):
           (bswap, radixk, radixkr, tree, automatic; float and ubyte).
   modern  the same on a 100 Gb/s, 1 us cluster, compute as measured.
   head    the head CT, both clusters: D sweep at n = 64, 256, 1024, dsh against IceT at 64 and 256.
-  sizes   2048x2048 on both clusters and 3840x2160 on the modern one at n = 64, 256, 1024,
-          1920x1080 on both at n = 64, 256: dsh (gathered, and the paper's protocol beside
-          it) against IceT.
-The full run is sized for 45 minutes of wall time on an idle 2-core VM (docs/benchmarks.md,
-"Time taken"); --quick (n = 16 and 64 only under SimGrid) for 10.
+  sizes   1920x1080 and 2048x2048 on both clusters and 3840x2160 on the modern one at
+          n = 64, 256, 1024: dsh (gathered, and the paper's protocol beside it) against IceT.
+The full run takes well over an hour on an idle 2-core VM (docs/benchmarks.md, "Time
+taken", has each run's measured time); --quick (n = 16 and 64 only under SimGrid) about 10
+minutes.
   error   view 0 of every wire format, encoding and early-termination threshold against the
           NumPy oracle (n = 4, real MPI).
 Compute under SimGrid is measured (smpi/simulate-computation) for both libraries alike, and
@@ -188,8 +188,9 @@ def versus(n, quick, sweep=False):
     return ";".join([configs(floats, result="gather")] + eight + dist)
 
 
-# The full run's budget: at most 45 minutes of wall time on a 2-core VM with --jobs 2 (the
-# measured wall time of every run goes to RESULTS/runs.json and the snapshot's README).
+# The full run's budget: sized for 45 minutes of wall time on a 2-core VM with --jobs 2, it takes
+# well over an hour since each configuration got a warm-up frame (the measured wall time of every
+# run goes to RESULTS/runs.json and the snapshot's README).
 # SimGrid runs one simulated cluster per process on one core; an IceT frame at 1024
 # simulated ranks costs 5-10 s of real time at 512x512, and the render of a view at
 # 3840x2160 about as long, so the big sizes get few views and a reduced set of configurations.
@@ -313,7 +314,7 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
         for plat in ("paper", "modern"):
             for size in ("1920x1080", "2048x2048") + (("3840x2160",) if plat == "modern" else ()):
                 for n in ([64] if q else list(BIG_N)):
-                    if size == "1920x1080" and (q or n >= 1024):  # 2048x2048 and 3840x2160 bracket it there
+                    if size == "1920x1080" and q:  # 2048x2048 and 3840x2160 bracket it in a quick run
                         continue
                     four_k = size == "3840x2160"
                     add("%s-%s-n%d-icet" % (plat, size, n), plat, n, icet_bin, 1 if (n >= 1024 or four_k) else 2, 1, GRID[n],
