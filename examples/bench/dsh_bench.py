@@ -35,9 +35,8 @@ Phases (--only takes a comma list; default all):
   head    the head CT, both clusters: D sweep at n = 64, 256, 1024, dsh against IceT at 64 and 256.
   sizes   1920x1080 and 2048x2048 on both clusters and 3840x2160 on the modern one at
           n = 64, 256, 1024: dsh (gathered, and the paper's protocol beside it) against IceT.
-The full run takes well over an hour on an idle 2-core VM (docs/benchmarks.md, "Time
-taken", has each run's measured time); --quick (n = 16 and 64 only under SimGrid) about 10
-minutes.
+The full run takes about 95 minutes on an idle 2-core VM (93 for 6c8afee; docs/benchmarks.md,
+"Time taken", has each run's measured time); --quick (n = 16 and 64 only under SimGrid) about 8.
   error   view 0 of every wire format, encoding and early-termination threshold against the
           NumPy oracle (n = 4, real MPI).
 Compute under SimGrid is measured (smpi/simulate-computation) for both libraries alike, and
@@ -57,6 +56,7 @@ import glob
 import json
 import os
 import platform as pyplatform
+import resource
 import shlex
 import shutil
 import subprocess
@@ -90,6 +90,25 @@ SCENE = {"image": [512, 512], "camera": {"projection": "orthographic", "azimuth"
          "step": 1.0, "background": [0, 0, 0], "spacing": {"x": 0.9765625, "y": 0.9765625, "z": 2.5}}
 
 START = time.time()
+
+
+def cpu_busy_s():
+    """The whole machine's busy CPU seconds so far (/proc/stat: user, nice, system, irq, softirq;
+    not idle, iowait or steal), and this process's with its waited-for children (getrusage): the
+    difference between two readings is the CPU time other work took meanwhile. None where
+    /proc/stat is missing."""
+    try:
+        with open("/proc/stat") as f:
+            fields = f.readline().split()
+        busy = sum(int(x) for x in fields[1:4] + fields[6:8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
+    ours = sum(getattr(resource.getrusage(who), k) for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
+               for k in ("ru_utime", "ru_stime"))
+    return busy, ours
+
+
+START_CPU = cpu_busy_s()
 
 
 def say(msg):
@@ -189,8 +208,8 @@ def versus(n, quick, sweep=False):
 
 
 # The full run's budget: sized for 45 minutes of wall time on a 2-core VM with --jobs 2, it takes
-# well over an hour since each configuration got a warm-up frame (the measured wall time of every
-# run goes to RESULTS/runs.json and the snapshot's README).
+# about 95 since each configuration got a warm-up frame (the measured wall time of every run goes
+# to RESULTS/runs.json and the snapshot's README).
 # SimGrid runs one simulated cluster per process on one core; an IceT frame at 1024
 # simulated ranks costs 5-10 s of real time at 512x512, and the render of a view at
 # 3840x2160 about as long, so the big sizes get few views and a reduced set of configurations.
@@ -213,24 +232,28 @@ def grid_count(n, grids):
 
 
 def estimate_cpu_s(spec):
-    """A SimGrid run's CPU seconds, from a model fitted to measured runs (2026-12-15, 2-core VM):
-    3 s to start; per view and grid a render of 4.2 s per million pixels (0.4 of it for the head
-    CT); per frame of a dsh configuration 0.07 s x (n / 64)^1.57 + 0.048 s per million pixels, an
-    IceT one twice that. It reproduces the paper cluster's 1024-rank IceT run (408 s measured) and
-    3840x2160's (214 s) within 20 %. Real-MPI runs: their measured wall time on an idle VM, roughly."""
+    """A SimGrid run's CPU seconds, from a model fitted to the 53 SimGrid runs of the full run of
+    6c8afee (2026-12-18, 2-core VM; within 0.73-1.38x of each, median 0.95): 3 s to start; per view
+    and grid a render of 5.0 s per million pixels (0.4 of it for the head CT); per recorded or
+    warm-up frame (views x reps per grid, plus one warm-up) of a dsh configuration
+    0.148 s x (n / 64)^1.35 + 0.61 s per million pixels, of an IceT one
+    0.095 s x (n / 64)^2.05 + 0.015 s per million pixels. Real-MPI runs: their measured wall time
+    on an idle VM, roughly."""
     if spec["platform"] == "real":
-        return {2: 60.0, 4: 60.0, 8: 30.0}.get(spec["n"], 60.0)
+        return {2: 71.0, 4: 88.0, 8: 41.0}.get(spec["n"], 90.0)
     args = spec["args"]
     value = lambda flag, default: args[args.index(flag) + 1] if flag in args else default  # noqa: E731
     w, h = (int(v) for v in spec["size"].split("x"))
     mpix = w * h / 1e6
-    frames_per_config = int(value("--views", "1")) * int(value("--reps", "1"))
+    views, reps = int(value("--views", "1")), int(value("--reps", "1"))
+    frames = views * reps + 1  # bench_frames' one warm-up frame (first view) per configuration and grid
     grids = grid_count(spec["n"], value("--grids", "all"))
     dsh_configs = len(value("--configs", "").split(";"))
     icet_configs = len(value("--icet-strategies", "bswap,radixk,radixkr,tree,automatic").split(",")) * 2 if "--icet" in args else 0
-    frame = 0.07 * (spec["n"] / 64) ** 1.57 + 0.048 * mpix
-    render = 4.2 * mpix * (0.4 if spec["dataset"] == "ct-head" else 1.0)
-    return 3 + grids * int(value("--views", "1")) * render + grids * frames_per_config * frame * (dsh_configs + 2 * icet_configs)
+    dsh_frame = 0.148 * (spec["n"] / 64) ** 1.35 + 0.61 * mpix
+    icet_frame = 0.095 * (spec["n"] / 64) ** 2.05 + 0.015 * mpix
+    render = 5.0 * mpix * (0.4 if spec["dataset"] == "ct-head" else 1.0)
+    return 3 + grids * views * render + grids * frames * (dsh_configs * dsh_frame + icet_configs * icet_frame)
 
 
 def estimate_wall_s(specs, jobs, limit):
@@ -510,6 +533,9 @@ def main():
     if failures:
         raise failures[0]
     manifest["_total"] = dict(wall_s=round(time.time() - START, 1), jobs=a.jobs, mode="quick" if a.quick else "full", kept=len(kept))
+    now_cpu = cpu_busy_s()
+    if START_CPU and now_cpu:  # CPU seconds the machine spent on anything but this command and its children
+        manifest["_total"]["other_cpu_s"] = round(max(0.0, (now_cpu[0] - START_CPU[0]) - (now_cpu[1] - START_CPU[1])), 1)
     json.dump(manifest, open(manifest_path, "w"), indent=1)
 
     if "error" in a.only:
@@ -633,7 +659,17 @@ def snapshot(res, dest, machine, command, quick):
                   "--snapshot` on a clean checkout of one commit." % "; ".join(
                       x for x in ["a `--quick` run" if quick else "", "commits %s" % ", ".join(commits) if len(commits) > 1 else "",
                                   "uncommitted changes" if any("+dirty" in c for c in commits) else ""] if x), ""]
-    if loads and max(loads) > cores + 0.5:
+    other = total.get("other_cpu_s")
+    if other is not None:  # measured: other work's CPU seconds while the command ran (more than 5 % of the machine)
+        if other > 0.05 * total.get("wall_s", 0) * cores:
+            lines += ["> **Contended**: other work took %.0f CPU seconds while the command ran (%.0f %% of %d cores); "
+                      "real-MPI times and the compute measured under SimGrid are slowed by it." % (
+                          other, 100 * other / (total["wall_s"] * cores), cores), ""]
+        else:
+            lines += ["Other work took %.0f CPU seconds while the command ran (%.1f %% of %d cores; /proc/stat against "
+                      "the command's own CPU time)." % (other, 100 * other / max(total.get("wall_s", 0) * cores, 1e-9), cores), ""]
+    elif loads and max(loads) > cores + 0.5:  # not measured (an older runs.json): the load average, which also
+        # counts the oversubscribed real-MPI runs' own ranks and lags a minute behind
         lines += ["> **Contended**: the 1-minute load average reached %.1f on %d cores during these runs; real-MPI times "
                   "and the compute measured under SimGrid are slowed by the other work (see the runs table)." % (max(loads), cores), ""]
     lines += ["Written by `%s` on %s. Machine type: %s. Commit measured: %s." % (

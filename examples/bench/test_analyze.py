@@ -132,3 +132,27 @@ def test_tables_from_one_run(tmp_path, optional):
     assert not any(f.endswith(".csv") and f.startswith("paper-") for f in os.listdir(dest))  # raw frames stay out
     assert sum(os.path.getsize(os.path.join(dest, f)) for f in os.listdir(dest)) < 400 * 1024
     assert math.isfinite(float(head[0]["floor_float_ms"]))
+
+
+@pytest.mark.parametrize("share, contended", [(None, True), (0.01, False), (0.5, True)])
+def test_snapshot_contention_label(tmp_path, share, contended):
+    """Contention is other work's measured CPU time when runs.json has it (a high load average from the
+    run's own oversubscribed ranks is not contention); without it, the load average decides."""
+    res = str(tmp_path)
+    rows = [row("dsh", "dsh-rf", 0.002, v) for v in range(3)]
+    run = write_run(res, "paper-512x512-n4-icet", rows, None)
+    run["load"] = [2.0, 5.7]  # e.g. the real-MPI n = 8 run's own 8 ranks on 2 cores
+    total = dict(wall_s=1000.0, jobs=2, mode="full")
+    other = None if share is None else share * 1000.0 * (os.cpu_count() or 1)  # that share of the machine
+    if other is not None:
+        total["other_cpu_s"] = other
+    json.dump({"paper-512x512-n4-icet": run, "_total": total}, open(os.path.join(res, "runs.json"), "w"))
+    subprocess.run([sys.executable, os.path.join(HERE, "analyze.py"), "--results", res], check=True)
+    dest = os.path.join(res, "snap")
+    dsh_bench.snapshot(res, dest, "2-core VM", "build/bin/dsh-bench --snapshot", quick=False)
+    readme = open(os.path.join(dest, "README.md")).read()
+    assert ("**Contended**" in readme) == contended
+    assert "Development snapshot" not in readme
+    if other is not None and not contended:
+        assert "Other work took %.0f CPU seconds" % other in readme
+
