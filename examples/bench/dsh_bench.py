@@ -660,14 +660,14 @@ def snapshot(res, dest, machine, command, quick):
                       x for x in ["a `--quick` run" if quick else "", "commits %s" % ", ".join(commits) if len(commits) > 1 else "",
                                   "uncommitted changes" if any("+dirty" in c for c in commits) else ""] if x), ""]
     other = total.get("other_cpu_s")
-    if other is not None:  # measured: other work's CPU seconds while the command ran (more than 5 % of the machine)
-        if other > 0.05 * total.get("wall_s", 0) * cores:
+    if other is not None:  # measured: other work's CPU seconds while the command ran (contended above 5 % of the machine)
+        share = other / max(total.get("wall_s", 0) * cores, 1e-9)
+        if share > 0.05:
             lines += ["> **Contended**: other work took %.0f CPU seconds while the command ran (%.0f %% of %d cores); "
-                      "real-MPI times and the compute measured under SimGrid are slowed by it." % (
-                          other, 100 * other / (total["wall_s"] * cores), cores), ""]
+                      "real-MPI times and the compute measured under SimGrid are slowed by it." % (other, 100 * share, cores), ""]
         else:
             lines += ["Other work took %.0f CPU seconds while the command ran (%.1f %% of %d cores; /proc/stat against "
-                      "the command's own CPU time)." % (other, 100 * other / max(total.get("wall_s", 0) * cores, 1e-9), cores), ""]
+                      "the command's own CPU time)." % (other, 100 * share, cores), ""]
     elif loads and max(loads) > cores + 0.5:  # not measured (an older runs.json): the load average, which also
         # counts the oversubscribed real-MPI runs' own ranks and lags a minute behind
         lines += ["> **Contended**: the 1-minute load average reached %.1f on %d cores during these runs; real-MPI times "
