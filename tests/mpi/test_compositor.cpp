@@ -90,15 +90,27 @@ void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string&
             check(f.final_image.empty(), how + ": non-root got an image");
           }
           // Without validation the root plans only its own tiles too (with tight
-          // rects, or from collective_gather_ranks ranks on), and places the other
-          // owners' regions from their messages: the same image.
+          // rects, or from collective_gather_from ranks on), and places the other
+          // owners' regions from their messages: the same image. With
+          // collective_gather_from = 1 the gather is one MPI_Gatherv at any n
+          // (otherwise only from 512 ranks on): the same image again.
           o.validate = false;
           dsh::mpi::compositor own(comm, o);
           const dsh::mpi::frame h = own.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+          dsh::mpi::frame hc;
+          if (deliver) {
+            o.collective_gather_from = 1;
+            dsh::mpi::compositor collective(comm, o);
+            hc = collective.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+            o.collective_gather_from = dsh::mpi::collective_gather_ranks;
+          }
           o.validate = true;
           if (me == n - 1) {
             check(h.final_image.as<dsh::rgba32f>() == f.final_image.as<dsh::rgba32f>(),
                   how + ": the root planning its own tiles changed the image");
+            if (deliver)
+              check(hc.final_image.as<dsh::rgba32f>() == f.final_image.as<dsh::rgba32f>(),
+                    how + ": the gather by one MPI_Gatherv changed the image");
             if (m.plans_tile_subsets && !dsh::mpi::root_plans_every_tile(own.settings(), n)) {
               const dsh::schedule& rs = own.last_schedule();
               const std::vector<int> part = dsh::tiles_taking_part(

@@ -157,6 +157,16 @@ int chunks(MPI_Comm comm, int me, int n, checker& check) {
     expect("chunk limit differs", differs,
            {"rank " + std::to_string(n - 1), "options.max_message_bytes = 4096", "differs from rank 0's 1073741824"});
   }
+  // The gather's switch to one MPI_Gatherv: checked, and agreed on.
+  dsh::mpi::options never{.width = s.width, .height = s.height};
+  never.collective_gather_from = 0;
+  expect("collective gather threshold below 1", never, {"options.collective_gather_from = 0", "must be >= 1"});
+  if (n >= 2) {
+    dsh::mpi::options differs{.width = s.width, .height = s.height};
+    if (me == n - 1) differs.collective_gather_from = 1;
+    expect("collective gather threshold differs", differs,
+           {"rank " + std::to_string(n - 1), "options.collective_gather_from = 1", "differs from rank 0's 512"});
+  }
   return failures;
 }
 

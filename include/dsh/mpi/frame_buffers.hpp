@@ -67,7 +67,7 @@ struct frame_buffers {
       if (o.result.gather)
         visit_format(o.final_format, [&]<class Final>() {
           reserve_gather<Final, Blend>(gather, l, s, me, n, o.result.root, o.background, f.final_image, gather_sizes,
-                                       o.max_message_bytes);
+                                       o.max_message_bytes, o.collective_gather_from);
         });
     } catch (...) {
       throw detail::current_error(me, step, bytes);

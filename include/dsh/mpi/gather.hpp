@@ -100,14 +100,15 @@ inline constexpr std::size_t gather_unit = 16;
 // number of owners: each message the root posted by itself costs it a call,
 // which at 1024 ranks dominated the gather) or by point-to-point messages
 // in chunks, which the root places as they arrive (faster with few ranks:
-// collective_gather_ranks, options.hpp). The same on every rank: Gatherv
-// from that many ranks on, and only when no message can exceed the chunk
-// limit, however the owner regions fall (at most the whole screen in Final,
-// 24 bytes of headers per pixel-sized region, and the unit).
+// options::collective_gather_from, options.hpp). The same on every rank:
+// Gatherv from collective_from ranks on, and only when no message can exceed
+// the chunk limit, however the owner regions fall (at most the whole screen
+// in Final, 24 bytes of headers per pixel-sized region, and the unit).
 template <pixel_format Final>
-[[nodiscard]] constexpr bool gather_collectively(const rect& screen, std::size_t chunk_limit, int ranks) noexcept {
+[[nodiscard]] constexpr bool gather_collectively(const rect& screen, std::size_t chunk_limit, int ranks,
+                                                 int collective_from = collective_gather_ranks) noexcept {
   const std::int64_t bound = screen.area() * std::int64_t(sizeof(Final) + 24) + 4 + std::int64_t(gather_unit);
-  return ranks >= collective_gather_ranks && bound <= std::int64_t(std::min<std::size_t>(chunk_limit, std::size_t(INT_MAX)));
+  return ranks >= collective_from && bound <= std::int64_t(std::min<std::size_t>(chunk_limit, std::size_t(INT_MAX)));
 }
 
 // MPI_Gatherv of every rank's message (bytes of it; 0: none, or it failed)
@@ -218,11 +219,13 @@ inline std::vector<std::vector<rect>> regions_by_owner(const schedule& s, int n)
 // to root: after it, the gather allocates nothing large (see reserve_exchange).
 // On the root, `sizes` (from gather_message_sizes) gives each rank's message
 // size when its plan does not hold every owner region; without it the plan
-// gives them. chunk_limit is the gather's (it decides how messages go).
+// gives them. chunk_limit and collective_from are the gather's (they decide
+// how messages go).
 template <pixel_format Final, blend_policy Blend = over_blend>
 void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, int me, int n, int root,
                     const rgba32f& background, any_image& out, const std::vector<std::size_t>* sizes = nullptr,
-                    std::size_t chunk_limit = default_max_message_bytes) {
+                    std::size_t chunk_limit = default_max_message_bytes,
+                    int collective_from = collective_gather_ranks) {
   const std::vector<std::vector<rect>> regions = detail::regions_by_owner(s, n);
   int widest = 0;
   for (const owner_region& o : s.owners) widest = std::max(widest, o.region.width());
@@ -240,7 +243,7 @@ void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, in
   }
   if (ws.in.size() < std::size_t(n)) ws.in.resize(std::size_t(n));
   ws.expected.assign(std::size_t(n), 0);
-  const bool collective = detail::gather_collectively<Final>(l.screen(), chunk_limit, n);
+  const bool collective = detail::gather_collectively<Final>(l.screen(), chunk_limit, n, collective_from);
   std::size_t total = 0;
   for (int q = 0; q < n; ++q) {
     if (q == root) continue;
@@ -270,13 +273,14 @@ void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, in
 template <pixel_format Final, blend_policy Blend = over_blend>
 std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& buffer, int root, encoding enc,
             const rgba32f& background, any_image& out, gather_workspace& ws, held_failure& failure,
-            std::size_t chunk_limit = default_max_message_bytes, int tag = 6001) {
+            std::size_t chunk_limit = default_max_message_bytes, int tag = 6001,
+            int collective_from = collective_gather_ranks) {
   int me = 0, n = 1;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
   detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
   const std::vector<rect> mine = detail::owned_regions(s, me);
   std::int64_t copied = 0;
-  const bool collective = detail::gather_collectively<Final>(l.screen(), chunk_limit, n);
+  const bool collective = detail::gather_collectively<Final>(l.screen(), chunk_limit, n, collective_from);
   std::vector<unsigned long long> sizes;
   std::vector<std::size_t> at;
   if (me != root) {
@@ -398,17 +402,18 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
 template <pixel_format Final, blend_policy Blend = over_blend>
 std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& buffer, int root, encoding enc,
             const rgba32f& background, any_image& out, gather_workspace& ws, int tag = 6001,
-            std::size_t chunk_limit = default_max_message_bytes) {
+            std::size_t chunk_limit = default_max_message_bytes, int collective_from = collective_gather_ranks) {
   int me = 0, n = 1;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
   detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
   held_failure failure;
   attempt(failure, me, "gather buffers", [&] {
     detail::check_chunk_limit(chunk_limit);
-    reserve_gather<Final, Blend>(ws, l, s, me, n, root, background, out, nullptr, chunk_limit);
+    reserve_gather<Final, Blend>(ws, l, s, me, n, root, background, out, nullptr, chunk_limit, collective_from);
   });
   agree(comm, failure.own);
-  const std::int64_t copied = gather<Final, Blend>(comm, l, s, buffer, root, enc, background, out, ws, failure, chunk_limit, tag);
+  const std::int64_t copied =
+      gather<Final, Blend>(comm, l, s, buffer, root, enc, background, out, ws, failure, chunk_limit, tag, collective_from);
   agree(comm, failure.own);
   return copied;
 }

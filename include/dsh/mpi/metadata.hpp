@@ -222,7 +222,7 @@ inline std::int64_t share_tight_rects_sparse(MPI_Comm comm, layout& l, const std
 
 // Whether, under o on `ranks` ranks, a gathering root plans every tile while
 // the other ranks plan their own: to validate the whole schedule, or with no
-// tight rects to learn, below collective_gather_ranks, and with a fixed grid
+// tight rects to learn, below options::collective_gather_from, and with a fixed grid
 // of no more tiles than ranks (each delivered tile is a message into the
 // root: at n = 64, paper cluster, DSH-RF 8x8 gathered went from 51.8 to 42.1
 // ms with whole delivery, 16x16 from 47.8 to 56.8). Otherwise the root
@@ -232,7 +232,7 @@ inline std::int64_t share_tight_rects_sparse(MPI_Comm comm, layout& l, const std
 [[nodiscard]] inline bool root_plans_every_tile(const options& o, int ranks) noexcept {
   const bool few_tiles = !o.tiles.automatic && std::int64_t(o.tiles.columns) * o.tiles.rows <= ranks;
   return plans_own_tiles(o) && o.result.gather &&
-         (o.validate || (!o.tight_tiles && ranks < collective_gather_ranks && few_tiles));
+         (o.validate || (!o.tight_tiles && ranks < o.collective_gather_from && few_tiles));
 }
 
 // Whether, under o on `ranks` ranks, a gathering root's plan holds every

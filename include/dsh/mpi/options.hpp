@@ -46,17 +46,21 @@ struct tiles_spec {
 };
 inline constexpr tiles_spec auto_tiles{1, 1, true};
 
-// Below this many ranks a gathering root that needs no tight rects plans
+// The default of options::collective_gather_from. Below this many ranks a
+// gathering root that needs no tight rects plans
 // every tile (dsh::deliver_to then ends every tile at the root inside the
 // exchange), and the gather goes point to point; from it on the root plans
 // its own tiles and the gather is one MPI_Gatherv (gather.hpp, metadata.hpp). Measured
-// under SimGrid (paper cluster, 512^2, gathered rgba32f): at n = 64 the
-// point-to-point gather and whole-screen delivery were faster (binary swap's
-// gather 25 ms against 38, DSH-RF 2x2's 0.1 against 38); at n = 1024 one
-// MPI_Gatherv of 1023 messages took 22.6 ms against 41.5 for a receive each,
-// and the root's whole-screen plan at D = 1024 cost ~20 ms more than its
-// own tiles'. n = 256 lies between and was not measured.
-inline constexpr int collective_gather_ranks = 256;
+// under SimGrid (gathered rgba32f, DSH-RF 2x2 and 8x8, total to the root):
+// at n = 64 the point-to-point gather and whole-screen delivery were faster
+// (paper cluster, 512^2: binary swap's gather 25 ms against 38, DSH-RF 2x2's
+// 0.1 against 38); at n = 256 too, on every case tried (the best of the two
+// grids: paper 512^2 38.4 ms against 53.3, paper 2048^2 310 against 394,
+// modern 512^2 2.81 against 4.21), as the owners' messages reach the root
+// while it is still exchanging; at n = 1024 one MPI_Gatherv wins on the
+// modern cluster (3.92 against 4.74) and loses little on the paper one
+// (65.6 against 61.9), where a receive per owner costs the root a call each.
+inline constexpr int collective_gather_ranks = 512;
 
 struct options {
   strategy method = dsh::method::dsh_rf;      // a row of dsh::strategies, or your own strategy
@@ -104,6 +108,14 @@ struct options {
   // many bytes (dsh/mpi/chunked.hpp), so screens of any size composite;
   // smaller ones go as one. 1024 .. 2^31 - 1 (MPI counts are ints).
   std::size_t max_message_bytes = default_max_message_bytes;
+  // result::gather: from this many ranks on the owners' regions reach the
+  // root in one MPI_Gatherv (when no message can exceed max_message_bytes),
+  // and a root without tight rects plans only its own tiles; below it they
+  // go point to point, placed as they arrive, and such a root plans every
+  // tile of a fixed grid of at most n tiles (collective_gather_ranks above
+  // says what was measured). 1: always collective; a value above the
+  // communicator's size: never. >= 1.
+  int collective_gather_from = collective_gather_ranks;
   // tiles = auto: pick the tiling with this model instead of measuring one on
   // the communicator (dsh/mpi/calibration.hpp) and fitting it to measured
   // frame times (dsh/tile_search.hpp), so that identical runs pick identical
@@ -121,6 +133,8 @@ struct options {
   if (o.result.gather && (o.result.root < 0 || o.result.root >= ranks))
     return error(-1, "options.result.root", std::to_string(o.result.root), "outside 0.." + std::to_string(ranks - 1));
   if (o.auto_interval < 1) return error(-1, "options.auto_interval", std::to_string(o.auto_interval), "must be >= 1");
+  if (o.collective_gather_from < 1)
+    return error(-1, "options.collective_gather_from", std::to_string(o.collective_gather_from), "must be >= 1");
   if (o.max_message_bytes < min_max_message_bytes || o.max_message_bytes > max_max_message_bytes)
     return error(-1, "options.max_message_bytes", std::to_string(o.max_message_bytes),
                  "must be " + std::to_string(min_max_message_bytes) + ".." + std::to_string(max_max_message_bytes));

@@ -136,6 +136,7 @@ template <blend_policy Blend, class In>
           {"deliver_to_root", yes(o.deliver_to_root)},
           {"auto_interval", std::to_string(o.auto_interval)},
           {"max_message_bytes", std::to_string(o.max_message_bytes)},
+          {"collective_gather_from", std::to_string(o.collective_gather_from)},
           {"cost_model", model}};
 }
 
