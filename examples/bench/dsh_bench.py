@@ -5,7 +5,7 @@ One command; figures, never pass/fail.
 
     build/bin/dsh-bench [--quick] [--snapshot [DIR]] [--results DIR] [--ct FILE] [--head-ct DIR]
                         [--icet-src FILE|DIR] [--no-icet] [--no-smpi] [--only PHASES] [--reuse]
-                        [--jobs N] [--dry-run]
+                        [--ranks N,...] [--jobs N] [--dry-run]
 
 Input: the real 269x512x512 whole-body CT in ../shared/data (stops with a clear message if
 it is missing) and, as a second dataset, the 108x256x256 head CT .ci/demo renders (Debian's
@@ -116,8 +116,9 @@ def say(msg):
 
 
 def run(cmd, env=None, cwd=None, log=None):
-    """Runs cmd; the result has stdout, stderr, returncode and cpu_s (user + system seconds of the
-    command and the processes it waited for: a SimGrid run's single-core time, whatever the load)."""
+    """Runs cmd; the result has stdout, stderr, returncode, cpu_s (user + system seconds of the
+    command and the processes it waited for: a SimGrid run's single-core time, whatever the load)
+    and rss_gb (the largest resident set of it and those processes: a SimGrid run's memory)."""
     e = dict(os.environ, **MPI_ENV, **(env or {}))
     t0 = time.time()
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
@@ -128,12 +129,16 @@ def run(cmd, env=None, cwd=None, log=None):
         err.seek(0)
         r = subprocess.CompletedProcess(cmd, p.returncode, out.read(), err.read())
     r.cpu_s = usage.ru_utime + usage.ru_stime
+    r.rss_gb = usage.ru_maxrss / 2 ** 20  # kB on Linux
     if log:
         with open(log, "a") as f:
             f.write("$ %s%s\n%s%s(%.1f s, exit %d)\n" % ("".join("%s=%s " % kv for kv in (env or {}).items()), " ".join(cmd),
                                                       r.stdout, r.stderr, time.time() - t0, r.returncode))
     if r.returncode != 0:
-        raise RuntimeError("command failed (%d): %s\n%s" % (r.returncode, " ".join(cmd), (r.stdout + r.stderr)[-3000:]))
+        e = RuntimeError("command failed (%d): %s\n%s" % (r.returncode, " ".join(cmd), (r.stdout + r.stderr)[-3000:]))
+        e.killed = r.returncode in (137, -9) or "Killed" in r.stdout + r.stderr  # SIGKILL: the kernel's OOM killer
+        e.rss_gb = r.rss_gb
+        raise e
     return r
 
 
@@ -273,6 +278,58 @@ def estimate_wall_s(specs, jobs, limit):
     return wall + now
 
 
+def run_simgrid(specs, jobs, limit, execute):
+    """Runs execute(spec) for every SimGrid run, `jobs` at a time, the biggest estimate first, as
+    long as their estimated memory (mem_gb) fits within `limit` together (a run that does not fit
+    waits for the others). The estimate can be low (paper 2048x2048 at n = 256 with IceT: 3.3 GB
+    estimated, 16.0 measured): a run killed (an exception with .killed, the OOM killer) while
+    another ran beside it goes again, alone, once. Returns the other exceptions raised."""
+    queue = sorted(specs, key=lambda s: -s["mem_gb"])
+    running, failures, cv = {}, [], threading.Condition()
+    shared = set()  # the runs that had another beside them at some time
+    mem = lambda s: limit if s.get("alone") else s["mem_gb"]
+
+    def worker(spec):
+        retry = False
+        try:
+            execute(spec)
+        except Exception as e:  # noqa: BLE001 - reported by the caller, after the other runs
+            retry = getattr(e, "killed", False) and spec["name"] in shared and not spec.get("alone")
+            if retry:
+                say("%s: killed at %.1f GB beside another run (estimated %.1f GB); it goes again, alone" % (
+                    spec["name"], getattr(e, "rss_gb", float("nan")), spec["mem_gb"]))
+            else:
+                failures.append(e)
+        with cv:
+            del running[spec["name"]]
+            if retry:
+                queue.insert(0, dict(spec, alone=True))
+            cv.notify_all()
+
+    threads = []
+    with cv:
+        while not failures:
+            if not queue:  # a run killed beside another may still come back
+                if not running:
+                    break
+                cv.wait()
+                continue
+            fits = [s for s in queue if not running or (len(running) < max(1, jobs) and sum(running.values()) + mem(s) <= limit)]
+            if not fits:
+                cv.wait()
+                continue
+            spec = fits[0]
+            queue.remove(spec)
+            running[spec["name"]] = mem(spec)
+            if len(running) > 1:
+                shared.update(running)
+            threads.append(threading.Thread(target=worker, args=(spec,)))
+            threads[-1].start()
+    for th in threads:
+        th.join()
+    return failures
+
+
 def plan_runs(a, have_icet_real, have_icet_smpi):
     """Every run as a dict: name, platform, n, binary, args (without --csv/--calibrate), size, dataset,
     mem_gb (its estimated resident memory: SimGrid runs every simulated rank in one process)."""
@@ -358,6 +415,8 @@ def main():
                    help="folder with head.npy and head.json (reference/demo_data.py's output; default: the demo's out/data "
                         "when present, else fetched into RESULTS/cache/head)")
     p.add_argument("--only", default=None, help="comma list of phases: " + ",".join(PHASES) + " (default: all)")
+    p.add_argument("--ranks", default=None,
+                   help="comma list of n: only the runs of the phases at these rank counts (e.g. 256; default: all)")
     p.add_argument("--jobs", type=int, default=2,
                    help="SimGrid runs at a time (default 2: each simulation uses one core), within --memory")
     p.add_argument("--memory", type=float, default=None,
@@ -369,6 +428,10 @@ def main():
     p.add_argument("--machine", default=None, help="machine type for the snapshot (default: detected, e.g. %s)" % machine_type())
     a = p.parse_args()
     a.only = set((a.only or ",".join(PHASES)).split(","))
+    try:
+        a.ranks = None if a.ranks is None else {int(x) for x in a.ranks.split(",")}
+    except ValueError:
+        sys.exit("dsh-bench: --ranks %s: expected a comma list of rank counts, e.g. 64,256" % a.ranks)
     unknown = a.only - set(PHASES)
     if unknown:
         sys.exit("dsh-bench: unknown phase(s) %s; phases: %s" % (", ".join(sorted(unknown)), ", ".join(PHASES)))
@@ -438,6 +501,10 @@ def main():
     commit = commit_measured()
 
     specs = plan_runs(a, have_icet_real, have_icet_smpi)
+    if a.ranks is not None:
+        specs = [r for r in specs if r["n"] in a.ranks]
+        if not specs:
+            sys.exit("dsh-bench: no run of phases %s has n in --ranks %s" % (",".join(sorted(a.only)), ",".join(map(str, sorted(a.ranks)))))
     limit = a.memory or 0.8 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2 ** 30
     for s in specs:
         s["est_cpu_s"] = round(estimate_cpu_s(s), 1)
@@ -492,44 +559,17 @@ def main():
         with lock:
             manifest[name] = dict(spec, args=None, csv=os.path.basename(csv), calibration=os.path.basename(cal), command=text,
                                   commit=commit, date=datetime.date.today().isoformat(), wall_s=round(wall, 1),
-                                  cpu_s=round(r.cpu_s, 1),
+                                  cpu_s=round(r.cpu_s, 1), rss_gb=round(r.rss_gb, 1),
                                   load=[round(load0, 2), round(load1, 2)], check=check[0] if check else "")
             json.dump(manifest, open(manifest_path, "w"), indent=1)
-        say("%s: %.0f s (cpu %.0f s)%s" % (name, wall, r.cpu_s, ("; " + check[0][:160] + " ...") if check else ""))
+        say("%s: %.0f s (cpu %.0f s, %.1f GB)%s" % (name, wall, r.cpu_s, r.rss_gb, ("; " + check[0][:160] + " ...") if check else ""))
 
-    # Real MPI alone (its times are real), then SimGrid a.jobs at a time, the biggest first, as long
-    # as their estimated memory fits together (a run that does not fit waits for the others).
+    # Real MPI alone (its times are real), then SimGrid a.jobs at a time (run_simgrid).
     for spec in [s for s in specs if s["platform"] == "real"]:
         execute(spec)
     if any(s["view0"] for s in specs):
         ensure_oracle(a, cache, log)
-    queue = sorted([s for s in specs if s["platform"] != "real"], key=lambda s: -s["mem_gb"])
-    running, failures, cv = {}, [], threading.Condition()
-
-    def worker(spec):
-        try:
-            execute(spec)
-        except Exception as e:  # noqa: BLE001 - reported below, after the other runs
-            failures.append(e)
-        with cv:
-            del running[spec["name"]]
-            cv.notify_all()
-
-    threads = []
-    with cv:
-        while queue and not failures:
-            fits = [s for s in queue if not running or (len(running) < max(1, a.jobs)
-                                                       and sum(running.values()) + s["mem_gb"] <= limit)]
-            if not fits:
-                cv.wait()
-                continue
-            spec = fits[0]
-            queue.remove(spec)
-            running[spec["name"]] = spec["mem_gb"]
-            threads.append(threading.Thread(target=worker, args=(spec,)))
-            threads[-1].start()
-    for th in threads:
-        th.join()
+    failures = run_simgrid([s for s in specs if s["platform"] != "real"], a.jobs, limit, execute)
     if failures:
         raise failures[0]
     manifest["_total"] = dict(wall_s=round(time.time() - START, 1), jobs=a.jobs, mode="quick" if a.quick else "full", kept=len(kept))
@@ -688,15 +728,15 @@ def snapshot(res, dest, machine, command, quick):
               "Each run's command is in [runs.md](runs.md). Load: the 1-minute load average before and after the run; "
               "other work sharing the cores contends real-MPI times, while SimGrid's simulated times feel it only "
               "through measured compute.", "",
-              "| run | n | size | dataset | wall s | cpu s | load | commit | date |", "|---|---|---|---|---|---|---|---|---|"]
+              "| run | n | size | dataset | wall s | cpu s | peak GB | load | commit | date |", "|---|---|---|---|---|---|---|---|---|---|"]
     cmds = ["# dsh-bench runs of this snapshot", "", "Every command `%s` ran, exactly, in a checkout at `%s` (elsewhere, "
             "replace that prefix; SimGrid's privatize-libs wants absolute paths). Rerunning `%s` redoes them all." % (
                 command, ROOT, command), ""]
     for name in order:
         m = manifest[name]
-        lines.append("| %s | %d | %s | %s | %s | %s | %s | %s | %s |" % (
+        lines.append("| %s | %d | %s | %s | %s | %s | %s | %s | %s | %s |" % (
             name, m["n"], m["size"], m.get("dataset", "ct-body"), m["wall_s"] if m["wall_s"] is not None else "-",
-            m.get("cpu_s", "-"),
+            m.get("cpu_s", "-"), m.get("rss_gb", "-"),
             "/".join("%.1f" % x for x in m["load"]) if m.get("load") else "-", m["commit"], m["date"]))
         cmds += ["## " + name, "", "```sh", m["command"], "```", ""]
     open(os.path.join(dest, "runs.md"), "w").write("\n".join(cmds))

@@ -156,3 +156,50 @@ def test_snapshot_contention_label(tmp_path, share, contended):
     if other is not None and not contended:
         assert "Other work took %.0f CPU seconds" % other in readme
 
+
+
+class Killed(Exception):
+    killed = True
+    rss_gb = 16.0
+
+
+def test_a_run_killed_beside_another_goes_again_alone():
+    """dsh-bench's scheduler: a SimGrid run the OOM killer stopped while another ran beside it
+    runs once more with nothing beside it; a run killed alone, or any other failure, is returned."""
+    import threading
+    import time as _time
+
+    lock = threading.Lock()
+    active, log = set(), []  # log: (name, the runs active at any time during it)
+
+    def execute(spec):
+        with lock:
+            active.add(spec["name"])
+            seen = set(active)
+            attempt = 1 + sum(1 for name, _ in log if name == spec["name"])
+        for _ in range(5):
+            _time.sleep(0.02)
+            with lock:
+                seen |= active
+        with lock:
+            active.discard(spec["name"])
+            log.append((spec["name"], frozenset(seen)))
+        if spec["name"] == "big" and attempt == 1:
+            raise Killed("killed")
+
+    specs = [dict(name=nm, mem_gb=m) for nm, m in (("big", 3.3), ("mid", 3.3), ("small", 1.0))]
+    assert dsh_bench.run_simgrid(specs, 2, 19.0, execute) == []
+    runs_of_big = [seen for name, seen in log if name == "big"]
+    assert len(runs_of_big) == 2, log
+    assert runs_of_big[0] != {"big"}, log  # the first time it had company
+    assert runs_of_big[1] == {"big"}, log  # the second time it ran alone
+    assert sorted(name for name, _ in log) == ["big", "big", "mid", "small"]
+
+    def fails(spec):
+        raise Killed("killed") if spec["name"] == "big" else RuntimeError("bad")
+
+    # killed with nothing beside it: a failure, not a retry; other errors are failures too
+    failures = dsh_bench.run_simgrid([dict(name="big", mem_gb=3.3)], 2, 19.0, fails)
+    assert len(failures) == 1 and isinstance(failures[0], Killed)
+    failures = dsh_bench.run_simgrid([dict(name="bad", mem_gb=0.5)], 2, 19.0, fails)
+    assert [str(e) for e in failures] == ["bad"]
