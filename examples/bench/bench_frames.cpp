@@ -8,7 +8,7 @@
 //        --configs "dsh-rf,8x8,rgba32f,runs;bswap,-,rgba32f,runs,distributed;dsh-rf,8x8,rgba8,runs,gather,rgba8;..."
 //        --csv out.csv [--grids all|BXxBYxBZ] [--early-termination T] [--save-view0 DIR]
 //        [--icet] [--icet-strategies bswap,radixk,radixkr,tree,automatic] [--icet-colors float,ubyte]
-//        [--calibrate FILE.json] [--first-view K] [--no-dup] [--warmup W]
+//        [--calibrate FILE.json] [--first-view K] [--no-dup] [--warmup W] [--collective-gather-from N]
 //
 // A config is method,tiles,wire,encoding[,gather|distributed[,final format]];
 // tiles TXxTY, "auto" or "-"; ":tight" or ":loose" after a grid sets
@@ -27,6 +27,9 @@
 // rgba32f image of the same frame (the first such config), IceT's included,
 // and the compositor's optional figures (metadata and planning seconds,
 // metadata bytes, bytes copied, plan reuse) when its statistics have them.
+// --collective-gather-from N sets options.collective_gather_from for every
+// configuration (1: the gather by one MPI_Gatherv at every n; a number above
+// n: point to point), for comparing the two; without it the library's default.
 // Times are MPI_Wtime (simulated time under SimGrid).
 #include <mpi.h>
 
@@ -296,7 +299,7 @@ int main(int argc, char** argv) {
   MPI_Comm_size(MPI_COMM_WORLD, &n);
   std::string volume_path, scene_path, configs_text, csv_path, grids_text = "all", save_dir, calibrate_path;
   std::string icet_strategies = "bswap,radixk,radixkr,tree,automatic", icet_colors = "float,ubyte";
-  int views = 24, reps = 1, first_view = 0, warmup = 1;
+  int views = 24, reps = 1, first_view = 0, warmup = 1, collective_gather_from = dsh::mpi::collective_gather_ranks;
   double early = 2.0;
   bool with_icet = false, duplicate = true;
   const bool trace = std::getenv("DSH_BENCH_TRACE") != nullptr;  // real-time progress on stderr
@@ -318,6 +321,7 @@ int main(int argc, char** argv) {
     else if (a == "--icet-strategies") icet_strategies = next();
     else if (a == "--icet-colors") icet_colors = next();
     else if (a == "--calibrate") calibrate_path = next();
+    else if (a == "--collective-gather-from") collective_gather_from = std::stoi(next());
     else if (a == "--no-dup") duplicate = false;  // SimGrid: MPI_Comm_dup costs ~38 s of real time at 1024 ranks
     else {
       if (me == 0) std::fprintf(stderr, "dsh-bench-frames: unknown option %s\n", a.c_str());
@@ -368,6 +372,7 @@ int main(int argc, char** argv) {
       o.width = sc.width;
       o.height = sc.height;
       o.duplicate_communicator = duplicate;
+      o.collective_gather_from = collective_gather_from;
       if (!c.tightness.empty()) o.tight_tiles = c.tightness == ":tight";
       if (c.tiles == "auto") {
         o.tiles = dsh::mpi::auto_tiles;

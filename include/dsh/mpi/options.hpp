@@ -47,18 +47,20 @@ struct tiles_spec {
 inline constexpr tiles_spec auto_tiles{1, 1, true};
 
 // The default of options::collective_gather_from. Below this many ranks a
-// gathering root that needs no tight rects plans
-// every tile (dsh::deliver_to then ends every tile at the root inside the
-// exchange), and the gather goes point to point; from it on the root plans
-// its own tiles and the gather is one MPI_Gatherv (gather.hpp, metadata.hpp). Measured
-// under SimGrid (gathered rgba32f, DSH-RF 2x2 and 8x8, total to the root):
-// at n = 64 the point-to-point gather and whole-screen delivery were faster
-// (paper cluster, 512^2: binary swap's gather 25 ms against 38, DSH-RF 2x2's
-// 0.1 against 38); at n = 256 too, on every case tried (the best of the two
-// grids: paper 512^2 38.4 ms against 53.3, paper 2048^2 310 against 394,
-// modern 512^2 2.81 against 4.21), as the owners' messages reach the root
-// while it is still exchanging; at n = 1024 one MPI_Gatherv wins on the
-// modern cluster (3.92 against 4.74) and loses little on the paper one
+// gathering root that needs no tight rects plans every tile (dsh::deliver_to
+// then ends every tile at the root inside the exchange), and the gather goes
+// point to point; from it on the root plans its own tiles and the gather is
+// one MPI_Gatherv (gather.hpp, metadata.hpp). Measured under SimGrid
+// (gathered rgba32f, total to the root, medians over frames): at n = 64 point
+// to point and whole-screen delivery were faster (paper cluster, 512^2:
+// binary swap's gather 25 ms against 38, DSH-RF 2x2's 0.1 against 38). At
+// n = 256 (dsh-bench-frames --collective-gather-from 1 against 100000, the
+// same build, both runs at once; 8 views at 512^2, 2 at 2048^2) point to
+// point wins where the owners are few and loses little or some where they
+// are many: DSH-RF 2x2 paper 512^2 82.2 -> 65.1 ms, paper 2048^2 837 -> 551,
+// modern 512^2 5.21 -> 4.32; DSH-RF 8x8 53.9 -> 55.1, 548 -> 542, 4.00 ->
+// 5.41. At n = 1024 (2 views) one MPI_Gatherv wins on the modern cluster
+// (best of the two 3.92 ms against 4.74) and loses a little on the paper one
 // (65.6 against 61.9), where a receive per owner costs the root a call each.
 inline constexpr int collective_gather_ranks = 512;
 
