@@ -261,17 +261,27 @@ def estimate_cpu_s(spec):
     return 3 + grids * views * render + grids * frames * (dsh_configs * dsh_frame + icet_configs * icet_frame)
 
 
+def next_fitting(queue, running_mems, jobs, limit, mem=lambda s: s["mem_gb"]):
+    """The scheduling rule of run_simgrid and estimate_wall_s: the first queued run that may start
+    beside the running ones (their memories given): any run when none runs, else while fewer than
+    `jobs` run and the memories fit within `limit` together. None if none may."""
+    for s in queue:
+        if not running_mems or (len(running_mems) < max(1, jobs) and sum(running_mems) + mem(s) <= limit):
+            return s
+    return None
+
+
 def estimate_wall_s(specs, jobs, limit):
-    """The scheduler of main() replayed on the estimates: real runs one after another, then SimGrid
+    """run_simgrid's schedule replayed on the estimates: real runs one after another, then SimGrid
     runs `jobs` at a time within the memory limit, the biggest first."""
     wall = sum(s["est_cpu_s"] for s in specs if s["platform"] == "real")
     queue = sorted([s for s in specs if s["platform"] != "real"], key=lambda s: -s["mem_gb"])
     running, now = [], 0.0  # (end time, mem)
     while queue or running:
-        fits = [s for s in queue if not running or (len(running) < max(1, jobs) and sum(m for _, m in running) + s["mem_gb"] <= limit)]
-        if fits:
-            queue.remove(fits[0])
-            running.append((now + fits[0]["est_cpu_s"], fits[0]["mem_gb"]))
+        spec = next_fitting(queue, [m for _, m in running], jobs, limit)
+        if spec:
+            queue.remove(spec)
+            running.append((now + spec["est_cpu_s"], spec["mem_gb"]))
             continue
         running.sort()
         now = running.pop(0)[0]
@@ -314,11 +324,10 @@ def run_simgrid(specs, jobs, limit, execute):
                     break
                 cv.wait()
                 continue
-            fits = [s for s in queue if not running or (len(running) < max(1, jobs) and sum(running.values()) + mem(s) <= limit)]
-            if not fits:
+            spec = next_fitting(queue, list(running.values()), jobs, limit, mem)
+            if spec is None:
                 cv.wait()
                 continue
-            spec = fits[0]
             queue.remove(spec)
             running[spec["name"]] = mem(spec)
             if len(running) > 1:

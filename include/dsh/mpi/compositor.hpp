@@ -297,7 +297,7 @@ class basic_compositor {
         f.owned.clear();
         copied = gather<Final, Blend>(comm_->get(), layout_, schedule_, buffers_.working, options_.result.root,
                              options_.encoding, options_.background, f.final_image, buffers_.gather, failure,
-                             options_.max_message_bytes, 6001, options_.collective_gather_from);
+                             options_.max_message_bytes, gather_tag, options_.collective_gather_from);
       } else {
         f.final_image = any_image();
         attempt(failure, rank(), "result", [&] {

@@ -43,6 +43,9 @@
 
 namespace dsh::mpi {
 
+// The tag of gather messages (options.hpp lists every tag dsh uses).
+inline constexpr int gather_tag = 6001;
+
 // Buffers kept between frames.
 struct gather_workspace {
   byte_buffer message;
@@ -273,7 +276,7 @@ void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, in
 template <pixel_format Final, blend_policy Blend = over_blend>
 std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& buffer, int root, encoding enc,
             const rgba32f& background, any_image& out, gather_workspace& ws, held_failure& failure,
-            std::size_t chunk_limit = default_max_message_bytes, int tag = 6001,
+            std::size_t chunk_limit = default_max_message_bytes, int tag = gather_tag,
             int collective_from = collective_gather_ranks) {
   int me = 0, n = 1;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
@@ -401,7 +404,7 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
 // any rank is the same dsh::error on every rank.
 template <pixel_format Final, blend_policy Blend = over_blend>
 std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& buffer, int root, encoding enc,
-            const rgba32f& background, any_image& out, gather_workspace& ws, int tag = 6001,
+            const rgba32f& background, any_image& out, gather_workspace& ws, int tag = gather_tag,
             std::size_t chunk_limit = default_max_message_bytes, int collective_from = collective_gather_ranks) {
   int me = 0, n = 1;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
