@@ -89,15 +89,15 @@ struct pixel_traits<rgba8> {
   // Correctly rounded v / 255 (division, not a multiply by a rounded 1/255).
   [[nodiscard]] static constexpr float decode(std::uint8_t c) noexcept { return float(c) / 255.0f; }
   // clamp(x, 0, 1) * 255, rounded to nearest even by the 2^23 trick, which is
-  // exact for 0 <= y < 2^23 and vectorizes without SSE4.1. The clamp works on
-  // the bit pattern (non-negative floats order like their bits) so that NaN
-  // cannot slip through and the loop stays branch-free: -x and -NaN -> 0,
-  // +NaN and x > 1 -> 1.
+  // exact for 0 <= y < 2^23 and vectorizes without SSE4.1. The clamp is
+  // written so that NaN cannot slip through and the loop stays branch-free,
+  // the way SSE's minps/maxps order it: x < 1 is false for NaN, so NaN of
+  // either sign (and x > 1) -> 1; then -x -> 0. The SSE2 block kernel
+  // (dsh/detail/blocks.hpp) is these two instructions.
   [[nodiscard]] static constexpr std::uint8_t encode(float x) noexcept {
-    std::int32_t bits = std::bit_cast<std::int32_t>(x);
-    bits = bits > 0 ? bits : 0;
-    bits = bits < 0x3f800000 ? bits : 0x3f800000;
-    const float y = std::bit_cast<float>(bits) * 255.0f + 8388608.0f;
+    x = x < 1.0f ? x : 1.0f;
+    x = x > 0.0f ? x : 0.0f;
+    const float y = x * 255.0f + 8388608.0f;
     return std::uint8_t(std::bit_cast<std::uint32_t>(y) & 0xffu);
   }
   static constexpr double decode_rel = 0x1p-24;

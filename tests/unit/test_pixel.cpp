@@ -4,8 +4,11 @@
 #include <bit>
 #include <cmath>
 #include <limits>
+#include <cstring>
 #include <random>
+#include <vector>
 
+#include "dsh/convert.hpp"
 #include "dsh/pixel.hpp"
 #include "support/exact.hpp"
 
@@ -35,7 +38,7 @@ TEST_CASE("rgba8 encodes by rounding to nearest, not truncating", "[pixel]") {
   CHECK(T::encode(-std::numeric_limits<float>::infinity()) == 0);
   CHECK(T::encode(std::numeric_limits<float>::infinity()) == 255);
   CHECK(T::encode(std::numeric_limits<float>::quiet_NaN()) == 255);
-  CHECK(T::encode(-std::numeric_limits<float>::quiet_NaN()) == 0);
+  CHECK(T::encode(-std::numeric_limits<float>::quiet_NaN()) == 255);  // NaN of either sign -> 1
   // encode(x) == nearbyint(x * 255.f): round to nearest, ties to even, of the float product.
   std::mt19937 rng(7);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
@@ -100,4 +103,38 @@ TEST_CASE("is_active tests alpha > 0 in every format", "[pixel]") {
   CHECK_FALSE(dsh::over_blend::is_active(dsh::encode<dsh::rgba16f>({0, 0, 0, 0x1p-26f})));
   CHECK(dsh::over_blend::is_active(dsh::rgba8{0, 0, 0, 1}));
   CHECK_FALSE(dsh::over_blend::is_active(dsh::rgba8{}));
+}
+
+// The span conversion (dsh/convert.hpp: an SSE2 kernel for rgba8 on x86,
+// the vectorized scalar loop elsewhere) gives exactly the scalar encode, on
+// a stride through every float bit pattern (NaN, infinities, negatives and
+// subnormals included), every rounding midpoint (k + 1/2) / 255 and its
+// neighbours, and ragged lengths (the padded tail).
+TEST_CASE("the rgba8 span encode equals the scalar encode on every kind of float", "[pixel]") {
+  std::vector<float> x;
+  for (std::uint64_t b = 0; b < (1ull << 32); b += 4093) x.push_back(std::bit_cast<float>(std::uint32_t(b)));
+  for (int k = 0; k < 256; ++k) {
+    const float mid = float((k + 0.5) / 255.0);
+    for (int d = -40; d <= 40; ++d) x.push_back(std::bit_cast<float>(std::bit_cast<std::uint32_t>(mid) + std::uint32_t(d)));
+    x.push_back(float(k) / 255.0f);
+  }
+  for (const float s : {0.0f, -0.0f, 1.0f, std::nextafter(1.0f, 2.0f), std::nextafter(1.0f, 0.0f), 0x1p-149f,
+                        -0x1p-149f, std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity(),
+                        std::numeric_limits<float>::quiet_NaN(), -std::numeric_limits<float>::quiet_NaN()})
+    x.push_back(s);
+  while (x.size() % 4 != 0) x.push_back(0.5f);
+  for (const std::size_t drop : {0u, 4u, 4u * 63u}) {  // whole blocks, then tails of several lengths
+    const std::size_t n = x.size() / 4 - drop / 4;
+    std::vector<dsh::rgba32f> src(n);
+    for (std::size_t i = 0; i < n; ++i) src[i] = {x[4 * i], x[4 * i + 1], x[4 * i + 2], x[4 * i + 3]};
+    std::vector<dsh::rgba8> dst(n);
+    dsh::convert<dsh::rgba8, dsh::rgba32f>(src, dst);
+    for (std::size_t i = 0; i < n; ++i) {
+      const dsh::rgba8 want = dsh::encode<dsh::rgba8>(src[i]);
+      if (!(dst[i] == want)) {
+        INFO("pixel " << i << " of " << n << ": r bits " << std::bit_cast<std::uint32_t>(src[i].r));
+        REQUIRE(dst[i] == want);
+      }
+    }
+  }
 }

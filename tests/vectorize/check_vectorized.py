@@ -4,6 +4,10 @@ How: each kernel in kernels.cpp is compiled alone with -fopt-info-vec-optimized.
  * Marked loops (dsh/detail/blocks.hpp "// dsh-vectorize: decode" and
    "encode", dsh/detail/denormals.hpp "flush"): the report must say "loop
    vectorized" for each marked loop the kernel uses.
+ * rgba8 encode on x86-64 is written with SSE2 intrinsics (blocks.hpp,
+   "// dsh-sse2: encode-rgba8"), so it has no loop report either: kernels
+   that use it must contain packed conversions and saturating packs
+   (cvtps2dq and packuswb), and must not run the scalar "encode" loop.
  * The over step is written with GCC/Clang vector types (one pixel per 128-bit
    vector), so there is no loop report for it; instead the kernel's assembly
    must contain packed float multiplies and adds (mulps/addps, or vmulps/vaddps)
@@ -27,6 +31,10 @@ for header in ("blocks.hpp", "denormals.hpp"):
             marked[m.group(1)] = (header, number)
 if sorted(marked) != ["decode", "encode", "flush"]:
     sys.exit("expected decode and encode loops marked in blocks.hpp and a flush loop in denormals.hpp, found %s" % marked)
+sse2_marked = any(line.rstrip().endswith("// dsh-sse2: encode-rgba8")
+                  for line in open(os.path.join(include, "dsh", "detail", "blocks.hpp")))
+if not sse2_marked:
+    sys.exit("expected the SSE2 rgba8 encode loop marked '// dsh-sse2: encode-rgba8' in blocks.hpp")
 
 # kernel id -> (name, conversion loops it must run vectorized, has an over step)
 kernels = {
@@ -35,9 +43,9 @@ kernels = {
     3: ("over_into_back rgba8 -> rgba32f", ["decode"], True),
     4: ("over_into_front rgba32f <- rgba16f", ["decode"], True),
     5: ("over_into_back rgba16f -> rgba16f", ["decode", "encode"], True),
-    6: ("over_into_back rgba8 -> rgba8", ["decode", "encode"], True),
+    6: ("over_into_back rgba8 -> rgba8", ["decode", "encode-rgba8"], True),
     7: ("convert rgba32f -> rgba16f", ["encode"], False),
-    8: ("convert rgba32f -> rgba8", ["encode"], False),
+    8: ("convert rgba32f -> rgba8", ["encode-rgba8"], False),
     9: ("copy flushing subnormals rgba32f", ["flush"], False),
 }
 
@@ -52,14 +60,22 @@ for level in ("-O2", "-O3"):
             if r.returncode != 0:
                 sys.exit("compile failed: %s\n%s" % (" ".join(cmd), r.stderr))
             notes = []
+            text = open(asm).read()
             for loop in loops:
+                if loop == "encode-rgba8":
+                    packed = bool(re.search(r"\bv?cvtps2dq\b", text)) and bool(re.search(r"\bv?packuswb\b", text))
+                    scalar_loop = re.search(r"blocks\.hpp:%d:\d+: optimized: loop vectorized" % marked["encode"][1], r.stderr)
+                    ok = packed and not scalar_loop
+                    notes.append("rgba8 encode " + ("SSE2 cvtps2dq/packuswb" if ok else
+                                                    "NOT SSE2 (packed=%s, scalar loop=%s)" % (packed, bool(scalar_loop))))
+                    failed |= not ok
+                    continue
                 pattern = r"%s:%d:\d+: optimized: loop vectorized using (\d+) byte vectors" % (re.escape(marked[loop][0]),
                                                                                          marked[loop][1])
                 sizes = sorted(set(re.findall(pattern, r.stderr)))
                 notes.append("%s loop %s" % (loop, ("vectorized (%s-byte)" % "/".join(sizes)) if sizes else "NOT VECTORIZED"))
                 failed |= not sizes
             if has_over:
-                text = open(asm).read()
                 packed = bool(re.search(r"\bv?mulps\b", text)) and bool(re.search(r"\bv?addps\b", text))
                 scalar = bool(re.search(r"\bv?(mul|add)ss\b", text))
                 notes.append("over step " + ("packed mulps/addps" if packed and not scalar

@@ -14,6 +14,8 @@
 
 #if defined(__F16C__)
 #include <immintrin.h>
+#elif defined(__SSE2__)
+#include <emmintrin.h>
 #endif
 
 #include "dsh/pixel.hpp"
@@ -53,6 +55,29 @@ inline void encode_block(const rgba32f* __restrict src, P* __restrict dst) noexc
       const __m256 v = _mm256_loadu_ps(reinterpret_cast<const float*>(src + j));
       _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + j),
                        _mm256_cvtps_ph(v, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC));
+    }
+    return;
+  }
+#endif
+#if defined(__SSE2__)
+  // rgba8: four pixels per step, with the scalar encode's exact semantics:
+  // minps(x, 1) returns 1 when x is NaN, as the scalar's x < 1 ? x : 1 does,
+  // then maxps(., 0); the multiply by 255 and the conversion rounding to
+  // nearest even; packs with saturation, which the clamp makes exact. GCC
+  // vectorizes the scalar loop too, but its byte shuffles cost 2x this.
+  if constexpr (std::is_same_v<P, rgba8>) {
+    const __m128 one = _mm_set1_ps(1.0f);
+    const __m128 zero = _mm_setzero_ps();
+    const __m128 scale = _mm_set1_ps(255.0f);
+    const float* f = reinterpret_cast<const float*>(src);
+    auto one_pixel = [&](std::size_t j) {
+      const __m128 x = _mm_max_ps(_mm_min_ps(_mm_loadu_ps(f + 4 * j), one), zero);
+      return _mm_cvtps_epi32(_mm_mul_ps(x, scale));
+    };
+    for (std::size_t j = 0; j < block_pixels; j += 4) {  // dsh-sse2: encode-rgba8
+      const __m128i lo = _mm_packs_epi32(one_pixel(j), one_pixel(j + 1));
+      const __m128i hi = _mm_packs_epi32(one_pixel(j + 2), one_pixel(j + 3));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + j), _mm_packus_epi16(lo, hi));
     }
     return;
   }
