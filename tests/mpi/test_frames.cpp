@@ -237,8 +237,9 @@ int main(int argc, char** argv) {
     // result: the root's final image (its own regions unless the result is
     // float, which is the buffer itself; every other owner's from its
     // message), a distributed rank's owned pieces, and a region that reaches
-    // past a sending rank's buffer when there is a background. Reduced as
-    // max and mean over ranks.
+    // past a sending rank's buffer when there is a background — each only
+    // inside the drawn bounds (every rank's rect), where the background is
+    // written without a copy. Reduced as max and mean over ranks.
     {
       const scene s = dsh_mpi_test::make_scene(81u, n, 48);
       for (const dsh::format final_format : {dsh::format::rgba32f, dsh::format::rgba8})
@@ -258,18 +259,21 @@ int main(int argc, char** argv) {
               const dsh::schedule& sch = c.last_schedule();
               const dsh::rect hull = gather && me == root ? l.screen() : dsh::buffer_hulls(l, sch)[std::size_t(me)];
               const std::int64_t px = 16, final_px = final_format == dsh::format::rgba32f ? 16 : 4;
+              dsh::rect drawn{};
+              for (const dsh::rect& r : l.rects) drawn = dsh::unite(drawn, r);
               std::int64_t want = 0;
               for (const dsh::rect& r : dsh::plan_fill(l, sch, me).regions)
                 want += dsh::intersect(dsh::intersect(r, hull), l.rects[std::size_t(me)]).area() * px;
               // A gathering root places every owner's region: the whole plan's.
               const dsh::schedule whole = whole_plan(c.settings(), s).second;
               for (const dsh::owner_region& o : (gather && me == root ? whole : sch).owners) {
+                const dsh::rect inside = dsh::intersect(o.region, drawn);
                 if (gather && me == root) {
                   // A float result is the root's buffer itself: its own regions are not copied.
-                  if (o.owner != root || final_format != dsh::format::rgba32f) want += o.region.area() * final_px;
+                  if (o.owner != root || final_format != dsh::format::rgba32f) want += inside.area() * final_px;
                 } else if (o.owner == me) {
-                  if (!gather) want += dsh::intersect(o.region, hull).area() * final_px;
-                  else if (opaque && !hull.contains(o.region)) want += dsh::intersect(o.region, hull).area() * px;
+                  if (!gather) want += dsh::intersect(inside, hull).area() * final_px;
+                  else if (opaque && !hull.contains(inside)) want += dsh::intersect(inside, hull).area() * px;
                 }
               }
               check(g.stats.local.bytes_copied == want,

@@ -301,7 +301,7 @@ class basic_compositor {
       } else {
         f.final_image = any_image();
         attempt(failure, rank(), "result", [&] {
-          copied = keep_owned<Final, Blend>(schedule_, rank(), buffers_.working, options_.background, f.owned, buffers_.gather);
+          copied = keep_owned<Final, Blend>(layout_, schedule_, rank(), buffers_.working, options_.background, f.owned, buffers_.gather);
         });
       }
     });

@@ -61,7 +61,14 @@ struct frame_buffers {
       working.reshape(r);
       step = "exchange buffers";
       bytes = 0;
-      if constexpr (std::is_same_v<In, rgba32f>) fill = plan_fill(l, s, me);
+      if constexpr (std::is_same_v<In, rgba32f>) {
+        fill = plan_fill(l, s, me);
+        // Only a gathering root's rgba32f result (the buffer itself) is read
+        // outside the drawn bounds at the end (gather.hpp); elsewhere, when
+        // none of this rank's tasks reaches outside them either, the buffer
+        // is never read there, so it need not be filled there.
+        if (!(root_gathers && o.final_format == format::rgba32f)) clip_fill_to_drawn(l, s, me);
+      }
       visit_format(o.wire, [&]<class W>() { reserve_exchange<W>(exchange, l, s, me); });
       step = "gather buffers";
       if (o.result.gather)
@@ -72,6 +79,15 @@ struct frame_buffers {
     } catch (...) {
       throw detail::current_error(me, step, bytes);
     }
+  }
+
+ private:
+  void clip_fill_to_drawn(const layout& l, const schedule& s, int me) {
+    const rect drawn = detail::drawn_bounds(l);
+    for (const task& t : s.tasks)
+      if ((t.src == me || t.dst == me) && !drawn.contains(t.region) && !t.region.empty()) return;
+    std::vector<rect> clipped = detail::clip_regions(fill.regions, drawn);
+    fill.regions.swap(clipped);
   }
 };
 

@@ -204,6 +204,43 @@ void fill_uncovered(image_view<P> img, std::span<const rect> owners, const P& va
 }  // namespace detail
 
 namespace detail {
+// The bounding rect of every rank's layout rect. No rank drew outside it, so
+// every final pixel there is the background: the working buffers hold the
+// blend identity there, and nothing needs converting or compositing.
+[[nodiscard]] inline rect drawn_bounds(const layout& l) noexcept {
+  rect b{};
+  for (const rect& r : l.rects) b = unite(b, r);
+  return b;
+}
+
+// The parts of `regions` inside `drawn` that are not empty, in order.
+[[nodiscard]] inline std::vector<rect> clip_regions(std::span<const rect> regions, const rect& drawn) {
+  std::vector<rect> out;
+  out.reserve(regions.size());
+  for (const rect& r : regions)
+    if (const rect c = intersect(r, drawn); !c.empty()) out.push_back(c);
+  return out;
+}
+
+// Writes region r of dst, each pixel once: src converted to Final inside
+// `inside` (clipped to r), `value` elsewhere. Returns the bytes converted.
+template <pixel_format Final>
+std::int64_t write_region(image_view<const rgba32f> src, image_view<Final> dst, const rect& r, const rect& inside,
+                          const Final& value) {
+  const rect in = intersect(r, inside);
+  for (int y = r.y0; y < r.y1; ++y) {
+    const std::span<Final> row = dst.row(y, r.x0, r.x1);
+    if (in.empty() || y < in.y0 || y >= in.y1) {
+      std::fill(row.begin(), row.end(), value);
+      continue;
+    }
+    std::fill(row.begin(), row.begin() + (in.x0 - r.x0), value);
+    convert<Final, rgba32f>(src.row(y, in.x0, in.x1), dst.row(y, in.x0, in.x1));
+    std::fill(row.begin() + (in.x1 - r.x0), row.end(), value);
+  }
+  return in.area() * std::int64_t(sizeof(Final));
+}
+
 // Rank me's owner regions of s, in list order.
 inline std::vector<rect> owned_regions(const schedule& s, int me) {
   std::vector<rect> mine;
@@ -282,6 +319,7 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
   detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
   const std::vector<rect> mine = detail::owned_regions(s, me);
+  const rect drawn = detail::drawn_bounds(l);
   std::int64_t copied = 0;
   const bool collective = detail::gather_collectively<Final>(l.screen(), chunk_limit, n, collective_from);
   std::vector<unsigned long long> sizes;
@@ -294,17 +332,20 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
     }
     attempt(failure, me, "gather", [&] {
       std::vector<Final> scratch;
+      // Only what lies inside the drawn bounds goes: the root sets the rest
+      // (every pixel no message names) to the background.
+      const std::vector<rect> sent = detail::clip_regions(mine, drawn);
       if (Blend::is_identity(background)) {
-        build_message<Final, rgba32f, Blend>(ws.message, buffer.const_view(), mine, enc, scratch);
-        detail::append_region_trailer(ws.message, mine);
+        build_message<Final, rgba32f, Blend>(ws.message, buffer.const_view(), sent, enc, scratch);
+        detail::append_region_trailer(ws.message, sent);
         return;
       }
       // The background goes in place, as on the root (the buffer is not
       // read again this frame). An owner region that reaches past this
       // rank's buffer (pixels nobody drew, which get the background too)
       // goes through a region-sized float copy.
-      start_message(ws.message, mine.size(), gather_message_bytes<Final>(mine));
-      for (const rect& r : mine) {
+      start_message(ws.message, sent.size(), gather_message_bytes<Final>(sent));
+      for (const rect& r : sent) {
         if (buffer.bounds().contains(r)) {
           composite_background<Blend>(buffer.view(), std::span<const rect>(&r, 1), background, ws.background_row);
           append_piece<Final, rgba32f, Blend>(ws.message, buffer.const_view().subview(r), r, enc, scratch);
@@ -316,7 +357,7 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
         composite_background<Blend>(ws.region.view(), std::span<const rect>(&r, 1), background, ws.background_row);
         append_piece<Final, rgba32f, Blend>(ws.message, ws.region.const_view(), r, enc, scratch);
       }
-      detail::append_region_trailer(ws.message, mine);
+      detail::append_region_trailer(ws.message, sent);
     });
     if (collective) {
       detail::gather_messages(comm, me, n, root, ws.message, failure.any() ? 0 : ws.message.size(), ws.all, sizes, at);
@@ -339,15 +380,18 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
   const rect whole = l.screen();
   ws.covered.assign(mine.begin(), mine.end());
   attempt(failure, me, "gather", [&] {
-    composite_background<Blend>(buffer.view(), mine, background, ws.background_row);  // the screen
     if constexpr (std::is_same_v<Final, rgba32f>) {
+      composite_background<Blend>(buffer.view(), mine, background, ws.background_row);  // the screen
       screen = buffer.view();
     } else {
+      // Converted once, and only inside the drawn bounds; the background elsewhere.
+      const std::vector<rect> drawn_mine = detail::clip_regions(mine, drawn);
+      composite_background<Blend>(buffer.view(), drawn_mine, background, ws.background_row);
       image<Final>& img = out.emplace<Final>();
       img.reshape(whole);
+      const Final bg = convert<Final, rgba32f>(background);
       for (const rect& r : mine)
-        copied += copy_pixels(buffer.const_view().subview(intersect(r, buffer.bounds())), img.view()).area() *
-                  std::int64_t(sizeof(Final));
+        copied += detail::write_region<Final>(buffer.const_view(), img.view(), r, intersect(drawn, buffer.bounds()), bg);
       screen = img.view();
     }
     ready = true;
@@ -425,19 +469,20 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
 // format Final (reusing `pieces`' images where it can). Returns the bytes
 // copied (dsh/traffic.hpp).
 template <pixel_format Final, blend_policy Blend = over_blend>
-std::int64_t keep_owned(const schedule& s, int me, image<rgba32f>& buffer, const rgba32f& background,
+std::int64_t keep_owned(const layout& l, const schedule& s, int me, image<rgba32f>& buffer, const rgba32f& background,
                 std::vector<any_image>& pieces, gather_workspace& ws) {
   const std::vector<rect> mine = detail::owned_regions(s, me);
-  composite_background<Blend>(buffer.view(), mine, background, ws.background_row);
+  // Outside the drawn bounds (and outside this rank's buffer: pixels nobody
+  // drew) a piece is the background, written directly.
+  const rect inside = intersect(detail::drawn_bounds(l), buffer.bounds());
+  composite_background<Blend>(buffer.view(), detail::clip_regions(mine, inside), background, ws.background_row);
   pieces.resize(mine.size());
-  const Final outside = convert<Final, rgba32f>(background);  // owner pixels its buffer does not cover hold nothing
+  const Final outside = convert<Final, rgba32f>(background);
   std::int64_t copied = 0;
   for (std::size_t i = 0; i < mine.size(); ++i) {
     image<Final>& piece = pieces[i].emplace<Final>();
     piece.reshape(mine[i]);
-    const rect inside = intersect(mine[i], buffer.bounds());
-    if (inside != mine[i]) std::fill(piece.pixels().begin(), piece.pixels().end(), outside);
-    copied += copy_pixels(buffer.const_view(), piece.view()).area() * std::int64_t(sizeof(Final));
+    copied += detail::write_region<Final>(buffer.const_view(), piece.view(), mine[i], inside, outside);
   }
   return copied;
 }
