@@ -14,8 +14,8 @@
 // tiles TXxTY, "auto" or "-"; ":tight" or ":loose" after a grid sets
 // options.tight_tiles (true, false; without it the library's default).
 // Per view: every rank renders its block (timed; a barrier follows), then
-// every configuration composites the same partial images in turn, the
-// starting configuration rotating from view to view, then each IceT
+// every configuration composites the same partial images in turn, in an
+// order shuffled from frame to frame (frame_order), then each IceT
 // configuration. The first view of each block grid is first composited W
 // times (default 1) by every configuration, dsh's and IceT's, unrecorded: a
 // renderer's first frame allocates the buffers that later frames reuse, and
@@ -37,6 +37,7 @@
 #include <bit>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -98,6 +99,27 @@ struct config {
   bool gather = true;  // result::gather(0) (dsh::deliver_to reshapes tiled schedules), or result::distributed()
   dsh::format final_format = dsh::format::rgba32f;
 };
+
+// The order in which the configurations composite frame (view, rep): a
+// Fisher-Yates shuffle driven by splitmix64 of the frame's number, the same
+// on every rank. A frame can pay for what the one before it left behind (a
+// frame right after direct send 32x32 paid 1.4-2.5 ms in its first
+// collective, docs/benchmarks.md), and with the order rotated by one per
+// view every configuration always followed the same one; shuffled, each
+// follows a different one from frame to frame.
+std::vector<std::size_t> frame_order(std::size_t configs, int view, int rep) {
+  std::vector<std::size_t> order(configs);
+  for (std::size_t i = 0; i < configs; ++i) order[i] = i;
+  std::uint64_t state = (std::uint64_t(std::uint32_t(view)) << 32) ^ std::uint64_t(std::uint32_t(rep + 1000));
+  auto next = [&state] {
+    std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+  };
+  for (std::size_t i = configs; i > 1; --i) std::swap(order[i - 1], order[std::size_t(next() % i)]);
+  return order;
+}
 
 // A gathered image as float RGBA, top-down rows, the whole screen (zeros
 // outside its bounds).
@@ -519,9 +541,9 @@ int main(int argc, char** argv) {
         // rep < 0: warm-up frames (composited alike, not recorded)
         for (int rep = v == first_view ? -warmup : 0; rep < reps; ++rep) {
           const bool record = rep >= 0;
-          const std::size_t start = std::size_t(v * reps + std::max(rep, 0)) % std::max<std::size_t>(configs.size(), 1);
+          const std::vector<std::size_t> turn = frame_order(configs.size(), v, rep);
           for (std::size_t k = 0; k < configs.size(); ++k) {  // composite; rows are written below
-            const std::size_t c = (start + k) % configs.size();
+            const std::size_t c = turn[k];
             MPI_Barrier(MPI_COMM_WORLD);
             dsh::mpi::frame& f = frames[c];
             const auto real1 = std::chrono::steady_clock::now();
@@ -536,7 +558,7 @@ int main(int argc, char** argv) {
           if (me == 0 && record && reference < configs.size())
             ref = to_float_screen(frames[reference].final_image, sc.width, sc.height);
           for (std::size_t k = 0; k < configs.size(); ++k) {
-            const std::size_t c = (start + k) % configs.size();
+            const std::size_t c = turn[k];
             dsh::mpi::frame& f = frames[c];
             const auto& s = f.stats;
             if (me == 0 && record) {
