@@ -9,8 +9,10 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <random>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "../support/toys.hpp"
 #include "common.hpp"
@@ -105,6 +107,42 @@ int main(int argc, char** argv) {
   const int root = n / 2;
   checker check{me, 0};
   try {
+    // 0. The root's background for pixels no owner region covers
+    // (gather.hpp, fill_uncovered) against a brute-force mask: random
+    // disjoint regions (cells of a grid, shrunk at random, some left out,
+    // in random order), on this rank alone.
+    {
+      std::mt19937 rng(1234u + unsigned(me));
+      auto below = [&](int k) { return int(rng() % unsigned(std::max(k, 1))); };
+      int wrong = 0;
+      for (int it = 0; it < 300; ++it) {
+        const int w = 1 + below(40), h = 1 + below(40), cx = 1 + below(5), cy = 1 + below(5);
+        std::vector<dsh::rect> owners;
+        for (int i = 0; i < cx; ++i)
+          for (int j = 0; j < cy; ++j) {
+            const dsh::rect cell{w * i / cx, h * j / cy, w * (i + 1) / cx, h * (j + 1) / cy};
+            if (cell.empty() || below(3) == 0) continue;
+            const int x0 = cell.x0 + below(cell.width()), y0 = cell.y0 + below(cell.height());
+            const dsh::rect r = dsh::intersect({x0, y0, x0 + 1 + below(cell.x1 - x0), y0 + 1 + below(cell.y1 - y0)}, cell);
+            if (!r.empty()) owners.push_back(r);
+          }
+        std::shuffle(owners.begin(), owners.end(), rng);
+        const dsh::rect screen{3, 5, 3 + w, 5 + h};  // not at the origin
+        for (dsh::rect& r : owners) r = {r.x0 + 3, r.y0 + 5, r.x1 + 3, r.y1 + 5};
+        dsh::image<dsh::rgba8> img;
+        img.reshape(screen);
+        const dsh::rgba8 kept{9, 9, 9, 9}, bg{1, 2, 3, 4};
+        std::fill(img.pixels().begin(), img.pixels().end(), kept);
+        dsh::mpi::detail::fill_uncovered<dsh::rgba8>(img.view(), owners, bg);
+        for (int y = screen.y0; y < screen.y1; ++y)
+          for (int x = screen.x0; x < screen.x1; ++x) {
+            const bool covered = std::any_of(owners.begin(), owners.end(), [&](const dsh::rect& r) { return r.contains(x, y); });
+            wrong += !(img.at(x, y) == (covered ? kept : bg));
+          }
+      }
+      check(wrong == 0, "fill_uncovered: " + std::to_string(wrong) + " pixels differ from the brute-force mask");
+    }
+
     // 1. One frame object through changing layouts, sizes, methods and result kinds.
     dsh::mpi::frame f;
     for (int seed = 0; seed < seeds; ++seed) {

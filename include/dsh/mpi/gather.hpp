@@ -180,23 +180,42 @@ void composite_background(image_view<rgba32f> v, std::span<const rect> regions, 
 
 namespace detail {
 // Sets every pixel of img that none of the (disjoint, inside) owner regions covers to `value`.
+// Each row's covered spans are bucketed by row in one flat array (a counting
+// sort over the rows: O(rows + the regions' heights), no allocation per row).
 template <pixel_format P>
 void fill_uncovered(image_view<P> img, std::span<const rect> owners, const P& value) {
-  std::int64_t covered = 0;
-  for (const rect& o : owners) covered += o.area();
-  if (covered == img.bounds().area()) return;
   const rect b = img.bounds();
-  std::vector<std::vector<std::pair<int, int>>> spans(static_cast<std::size_t>(b.height()));
-  for (const rect& o : owners)
-    for (int y = o.y0; y < o.y1; ++y) spans[std::size_t(y - b.y0)].emplace_back(o.x0, o.x1);
+  std::int64_t covered = 0;
+  for (const rect& o : owners) covered += intersect(o, b).area();
+  if (covered == b.area()) return;
+  const std::size_t rows = std::size_t(b.height());
+  // start[i]: where row b.y0 + i's spans begin; from a difference array of
+  // the number of regions covering each row.
+  std::vector<std::ptrdiff_t> start(rows + 1, 0);
+  for (const rect& o : owners) {
+    const rect c = intersect(o, b);
+    if (c.empty()) continue;
+    ++start[std::size_t(c.y0 - b.y0) + 1];
+    if (c.y1 < b.y1) --start[std::size_t(c.y1 - b.y0) + 1];
+  }
+  for (std::size_t i = 1; i <= rows; ++i) start[i] += start[i - 1];  // start[i + 1]: row i's count
+  for (std::size_t i = 1; i <= rows; ++i) start[i] += start[i - 1];  // now where each row begins
+  std::vector<std::pair<int, int>> spans(std::size_t(start[rows]));
+  std::vector<std::ptrdiff_t> next(start.begin(), start.end() - 1);
+  for (const rect& o : owners) {
+    const rect c = intersect(o, b);
+    for (int y = c.y0; y < c.y1; ++y) spans[std::size_t(next[std::size_t(y - b.y0)]++)] = {c.x0, c.x1};
+  }
   for (int y = b.y0; y < b.y1; ++y) {
-    auto& row_spans = spans[std::size_t(y - b.y0)];
-    std::sort(row_spans.begin(), row_spans.end());
+    const std::size_t i = std::size_t(y - b.y0);
+    const auto first = spans.begin() + start[i];
+    const auto last = spans.begin() + start[i + 1];
+    std::sort(first, last);
     const auto row = img.row(y);
     int x = b.x0;
-    for (const auto& [a, e] : row_spans) {
-      std::fill(row.begin() + (x - b.x0), row.begin() + (a - b.x0), value);
-      x = e;
+    for (auto it = first; it != last; ++it) {
+      std::fill(row.begin() + (x - b.x0), row.begin() + (it->first - b.x0), value);
+      x = it->second;
     }
     std::fill(row.begin() + (x - b.x0), row.end(), value);
   }
