@@ -191,6 +191,25 @@ class image {
   std::size_t capacity_ = 0;  // pixels allocated
 };
 
+// Writes `area` of dst once per pixel: inner(y, x0, x1) writes the part of
+// row y inside `inside` (row span [x0, x1)), `value` fills the rest. Returns
+// the rect inside (clipped to area).
+template <class P, class Inner>
+rect write_area(image_view<P> dst, const rect& area, const rect& inside, const P& value, Inner&& inner) {
+  const rect in = intersect(area, inside);
+  for (int y = area.y0; y < area.y1; ++y) {
+    const std::span<P> row = dst.row(y, area.x0, area.x1);
+    if (in.empty() || y < in.y0 || y >= in.y1) {
+      std::fill(row.begin(), row.end(), value);
+      continue;
+    }
+    std::fill(row.begin(), row.begin() + (in.x0 - area.x0), value);
+    inner(y, in.x0, in.x1);
+    std::fill(row.begin() + (in.x1 - area.x0), row.end(), value);
+  }
+  return in;
+}
+
 // Copies src into dst where they overlap (converting the format); returns the
 // rect copied.
 template <class PD, class PS>

@@ -108,18 +108,11 @@ template <pixel_format Accum, class In, blend_policy Blend>
 std::int64_t fill_buffer_area(image_view<Accum> v, const rect& r, const rect& area, image_view<const In> partial) {
   using P = std::remove_const_t<In>;
   const Accum none = Blend::template identity<Accum>();
-  const rect inside = intersect(r, area);
-  for (int y = area.y0; y < area.y1; ++y) {
-    const std::span<Accum> row = v.row(y, area.x0, area.x1);
-    if (inside.empty() || y < inside.y0 || y >= inside.y1) {
-      std::fill(row.begin(), row.end(), none);
-      continue;
-    }
-    std::fill(row.begin(), row.begin() + (inside.x0 - area.x0), none);
-    const std::span<const P> src(partial.row(y, inside.x0, inside.x1));
+  const rect inside = write_area<Accum>(v, area, r, none, [&](int y, int x0, int x1) {
+    const std::span<const P> src(partial.row(y, x0, x1));
     // Float partials are copied flushing subnormals, in one pass; decoded
     // binary16 and 8-bit values are normal or zero and need no flush.
-    const std::span<Accum> dst = v.row(y, inside.x0, inside.x1);
+    const std::span<Accum> dst = v.row(y, x0, x1);
     if constexpr (std::is_same_v<Accum, rgba32f> && std::is_same_v<P, rgba32f>) {
       copy_flushing_subnormals(src, dst);
     } else {
@@ -127,8 +120,7 @@ std::int64_t fill_buffer_area(image_view<Accum> v, const rect& r, const rect& ar
       if constexpr (std::is_same_v<Accum, rgba32f> && !std::is_same_v<P, rgba16f> && !std::is_same_v<P, rgba8>)
         flush_subnormals(dst);  // a user-defined format
     }
-    std::fill(row.begin() + (inside.x1 - area.x0), row.end(), none);
-  }
+  });
   return inside.empty() ? 0 : inside.area() * std::int64_t(sizeof(Accum));
 }
 

@@ -246,17 +246,9 @@ namespace detail {
 template <pixel_format Final>
 std::int64_t write_region(image_view<const rgba32f> src, image_view<Final> dst, const rect& r, const rect& inside,
                           const Final& value) {
-  const rect in = intersect(r, inside);
-  for (int y = r.y0; y < r.y1; ++y) {
-    const std::span<Final> row = dst.row(y, r.x0, r.x1);
-    if (in.empty() || y < in.y0 || y >= in.y1) {
-      std::fill(row.begin(), row.end(), value);
-      continue;
-    }
-    std::fill(row.begin(), row.begin() + (in.x0 - r.x0), value);
-    convert<Final, rgba32f>(src.row(y, in.x0, in.x1), dst.row(y, in.x0, in.x1));
-    std::fill(row.begin() + (in.x1 - r.x0), row.end(), value);
-  }
+  const rect in = write_area<Final>(dst, r, inside, value, [&](int y, int x0, int x1) {
+    convert<Final, rgba32f>(src.row(y, x0, x1), dst.row(y, x0, x1));
+  });
   return in.area() * std::int64_t(sizeof(Final));
 }
 
