@@ -11,6 +11,18 @@ if(TARGET dsh::scene)
   if(TARGET dsh_warnings)
     target_link_libraries(dsh-bench-core PRIVATE dsh_warnings)
   endif()
+  # The same kernels built for this machine's CPU (AVX2, F16C where it has
+  # them) beside the portable build above (SSE2): both print their SIMD path.
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag(-march=native DSH_HAVE_MARCH_NATIVE)
+  if(DSH_HAVE_MARCH_NATIVE)
+    add_executable(dsh-bench-core-native bench_core.cpp)
+    target_link_libraries(dsh-bench-core-native PRIVATE dsh::scene)
+    target_compile_options(dsh-bench-core-native PRIVATE -march=native)
+    if(TARGET dsh_warnings)
+      target_link_libraries(dsh-bench-core-native PRIVATE dsh_warnings)
+    endif()
+  endif()
 endif()
 
 if(TARGET dsh::mpi AND TARGET dsh::scene)

@@ -10,12 +10,19 @@
 //   kernels:  over_into_back / over_into_front / convert on 512x512 pixels,
 //             median of interleaved repetitions, and the ratio to std::memcpy
 //             of the same image (n pixels of the accumulation format).
+//   spans:    the same 512x512 pixels blended as consecutive spans of 4, 16,
+//             48 and 512 pixels, one kernel call per span (composite_piece
+//             calls a kernel per run of active pixels, 41 pixels on average
+//             on the benchmark CT), as ns/px and the ratio to one long span.
+//   The first line says which SIMD instructions the build targets.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <functional>
+#include <iterator>
 #include <random>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -142,6 +149,38 @@ void bench_convert(const char* name, std::size_t n, int reps) {
               std::string(dsh::pixel_traits<From>::name).c_str());
 }
 
+// One kernel call per span of `span` pixels over the whole image, against
+// one call for all of it, interleaved run by run.
+template <dsh::pixel_format Front, dsh::pixel_format Back>
+void bench_spans(const char* name, std::size_t n, int reps) {
+  const auto front = random_pixels<Front>(n, 1);
+  const auto back0 = random_pixels<Back>(n, 2);
+  std::vector<Back> back = back0;
+  const std::span<const Front> f(front);
+  const std::span<Back> b(back);
+  std::printf("%-34s", name);
+  std::vector<double> t_long;
+  const std::size_t spans[] = {4, 16, 48, 512};
+  std::vector<double> t_span[std::size(spans)];
+  for (int r = 0; r < reps; ++r) {
+    std::memcpy(back.data(), back0.data(), n * sizeof(Back));
+    t_long.push_back(seconds_of([&] { dsh::over_into_back<Front, Back>(f, b); }));
+    for (std::size_t k = 0; k < std::size(spans); ++k) {
+      const std::size_t len = spans[k];
+      std::memcpy(back.data(), back0.data(), n * sizeof(Back));
+      t_span[k].push_back(seconds_of([&] {
+        for (std::size_t i = 0; i + len <= n; i += len) dsh::over_into_back<Front, Back>(f.subspan(i, len), b.subspan(i, len));
+      }));
+    }
+  }
+  const double tl = median(t_long) / double(n) * 1e9;
+  for (std::size_t k = 0; k < std::size(spans); ++k) {
+    const double t = median(t_span[k]) / double(n / spans[k] * spans[k]) * 1e9;
+    std::printf("  %4zu px %6.3f ns/px %5.2fx", spans[k], t, t / tl);
+  }
+  std::printf("   long %6.3f ns/px\n", tl);
+}
+
 void bench_kernels(bool quick) {
   const std::size_t n = 512 * 512;
   const int reps = quick ? 11 : 41;
@@ -156,6 +195,27 @@ void bench_kernels(bool quick) {
   bench_kernel<dsh::rgba8, dsh::rgba8>("over_into_back rgba8 -> rgba8", n, reps);
   bench_convert<dsh::rgba16f, dsh::rgba32f>("convert rgba32f -> rgba16f", n, reps);
   bench_convert<dsh::rgba8, dsh::rgba32f>("convert rgba32f -> rgba8", n, reps);
+  std::printf("== over kernels on spans of a given length (one call per span), %zu pixels, median of %d runs\n", n, reps);
+  bench_spans<dsh::rgba32f, dsh::rgba32f>("over_into_back rgba32f -> rgba32f", n, reps);
+  bench_spans<dsh::rgba16f, dsh::rgba32f>("over_into_back rgba16f -> rgba32f", n, reps);
+  bench_spans<dsh::rgba8, dsh::rgba32f>("over_into_back rgba8 -> rgba32f", n, reps);
+  bench_spans<dsh::rgba16f, dsh::rgba16f>("over_into_back rgba16f -> rgba16f", n, reps);
+  bench_spans<dsh::rgba8, dsh::rgba8>("over_into_back rgba8 -> rgba8", n, reps);
+}
+
+// The SIMD instruction sets this build targets (the kernels' paths follow them).
+const char* simd_paths() {
+#if defined(__AVX2__) && defined(__F16C__)
+  return "AVX2 + F16C (rgba8 over: AVX2 integer; rgba16f: F16C)";
+#elif defined(__AVX2__)
+  return "AVX2 (rgba8 over: AVX2 integer)";
+#elif defined(__F16C__)
+  return "SSE2 + F16C (rgba8 over: SSE2 integer; rgba16f: F16C)";
+#elif defined(__SSE2__)
+  return "SSE2 (rgba8 over: SSE2 integer; rgba16f: branch-free scalar code, vectorized by GCC)";
+#else
+  return "none (scalar kernels)";
+#endif
 }
 
 }  // namespace
@@ -167,6 +227,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   std::printf("dsh-bench-core: figures from this machine, this run (not test assertions)\n");
+  std::printf("SIMD: %s\n", simd_paths());
   bench_planning(quick);
   bench_kernels(quick);
   return 0;

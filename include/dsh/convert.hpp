@@ -1,5 +1,6 @@
 // dsh/convert.hpp — converting spans of pixels between formats (round to
-// nearest, through float), block by block so the loops vectorize.
+// nearest, through float), block by block so the loops vectorize, and the
+// pixels after the last block one at a time with the same bits.
 #pragma once
 
 #include <cassert>
@@ -29,7 +30,7 @@ void convert(std::span<const From> src, std::span<To> dst) noexcept {
         detail::decode_block(s, tmp);
         detail::encode_block(tmp, d);
       }
-    });
+    }, [](const From& s, To& d) { d = detail::encode_pixel<To>(detail::decode_pixel(s)); });
   }
 }
 

@@ -108,3 +108,34 @@ TEST_CASE("float to half special values", "[half]") {
   CHECK((float_to_half_bits(std::numeric_limits<float>::quiet_NaN()) & 0x7fff) == 0x7e00);
   CHECK(float_to_half_bits(0x1p-149f) == 0x0000);  // float subnormals vanish
 }
+
+#if defined(__GNUC__) || defined(__clang__)
+// The four-lane versions (one pixel, used by the span kernels' tails) give
+// the scalar functions' bits: every half, and a stride through all floats
+// plus every half's neighbours and midpoints.
+TEST_CASE("four-lane half conversions equal the scalar ones bit for bit", "[half]") {
+  using dsh::detail::u32x4_vector;
+  for (std::uint32_t h = 0; h < 65536; h += 4) {
+    const u32x4_vector v = {h, h + 1, h + 2, h + 3};
+    const auto f = dsh::detail::half_bits_to_float4(v);
+    for (int k = 0; k < 4; ++k)
+      REQUIRE(std::bit_cast<std::uint32_t>(f[k]) ==
+              std::bit_cast<std::uint32_t>(dsh::detail::half_bits_to_float(std::uint16_t(h + std::uint32_t(k)))));
+  }
+  auto check = [](std::uint32_t bits) {
+    const float x = std::bit_cast<float>(bits);
+    const dsh::detail::f32x4_vector v = {x, -x, x, x};
+    const u32x4_vector h = dsh::detail::float4_to_half_bits(v);
+    REQUIRE(h[0] == dsh::detail::float_to_half_bits(x));
+    REQUIRE(h[1] == dsh::detail::float_to_half_bits(-x));
+  };
+  for (std::uint64_t bits = 0; bits <= 0xffffffffull; bits += 4099) check(std::uint32_t(bits));
+  for (std::uint32_t h = 0; h < 0x8000; ++h) {
+    const std::uint32_t f = std::bit_cast<std::uint32_t>(dsh::detail::half_bits_to_float(std::uint16_t(h)));
+    for (std::uint32_t d : {0u, 1u, 0xfffu, 0x1000u, 0x1001u}) {
+      check(f + d);
+      if (f >= d) check(f - d);
+    }
+  }
+}
+#endif

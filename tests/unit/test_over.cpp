@@ -101,7 +101,7 @@ template <dsh::pixel_format F, dsh::pixel_format B>
 void check_kernels_match_scalar() {
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
-  for (std::size_t n : {0u, 1u, 2u, 63u, 64u, 65u, 127u, 128u, 1000u}) {
+  for (std::size_t n : {0u, 1u, 2u, 3u, 4u, 5u, 7u, 8u, 9u, 12u, 15u, 16u, 17u, 48u, 63u, 64u, 65u, 127u, 128u, 1000u}) {
     std::vector<F> f(n);
     std::vector<B> b(n);
     for (std::size_t i = 0; i < n; ++i) {
@@ -133,6 +133,41 @@ TEST_CASE("span kernels are bit-identical to the scalar over for every format pa
   check_kernels_match_scalar<dsh::rgba16f, dsh::rgba16f>();
   check_kernels_match_scalar<dsh::rgba8, dsh::rgba8>();
   check_kernels_match_scalar<dsh::rgba32f, dsh::rgba8>();
+}
+
+// The integer rgba8 kernel (dsh/detail/over_rgba8.hpp) on every channel
+// triple (front value, front alpha, back value), valid or not: the same bits
+// as the float path, and the exact over correctly rounded, checked in
+// integers: |255 out - (255 f + (255 - a_f) b)| <= 127 (the exact value
+// times 255; never a tie) unless the exact value exceeds 255 and out saturates.
+TEST_CASE("rgba8 over rgba8 in integers equals the float path and rounds the exact over correctly", "[over][rgba8]") {
+  std::vector<dsh::rgba8> front(256), back(256), out(256);
+  long long mismatches = 0, misrounded = 0;
+  for (int fa = 0; fa < 256; ++fa)
+    for (int fc = 0; fc < 256; ++fc) {
+      for (int bc = 0; bc < 256; ++bc) {
+        // r and g carry the triple, b the complement, a the alphas (back alpha bc).
+        front[std::size_t(bc)] = {std::uint8_t(fc), std::uint8_t(fc), std::uint8_t(255 - fc), std::uint8_t(fa)};
+        back[std::size_t(bc)] = {std::uint8_t(bc), std::uint8_t(255 - bc), std::uint8_t(bc), std::uint8_t(bc)};
+      }
+      out = back;
+      dsh::over_into_back<dsh::rgba8, dsh::rgba8>(front, out);
+      for (int bc = 0; bc < 256; ++bc) {
+        const dsh::rgba8 f = front[std::size_t(bc)], b = back[std::size_t(bc)], got = out[std::size_t(bc)];
+        const dsh::rgba8 float_path = dsh::encode<dsh::rgba8>(dsh::over(dsh::decode(f), dsh::decode(b)));
+        mismatches += !(got == float_path);
+        const int exact255 = 255 * fc + (255 - fa) * bc;
+        const int err = 255 * int(got.r) - exact255;
+        misrounded += exact255 <= 255 * 255 ? (err < -127 || err > 127) : got.r != 255;
+      }
+    }
+  CHECK(mismatches == 0);
+  CHECK(misrounded == 0);
+  // into_front: the same kernel writing the front span.
+  std::vector<dsh::rgba8> f2 = front;
+  dsh::over_into_front<dsh::rgba8, dsh::rgba8>(f2, back);
+  for (std::size_t i = 0; i < 256; ++i)
+    REQUIRE(f2[i] == dsh::encode<dsh::rgba8>(dsh::over(dsh::decode(front[i]), dsh::decode(back[i]))));
 }
 
 TEST_CASE("out-of-place over and the composite bound", "[over]") {

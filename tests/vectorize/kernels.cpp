@@ -17,6 +17,8 @@ void kernel(std::span<dsh::rgba32f> f, std::span<const dsh::rgba16f> b) noexcept
 void kernel(std::span<const dsh::rgba16f> f, std::span<dsh::rgba16f> b) noexcept { dsh::over_into_back<dsh::rgba16f, dsh::rgba16f>(f, b); }
 #elif DSH_KERNEL == 6
 void kernel(std::span<const dsh::rgba8> f, std::span<dsh::rgba8> b) noexcept { dsh::over_into_back<dsh::rgba8, dsh::rgba8>(f, b); }
+#elif DSH_KERNEL == 10
+void kernel(std::span<const dsh::rgba8> f, std::span<dsh::rgba8> b) noexcept { dsh::over_into_back<dsh::rgba8, dsh::rgba8>(f, b); }
 #elif DSH_KERNEL == 7
 void kernel(std::span<const dsh::rgba32f> s, std::span<dsh::rgba16f> d) noexcept { dsh::convert<dsh::rgba16f, dsh::rgba32f>(s, d); }
 #elif DSH_KERNEL == 8

@@ -53,4 +53,45 @@ namespace dsh::detail {
   return std::uint16_t(r | sign);
 }
 
+#if defined(__GNUC__) || defined(__clang__)
+// The same two conversions on four lanes (one pixel) with GCC/Clang vector
+// types: the scalar functions' operations lane for lane, so the same bits,
+// for a single pixel without a vectorizing loop (the span kernels' tails).
+using u32x4_vector = std::uint32_t __attribute__((vector_size(16)));
+using f32x4_vector = float __attribute__((vector_size(16)));
+
+[[nodiscard]] inline f32x4_vector half_bits_to_float4(u32x4_vector h) noexcept {
+  const u32x4_vector magnitude = (h & 0x7fffu) << 13;
+  const u32x4_vector exponent = magnitude & 0x0f800000u;
+  const u32x4_vector sign = (h & 0x8000u) << 16;
+  const u32x4_vector normal = magnitude + (112u << 23);
+  const u32x4_vector inf_nan = magnitude + (224u << 23);
+  const u32x4_vector bias = {113u << 23, 113u << 23, 113u << 23, 113u << 23};
+  const f32x4_vector subnormal_value =
+      reinterpret_cast<f32x4_vector>(magnitude + (113u << 23)) - reinterpret_cast<f32x4_vector>(bias);
+  const u32x4_vector subnormal = reinterpret_cast<u32x4_vector>(subnormal_value);
+  const u32x4_vector is_inf_nan = reinterpret_cast<u32x4_vector>(exponent == 0x0f800000u);
+  const u32x4_vector is_subnormal = reinterpret_cast<u32x4_vector>(exponent == 0u);
+  u32x4_vector r = (inf_nan & is_inf_nan) | (normal & ~is_inf_nan);
+  r = (subnormal & is_subnormal) | (r & ~is_subnormal);
+  return reinterpret_cast<f32x4_vector>(r | sign);
+}
+
+[[nodiscard]] inline u32x4_vector float4_to_half_bits(f32x4_vector x) noexcept {
+  const u32x4_vector f = reinterpret_cast<u32x4_vector>(x);
+  const u32x4_vector sign = (f >> 16) & 0x8000u;
+  const u32x4_vector a = f & 0x7fffffffu;
+  u32x4_vector normal = a - (112u << 23);
+  normal = (normal + 0x0fffu + ((normal >> 13) & 1u)) >> 13;
+  const u32x4_vector finite = reinterpret_cast<u32x4_vector>(normal < 0x7c00u);
+  normal = (normal & finite) | (0x7c00u & ~finite);
+  const u32x4_vector subnormal = reinterpret_cast<u32x4_vector>(reinterpret_cast<f32x4_vector>(a) + 0.5f) - 0x3f000000u;
+  const u32x4_vector is_subnormal = reinterpret_cast<u32x4_vector>(a < (113u << 23));
+  const u32x4_vector is_nan = reinterpret_cast<u32x4_vector>(a > 0x7f800000u);
+  u32x4_vector r = (subnormal & is_subnormal) | (normal & ~is_subnormal);
+  r = (0x7e00u & is_nan) | (r & ~is_nan);
+  return r | sign;
+}
+#endif
+
 }  // namespace dsh::detail
