@@ -317,7 +317,7 @@ class basic_compositor {
     st.planning_seconds = times.planning;
     st.local_metadata_bytes = times.metadata_bytes;
     st.local_plan_reused = reused_;
-    reduce_frame_stats(comm_->get(), st, failure);
+    reduce_frame_stats(comm_->get(), st, failure, stats_op_.get());
     return st;
   }
 
@@ -334,6 +334,7 @@ class basic_compositor {
   auto_tiles_state auto_;
   std::optional<cost_model> model_;
   frame_buffers buffers_;
+  stats_reduction_op stats_op_;  // created once, not every frame
 };
 
 // The compositor with ordered premultiplied over.

@@ -10,8 +10,10 @@
 #include <array>
 #include <cstdint>
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 
 #include "dsh/mpi/agreement.hpp"
 #include "dsh/mpi/error.hpp"
@@ -104,11 +106,36 @@ inline void max_then_sum(void* in, void* inout, int* len, MPI_Datatype*) {
 }
 }  // namespace detail
 
+// The statistics' reduction operator (max of the first half, sum of the
+// second), created once and kept by a compositor rather than made and freed
+// every frame. Move-only; freed unless MPI is finalized by then.
+class stats_reduction_op {
+ public:
+  stats_reduction_op() { detail::check(MPI_Op_create(&detail::max_then_sum, 1, &op_), "MPI_Op_create"); }
+  stats_reduction_op(stats_reduction_op&& o) noexcept : op_(std::exchange(o.op_, MPI_OP_NULL)) {}
+  stats_reduction_op& operator=(stats_reduction_op&& o) noexcept {
+    std::swap(op_, o.op_);
+    return *this;
+  }
+  stats_reduction_op(const stats_reduction_op&) = delete;
+  stats_reduction_op& operator=(const stats_reduction_op&) = delete;
+  ~stats_reduction_op() {
+    int finalized = 0;
+    MPI_Finalized(&finalized);
+    if (!finalized && op_ != MPI_OP_NULL) MPI_Op_free(&op_);
+  }
+  [[nodiscard]] MPI_Op get() const noexcept { return op_; }
+
+ private:
+  MPI_Op op_ = MPI_OP_NULL;
+};
+
 // Collective: fills st's summaries from every rank's traffic and seconds
 // (st's names, counts and this rank's figures must be set). If any rank
 // holds a failure of its own, the lowest such rank's error is thrown on
-// every rank instead (dsh/mpi/agreement.hpp).
-inline void reduce_frame_stats(MPI_Comm comm, frame_stats& st, const held_failure& failure = {}) {
+// every rank instead (dsh/mpi/agreement.hpp). `op`: a stats_reduction_op's
+// handle, or MPI_OP_NULL to create one for this call.
+inline void reduce_frame_stats(MPI_Comm comm, frame_stats& st, const held_failure& failure = {}, MPI_Op op = MPI_OP_NULL) {
   int me = 0, n = 1;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
   detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
@@ -124,11 +151,9 @@ inline void reduce_frame_stats(MPI_Comm comm, frame_stats& st, const held_failur
                                    failure.own ? double(n - me) : 0.0};
   for (int i = 0; i < fields; ++i) v[std::size_t(fields + i)] = v[std::size_t(i)];
   std::array<double, 2 * fields> r{};
-  MPI_Op op = MPI_OP_NULL;
-  detail::check(MPI_Op_create(&detail::max_then_sum, 1, &op), "MPI_Op_create");
-  const int rc = MPI_Allreduce(v.data(), r.data(), 2 * fields, MPI_DOUBLE, op, comm);
-  MPI_Op_free(&op);
-  detail::check(rc, "MPI_Allreduce");
+  std::optional<stats_reduction_op> own;
+  if (op == MPI_OP_NULL) op = own.emplace().get();
+  detail::check(MPI_Allreduce(v.data(), r.data(), 2 * fields, MPI_DOUBLE, op, comm), "MPI_Allreduce");
   if (const int first = n - int(r[std::size_t(fields - 1)]); first < n) throw_everywhere(comm, first, failure.own);
   summary* out[] = {&st.bytes_sent, &st.bytes_received, &st.pixels_sent, &st.pixels_received,
                           &st.messages_sent, &st.messages_received, &st.bytes_copied, &st.plan, &st.exchange, &st.gather,
