@@ -52,7 +52,7 @@ PLATFORM_FILES = {"paper": "paper-myrinet2000.xml", "modern": "modern-100g.xml"}
 LABEL = {"paper": "SimGrid, paper cluster (Myrinet-2000, 2 Gb/s, 7 us; compute x 15)",
          "modern": "SimGrid, modern cluster (100 Gb/s, 1 us; compute as measured)",
          "real": "real Open MPI, one 2-core VM (n > 2 oversubscribed)"}
-BYTES = {"rgba32f": 16, "rgba16f": 8, "rgba8": 4, "float": 16, "ubyte": 4}
+BYTES = {"rgba32f": 16, "rgba16f": 8, "rgba8": 4, "float": 16, "ubyte": 4, "ubyte-from-float": 4}
 NUM = ("render_s", "plan_s", "exchange_s", "gather_s", "composite_s", "total_s", "bytes_sent_max", "bytes_sent_mean",
        "pixels_sent_max", "pixels_sent_mean", "pixels_received_max", "messages_max", "active_sum", "active_max",
        "active_composite", "diff_vs_dsh", "metadata_s", "planning_s", "metadata_bytes_max", "metadata_bytes_mean",
@@ -135,22 +135,31 @@ def med(rows, key):
     return st.median(v) if v else float("nan")
 
 
+def input_format(r):
+    """The partial a row's frame started from: rgba32f, or rgba8 rounded before the timer (IceT's
+    "ubyte"; runs before the column existed: dsh rgba32f, IceT ubyte rgba8)."""
+    if r.get("input_format"):
+        return r["input_format"]
+    return "rgba8" if r["library"] == "icet" and r["wire"] == "ubyte" else "rgba32f"
+
+
 def config_key(r):
-    """What a row measured: library, method, tiles, wire, encoding, result, final format."""
+    """What a row measured: library, method, tiles, wire, encoding, result, final format, input format."""
     if r["library"] == "icet":
-        return ("icet", r["method"], "-", r["wire"], "active", "gather", r["final_format"])
+        return ("icet", r["method"], "-", r["wire"], "active", "gather", r["final_format"], input_format(r))
     tiles = "auto" if r["tiles_requested"] == "auto" else (r["tiles"] if r["method"] in ("dsh-rf", "dsh-sf", "direct") else "-")
     if ":" in r["tiles_requested"]:  # "8x8:tight": options.tight_tiles set, not the default
         tiles += r["tiles_requested"][r["tiles_requested"].index(":"):]
-    return ("dsh", r["method"], tiles, r["wire"], r["encoding"], r["result"], r["final_format"])
+    return ("dsh", r["method"], tiles, r["wire"], r["encoding"], r["result"], r["final_format"], input_format(r))
 
 
 def label(k):
-    lib, method, tiles, wire, enc, result, final = k
+    lib, method, tiles, wire, enc, result, final, inp = k
     if lib == "icet":
         return "IceT %s %s" % (method.replace("icet-", ""), wire)
     fmt = wire if final in ("-", wire) else "%s wire, %s result" % (wire, final)
-    return "%s%s %s%s" % (method, "" if tiles == "-" else " " + tiles, fmt, "" if enc == "runs" else " " + enc)
+    return "%s%s %s%s%s" % (method, "" if tiles == "-" else " " + tiles, fmt, "" if enc == "runs" else " " + enc,
+                            "" if inp == "rgba32f" else ", %s partials" % inp)
 
 
 def group(rows, key=config_key):
@@ -175,11 +184,17 @@ def best(g, pred, key="measured_s"):
 
 
 def is_dsh_float(k):
-    return k[0] == "dsh" and k[5] == "gather" and k[6] == "rgba32f" and k[3] == "rgba32f" and k[4] == "runs"
+    return k[0] == "dsh" and k[5] == "gather" and k[6] == "rgba32f" and k[3] == "rgba32f" and k[4] == "runs" and k[7] == "rgba32f"
 
 
 def is_dsh_8bit(k):
-    return k[0] == "dsh" and k[5] == "gather" and k[6] == "rgba8"
+    """An 8-bit result from 8-bit partials (rounded before the timer, as IceT's "ubyte")."""
+    return k[0] == "dsh" and k[5] == "gather" and k[6] == "rgba8" and k[7] == "rgba8"
+
+
+def is_dsh_8bit_from_float(k):
+    """An 8-bit result from float partials (rounded inside the timer, as IceT's "ubyte-from-float")."""
+    return k[0] == "dsh" and k[5] == "gather" and k[6] == "rgba8" and k[7] == "rgba32f"
 
 
 def is_icet(color):
@@ -295,13 +310,13 @@ def main():
                         t, k = best(g, lambda k_, m=m: is_dsh_float(k_) and k_[1] == m)
                         if k:
                             series[("dsh " + m, "float")].append((n, t * 1e3))
-                    t, k = best(g, is_dsh_8bit)
+                    t, k = best(g, lambda k_: is_dsh_8bit(k_) or is_dsh_8bit_from_float(k_))
                     if k:
                         series[("dsh best 8-bit result", "ubyte")].append((n, t * 1e3))
                     fl = [v for k, v in g.items() if is_dsh_float(k)]
                     if fl:
                         floors["float"].append((n, med(fl[0], "floor_s") * 1e3))
-                    f8 = [v for k, v in g.items() if k[0] == "icet" and k[3] == "ubyte"]
+                    f8 = [v for k, v in g.items() if k[0] == "icet" and k[3].startswith("ubyte")]
                     if f8:
                         floors["8-bit"].append((n, med(f8[0], "floor_s") * 1e3))
                     # headline: best of each side, same run
@@ -309,6 +324,8 @@ def main():
                     ice_f, ki = best(g, is_icet("float"))
                     dsh_8, kd8 = best(g, is_dsh_8bit)
                     ice_8, ki8 = best(g, is_icet("ubyte"))
+                    dsh_f8, kf8 = best(g, is_dsh_8bit_from_float)
+                    ice_f8, kif8 = best(g, is_icet("ubyte-from-float"))
                     if kd and ki:
                         errs = {c: oracle_error(res, manifest, g[k_]) if k_ else None
                                 for c, k_ in (("dsh_float", kd), ("icet_float", ki), ("dsh_8bit", kd8), ("icet_ubyte", ki8))}
@@ -331,6 +348,10 @@ def main():
                                               icet_ubyte=label(ki8) if ki8 else "-", icet_ubyte_ms=ice_8 * 1e3,
                                               icet_over_dsh_8bit=ice_8 / dsh_8 if kd8 and ki8 else float("nan"),
                                               floor_8bit_ms=med(g[ki8], "floor_s") * 1e3 if ki8 else float("nan"),
+                                              dsh_8bit_from_float=label(kf8) if kf8 else "-", dsh_8bit_from_float_ms=dsh_f8 * 1e3,
+                                              icet_ubyte_from_float=label(kif8) if kif8 else "-",
+                                              icet_ubyte_from_float_ms=ice_f8 * 1e3,
+                                              icet_over_dsh_8bit_from_float=ice_f8 / dsh_f8 if kf8 and kif8 else float("nan"),
                                               frames=len(g[kd])))
                 if not lines:
                     continue
@@ -367,8 +388,13 @@ def main():
               "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         t8 = ["| platform | size | dataset | n | dsh best, 8-bit result | ms | IceT best ubyte | ms | **IceT ÷ dsh** | floor ms | "
               "error dsh / IceT |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+        t8f = ["| platform | size | dataset | n | dsh best, float partials, 8-bit result | ms | IceT best ubyte from float | ms | "
+               "**IceT ÷ dsh** |", "|---|---|---|---|---|---|---|---|---|"]
         wins = []
         for h in head_rows:
+            t8f.append("| %s | %s | %s | %d | %s | %s | %s | %s | **%s** |" % (
+                h["platform"], h["size"], h["dataset"], h["ranks"], h["dsh_8bit_from_float"], ms(h["dsh_8bit_from_float_ms"] / 1e3),
+                h["icet_ubyte_from_float"], ms(h["icet_ubyte_from_float_ms"] / 1e3), sig(h["icet_over_dsh_8bit_from_float"])))
             errs_f = "%s / %s" % (err_text((h["dsh_float_error"], h["dsh_float_psnr_db"]) if not math.isnan(h["dsh_float_error"]) else None),
                                   err_text((h["icet_float_error"], h["icet_float_psnr_db"]) if not math.isnan(h["icet_float_error"]) else None))
             errs_8 = "%s / %s" % (err_text((h["dsh_8bit_error"], h["dsh_8bit_psnr_db"]) if not math.isnan(h["dsh_8bit_error"]) else None),
@@ -388,11 +414,19 @@ def main():
                                     h["platform"], h["size"], h["dataset"], h["ranks"], kind, h[ikey], 1 / ratio, h["dsh_" + key],
                                     h["dsh_%s_plan_ms" % key], h["dsh_%s_exchange_ms" % key], h["dsh_%s_gather_ms" % key],
                                     h["dsh_%s_bytes_max" % key], h[ikey + "_bytes_max"]))
+            ratio = h["icet_over_dsh_8bit_from_float"]
+            if not math.isnan(ratio) and ratio < 1:
+                wins.append("- %s, %s, %s, n = %d, 8-bit result from float partials: %s is %.2f× faster than dsh's best, %s." % (
+                    h["platform"], h["size"], h["dataset"], h["ranks"], h["icet_ubyte_from_float"], 1 / ratio,
+                    h["dsh_8bit_from_float"]))
         out["headline"] = ("dsh against IceT, best configuration of each, measured in the same run on the same frames "
                            "(total time to rank 0; IceT ÷ dsh > 1: dsh faster, < 1: IceT faster). Errors: max abs (PSNR) "
                            "against the NumPy oracle, view 0, for the real-MPI runs (whole-body CT, 512x512).\n\n"
                            "## Float result (dsh rgba32f, IceT float)\n\n" + "\n".join(tf)
-                           + "\n\n## 8-bit result (dsh rgba8, IceT ubyte)\n\n" + "\n".join(t8)
+                           + "\n\n## 8-bit result from 8-bit partials (dsh rgba8 partials, IceT ubyte; both rounded before "
+                           "the timer, as a GL readback gives them)\n\n" + "\n".join(t8)
+                           + "\n\n## 8-bit result from float partials (dsh rgba32f partials, IceT ubyte-from-float; both "
+                           "round inside the timer)\n\n" + "\n".join(t8f)
                            + "\n\n## Where IceT wins\n\n" + ("\n".join(wins) if wins else "Nowhere in this run."))
         headline = head_rows
 

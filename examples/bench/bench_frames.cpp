@@ -2,24 +2,29 @@
 // renders the partial images of a real volume with dsh-render's ray caster and
 // composites every frame with every configuration, over real MPI or SimGrid.
 // Built with -DDSH_WITH_ICET (target dsh-bench-icet) it also composites the
-// identical partial images with IceT, alternating with dsh frame by frame.
+// identical partial images with IceT, its configurations in the same blocks.
 //
 //   mpiexec -n N dsh-bench-frames --volume CT.npy --scene scene.json --views 24 --reps 1
 //        --configs "dsh-rf,8x8,rgba32f,runs;bswap,-,rgba32f,runs,distributed;dsh-rf,8x8,rgba8,runs,gather,rgba8;..."
 //        --csv out.csv [--grids all|BXxBYxBZ] [--early-termination T] [--save-view0 DIR]
-//        [--icet] [--icet-strategies bswap,radixk,radixkr,tree,automatic] [--icet-colors float,ubyte]
+//        [--icet] [--icet-strategies bswap,radixk,radixkr,tree,automatic] [--icet-colors float,ubyte,ubyte-from-float]
 //        [--calibrate FILE.json] [--first-view K] [--no-dup] [--warmup W] [--collective-gather-from N]
 //
-// A config is method,tiles,wire,encoding[,gather|distributed[,final format]];
+// A config is method,tiles,wire,encoding[,gather|distributed[,final format[,input format]]];
 // tiles TXxTY, "auto" or "-"; ":tight" or ":loose" after a grid sets
-// options.tight_tiles (true, false; without it the library's default).
-// Per view: every rank renders its block (timed; a barrier follows), then
-// every configuration composites the same partial images in turn, in an
-// order shuffled from frame to frame (frame_order), then each IceT
-// configuration. The first view of each block grid is first composited W
-// times (default 1) by every configuration, dsh's and IceT's, unrecorded: a
+// options.tight_tiles (true, false; without it the library's default); the
+// input format rgba8 hands the compositor the partial rounded to rgba8 before
+// the timer (a GL readback), as IceT's "ubyte" colour is; IceT's
+// "ubyte-from-float" rounds the float partial inside its timer, as dsh's
+// float-input configs with an rgba8 result do.
+// Per view: every rank renders its block (timed; a barrier follows), the
+// reference configuration composites the view once, unrecorded (the image
+// every gathered image is compared with), then the blocks run: every
+// configuration, dsh's and IceT's, in an order shuffled per view
+// (block_order), composites W warm-up frames (default 1; unrecorded: a
 // renderer's first frame allocates the buffers that later frames reuse, and
-// both libraries are measured in that steady state. One CSV row per recorded
+// both libraries are measured in that steady state) and then --reps recorded
+// frames back to back. One CSV row per recorded
 // frame: the maxima (and means)
 // over ranks from the compositor's statistics, the view's active pixels
 // (summed and max over ranks, and of the composite) for the alpha-beta-gamma
@@ -98,26 +103,28 @@ struct config {
   bool runs;
   bool gather = true;  // result::gather(0) (dsh::deliver_to reshapes tiled schedules), or result::distributed()
   dsh::format final_format = dsh::format::rgba32f;
+  dsh::format input = dsh::format::rgba32f;  // the partial handed to the compositor: float, or rounded to rgba8 before the timer
 };
 
-// The order in which the configurations composite frame (view, rep): a
-// Fisher-Yates shuffle driven by splitmix64 of the frame's number, the same
-// on every rank. A frame can pay for what the one before it left behind (a
-// frame right after direct send 32x32 paid 1.4-2.5 ms in its first
-// collective, docs/benchmarks.md), and with the order rotated by one per
-// view every configuration always followed the same one; shuffled, each
-// follows a different one from frame to frame.
-std::vector<std::size_t> frame_order(std::size_t configs, int view, int rep) {
-  std::vector<std::size_t> order(configs);
-  for (std::size_t i = 0; i < configs; ++i) order[i] = i;
-  std::uint64_t state = (std::uint64_t(std::uint32_t(view)) << 32) ^ std::uint64_t(std::uint32_t(rep + 1000));
+// The order in which the blocks of a view run (a block: one configuration's
+// warm-up and recorded frames): a Fisher-Yates shuffle driven by splitmix64
+// of the view's number, the same on every rank, so drift over a run falls on
+// every configuration alike and none always follows the same one (a frame
+// right after direct send 32x32 paid 1.4-2.5 ms in its first collective,
+// docs/benchmarks.md). Blocks rather than single frames interleaved: 57
+// configurations taking turns frame by frame thrashed each other's caches
+// (0.53 ms alone, 2.08 ms interleaved, with 16 ms outliers; TOOLCHAIN.md).
+std::vector<std::size_t> block_order(std::size_t units, int view) {
+  std::vector<std::size_t> order(units);
+  for (std::size_t i = 0; i < units; ++i) order[i] = i;
+  std::uint64_t state = (std::uint64_t(std::uint32_t(view)) << 32) ^ 0x5eedull;
   auto next = [&state] {
     std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
     z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
     z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
     return z ^ (z >> 31);
   };
-  for (std::size_t i = configs; i > 1; --i) std::swap(order[i - 1], order[std::size_t(next() % i)]);
+  for (std::size_t i = units; i > 1; --i) std::swap(order[i - 1], order[std::size_t(next() % i)]);
   return order;
 }
 
@@ -217,7 +224,7 @@ struct row_writer {
                     "render_s,plan_s,exchange_s,gather_s,composite_s,total_s,bytes_sent_max,bytes_sent_mean,pixels_sent_max,"
                     "pixels_sent_mean,pixels_received_max,messages_max,stages,result,final_format,width,height,"
                     "active_sum,active_max,active_composite,diff_vs_dsh,metadata_s,planning_s,metadata_bytes_max,"
-                    "metadata_bytes_mean,bytes_copied_max,bytes_copied_mean,plan_reused\n");
+                    "metadata_bytes_mean,bytes_copied_max,bytes_copied_mean,plan_reused,input_format\n");
   }
 };
 
@@ -272,6 +279,12 @@ struct icet_config {
   std::string name;
   IceTEnum strategy;
   IceTEnum color;
+  // ubyte from the float partial inside the timer (as dsh's rgba8 results
+  // from float partials are), rather than from a buffer rounded before it.
+  bool convert_in_timer = false;
+  [[nodiscard]] std::string wire() const {
+    return color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "float" : convert_in_timer ? "ubyte-from-float" : "ubyte";
+  }
 };
 
 // A whole-screen buffer for IceT (which takes the full tile, rows bottom-up),
@@ -320,7 +333,7 @@ int main(int argc, char** argv) {
   MPI_Comm_rank(MPI_COMM_WORLD, &me);
   MPI_Comm_size(MPI_COMM_WORLD, &n);
   std::string volume_path, scene_path, configs_text, csv_path, grids_text = "all", save_dir, calibrate_path;
-  std::string icet_strategies = "bswap,radixk,radixkr,tree,automatic", icet_colors = "float,ubyte";
+  std::string icet_strategies = "bswap,radixk,radixkr,tree,automatic", icet_colors = "float,ubyte,ubyte-from-float";
   int views = 24, reps = 1, first_view = 0, warmup = 1, collective_gather_from = dsh::mpi::collective_gather_ranks;
   double early = 2.0;
   bool with_icet = false, duplicate = true;
@@ -365,8 +378,9 @@ int main(int argc, char** argv) {
     std::vector<config> configs;
     for (const std::string& c : split(configs_text, ';')) {
       const auto f = split(c, ',');
-      if (f.size() < 4 || f.size() > 6)
-        throw dsh::error(-1, "--configs", c, "expected method,tiles,wire,runs|raw[,gather|distributed[,final format]]");
+      if (f.size() < 4 || f.size() > 7)
+        throw dsh::error(-1, "--configs", c,
+                         "expected method,tiles,wire,runs|raw[,gather|distributed[,final format[,input format]]]");
       if (f[3] != "runs" && f[3] != "raw") throw dsh::error(-1, "--configs", c, "encoding must be runs or raw");
       if (f.size() >= 5 && f[4] != "gather" && f[4] != "distributed")
         throw dsh::error(-1, "--configs", c, "result must be gather or distributed");
@@ -379,10 +393,14 @@ int main(int argc, char** argv) {
       }
       configs.push_back({c, dsh::find_strategy(f[0], "--configs"), tiles, tightness, dsh::parse_format(f[2], "--configs"),
                          f[3] == "runs", f.size() == 4 || f[4] == "gather",
-                         f.size() == 6 ? dsh::parse_format(f[5], "--configs") : dsh::format::rgba32f});
+                         f.size() >= 6 ? dsh::parse_format(f[5], "--configs") : dsh::format::rgba32f,
+                         f.size() == 7 ? dsh::parse_format(f[6], "--configs") : dsh::format::rgba32f});
+      if (configs.back().input == dsh::format::rgba16f)
+        throw dsh::error(-1, "--configs", c, "the input format is rgba32f or rgba8");
     }
     std::vector<std::unique_ptr<dsh::mpi::compositor>> comps;
     std::vector<dsh::mpi::frame> frames(configs.size());  // reused: as a renderer compositing frame after frame
+    dsh::mpi::frame reference_frame;
     for (const config& c : configs) {
       dsh::mpi::options o;
       o.method = c.method;
@@ -423,7 +441,8 @@ int main(int argc, char** argv) {
       icetEnable(ICET_ORDERED_COMPOSITE);
       icetDisable(ICET_INTERLACE_IMAGES);
       for (const std::string& color : split(icet_colors, ',')) {
-        if (color != "float" && color != "ubyte") throw dsh::error(-1, "--icet-colors", color, "expected float or ubyte");
+        if (color != "float" && color != "ubyte" && color != "ubyte-from-float")
+          throw dsh::error(-1, "--icet-colors", color, "expected float, ubyte or ubyte-from-float");
         const IceTEnum c = color == "float" ? ICET_IMAGE_COLOR_RGBA_FLOAT : ICET_IMAGE_COLOR_RGBA_UBYTE;
         for (const std::string& st : split(icet_strategies, ',')) {
           IceTEnum e = ICET_SINGLE_IMAGE_STRATEGY_AUTOMATIC;
@@ -433,13 +452,21 @@ int main(int argc, char** argv) {
           else if (st == "tree") e = ICET_SINGLE_IMAGE_STRATEGY_TREE;
           else if (st != "automatic")
             throw dsh::error(-1, "--icet-strategies", st, "expected bswap, radixk, radixkr, tree or automatic");
-          icet_configs.push_back({"icet-" + st, e, c});
+          icet_configs.push_back({"icet-" + st, e, c, color == "ubyte-from-float"});
         }
       }
     }
     lazy_screen<float> icet_float;
-    lazy_screen<unsigned char> icet_ubyte;
+    lazy_screen<unsigned char> icet_ubyte, icet_ubyte_timed;
     std::size_t dirty_begin = 0, dirty_end = 0;  // the rows of the screen the last view wrote, in floats
+#endif
+    const bool needs_rgba8_input =
+        std::any_of(configs.begin(), configs.end(), [](const config& c) { return c.input == dsh::format::rgba8; });
+    dsh::image<dsh::rgba8> partial8;
+#ifdef DSH_WITH_ICET
+    const std::size_t icet_units = icet_configs.size();
+#else
+    const std::size_t icet_units = 0;
 #endif
     if (!calibrate_path.empty()) {  // the floor's alpha and beta (real MPI) and gamma (analyze.py)
       const std::array<double, 3> m = calibrate_floor(MPI_COMM_WORLD);
@@ -507,6 +534,14 @@ int main(int argc, char** argv) {
           std::fprintf(stderr, "trace: view %d rendered in %.2f s real\n", v,
                        std::chrono::duration<double>(std::chrono::steady_clock::now() - real0).count());
         const active_counts active = count_active(partial, sc.width, sc.height, MPI_COMM_WORLD);
+        // What a GL readback gives: the same partial rounded to rgba8 before
+        // any timer (IceT's ubyte input is made the same way, below).
+        if (needs_rgba8_input) {
+          partial8.reshape(partial.bounds());
+          for (int y = partial.bounds().y0; y < partial.bounds().y1; ++y)
+            dsh::convert<dsh::rgba8, dsh::rgba32f>(partial.const_view().row(y, partial.bounds().x0, partial.bounds().x1),
+                                                   partial8.view().row(y, partial.bounds().x0, partial.bounds().x1));
+        }
 #ifdef DSH_WITH_ICET
         std::vector<IceTInt> front_to_back;
         IceTInt valid_viewport[4] = {0, 0, 0, 0};  // x, y (from the bottom), width, height
@@ -514,6 +549,7 @@ int main(int argc, char** argv) {
           const std::size_t screen = std::size_t(sc.width) * std::size_t(sc.height) * 4;
           float* full = icet_float.reset(screen, dirty_begin, dirty_end);
           unsigned char* bytes = icet_ubyte.reset(screen, dirty_begin, dirty_end);
+          icet_ubyte_timed.reset(screen, dirty_begin, dirty_end);  // written inside the timer
           const dsh::rect r = dsh::intersect(partial.bounds(), dsh::rect{0, 0, sc.width, sc.height});
           dirty_begin = dirty_end = 0;
           if (!r.empty()) {
@@ -538,113 +574,137 @@ int main(int argc, char** argv) {
           for (int q = 0; q < n; ++q) front_to_back[std::size_t(bl.order[std::size_t(q)])] = q;
         }
 #endif
-        // rep < 0: warm-up frames (composited alike, not recorded)
-        for (int rep = v == first_view ? -warmup : 0; rep < reps; ++rep) {
+        // The reference image of this view's correctness check, composited
+        // before the blocks and not recorded.
+        std::vector<float> ref;
+        if (reference < configs.size()) {
+          MPI_Barrier(MPI_COMM_WORLD);
+          comps[reference]->composite_into(partial, position, reference_frame);
+          if (me == 0) ref = to_float_screen(reference_frame.final_image, sc.width, sc.height);
+        }
+        // One dsh frame of config c; its row is written at once (its image is
+        // compared with the reference, outside the timer).
+        auto dsh_frame = [&](std::size_t c, int rep) {
           const bool record = rep >= 0;
-          const std::vector<std::size_t> turn = frame_order(configs.size(), v, rep);
-          for (std::size_t k = 0; k < configs.size(); ++k) {  // composite; rows are written below
-            const std::size_t c = turn[k];
-            MPI_Barrier(MPI_COMM_WORLD);
-            dsh::mpi::frame& f = frames[c];
-            const auto real1 = std::chrono::steady_clock::now();
+          MPI_Barrier(MPI_COMM_WORLD);
+          dsh::mpi::frame& f = frames[c];
+          const auto real1 = std::chrono::steady_clock::now();
+          if (configs[c].input == dsh::format::rgba8)
+            comps[c]->composite_into(partial8, position, f);
+          else
             comps[c]->composite_into(partial, position, f);
-            if (trace && me == 0)
-              std::fprintf(stderr, "trace: %s composited in %.2f s real\n", configs[c].text.c_str(),
-                           std::chrono::duration<double>(std::chrono::steady_clock::now() - real1).count());
-          }
-          // Each frame keeps its image and statistics until the config's next
-          // frame: compare the gathered images with the reference, write rows.
-          std::vector<float> ref;
-          if (me == 0 && record && reference < configs.size())
-            ref = to_float_screen(frames[reference].final_image, sc.width, sc.height);
-          for (std::size_t k = 0; k < configs.size(); ++k) {
-            const std::size_t c = turn[k];
-            dsh::mpi::frame& f = frames[c];
-            const auto& s = f.stats;
-            if (me == 0 && record) {
-              const optional_stats extra = read_optional_stats(s);
-              double diff = std::nan("");
-              if (configs[c].gather && !ref.empty()) {
-                diff = c == reference ? 0.0 : max_abs_difference(to_float_screen(f.final_image, sc.width, sc.height), ref);
-                worst_diff[c] = std::max(worst_diff[c], diff);
-              }
-              std::fprintf(out.f, "dsh,%d,%s,%d,%d,%zu,%s,%s,%dx%d,%s,%s,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%.0f,%d,%s,"
-                           "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f\n",
-                           n, grid_text.c_str(), v, rep, c, std::string(configs[c].method.name).c_str(),
-                           (configs[c].tiles + configs[c].tightness).c_str(), s.tile_columns, s.tile_rows, std::string(dsh::to_string(configs[c].wire)).c_str(),
-                           configs[c].runs ? "runs" : "raw", early_text.c_str(), render_s, s.plan.max, s.exchange.max,
-                           s.gather.max, s.composite.max, s.total.max, s.bytes_sent.max, s.bytes_sent.mean, s.pixels_sent.max,
-                           s.pixels_sent.mean, s.pixels_received.max, std::max(s.messages_sent.max, s.messages_received.max),
-                           s.stages, configs[c].gather ? "gather" : "distributed",
-                           configs[c].gather ? std::string(dsh::to_string(configs[c].final_format)).c_str() : "-", sc.width,
-                           sc.height, active.sum, active.max, active.composite, diff, extra.metadata_s, extra.planning_s,
-                           extra.metadata_bytes_max, extra.metadata_bytes_mean, extra.bytes_copied_max,
-                           extra.bytes_copied_mean, extra.plan_reused);
-              if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0 && configs[c].gather) {
-                std::string name = configs[c].text;
-                std::replace(name.begin(), name.end(), ',', '_');
-                std::ofstream img(save_dir + "/" + name + ".f32", std::ios::binary);
-                const std::vector<float> rgba = to_float_screen(f.final_image, sc.width, sc.height);
-                img.write(reinterpret_cast<const char*>(rgba.data()), std::streamsize(rgba.size() * sizeof(float)));
-              }
+          if (trace && me == 0)
+            std::fprintf(stderr, "trace: %s composited in %.2f s real\n", configs[c].text.c_str(),
+                         std::chrono::duration<double>(std::chrono::steady_clock::now() - real1).count());
+          const auto& s = f.stats;
+          if (me == 0 && record) {
+            const optional_stats extra = read_optional_stats(s);
+            double diff = std::nan("");
+            if (configs[c].gather && !ref.empty()) {
+              diff = c == reference ? 0.0 : max_abs_difference(to_float_screen(f.final_image, sc.width, sc.height), ref);
+              worst_diff[c] = std::max(worst_diff[c], diff);
+            }
+            std::fprintf(out.f, "dsh,%d,%s,%d,%d,%zu,%s,%s,%dx%d,%s,%s,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%.0f,%d,%s,"
+                         "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%s\n",
+                         n, grid_text.c_str(), v, rep, c, std::string(configs[c].method.name).c_str(),
+                         (configs[c].tiles + configs[c].tightness).c_str(), s.tile_columns, s.tile_rows, std::string(dsh::to_string(configs[c].wire)).c_str(),
+                         configs[c].runs ? "runs" : "raw", early_text.c_str(), render_s, s.plan.max, s.exchange.max,
+                         s.gather.max, s.composite.max, s.total.max, s.bytes_sent.max, s.bytes_sent.mean, s.pixels_sent.max,
+                         s.pixels_sent.mean, s.pixels_received.max, std::max(s.messages_sent.max, s.messages_received.max),
+                         s.stages, configs[c].gather ? "gather" : "distributed",
+                         configs[c].gather ? std::string(dsh::to_string(configs[c].final_format)).c_str() : "-", sc.width,
+                         sc.height, active.sum, active.max, active.composite, diff, extra.metadata_s, extra.planning_s,
+                         extra.metadata_bytes_max, extra.metadata_bytes_mean, extra.bytes_copied_max,
+                         extra.bytes_copied_mean, extra.plan_reused, std::string(dsh::to_string(configs[c].input)).c_str());
+            if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0 && configs[c].gather) {
+              std::string name = configs[c].text;
+              std::replace(name.begin(), name.end(), ',', '_');
+              std::ofstream img(save_dir + "/" + name + ".f32", std::ios::binary);
+              const std::vector<float> rgba = to_float_screen(f.final_image, sc.width, sc.height);
+              img.write(reinterpret_cast<const char*>(rgba.data()), std::streamsize(rgba.size() * sizeof(float)));
             }
           }
+        };
 #ifdef DSH_WITH_ICET
-          for (const icet_config& ic : icet_configs) {
-            icetSetColorFormat(ic.color);
-            icetSingleImageStrategy(ic.strategy);
-            icetCompositeOrder(front_to_back.data());
-            const IceTFloat background[4] = {0, 0, 0, 0};
-            const IceTDouble identity[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
-            // the same partial, in float or rounded to 8 bits
-            const void* buffer = ic.color == ICET_IMAGE_COLOR_RGBA_UBYTE ? static_cast<const void*>(icet_ubyte.data())
-                                                                         : static_cast<const void*>(icet_float.data());
-            MPI_Barrier(MPI_COMM_WORLD);
-            const auto real1 = std::chrono::steady_clock::now();
-            const double c0 = MPI_Wtime();
-            IceTImage image = icetCompositeImage(buffer, nullptr, valid_viewport, identity, identity, background);
-            double seconds = MPI_Wtime() - c0;
-            if (trace && me == 0)
-              std::fprintf(stderr, "trace: %s %s composited in %.2f s real\n", ic.name.c_str(),
-                           ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "float" : "ubyte",
-                           std::chrono::duration<double>(std::chrono::steady_clock::now() - real1).count());
-            IceTInt sent = 0;
-            icetGetIntegerv(ICET_BYTES_SENT, &sent);
-            double bytes_sent = double(sent), bytes_max = 0, bytes_sum = 0;
-            MPI_Allreduce(MPI_IN_PLACE, &seconds, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
-            MPI_Allreduce(&bytes_sent, &bytes_max, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
-            MPI_Allreduce(&bytes_sent, &bytes_sum, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
-            const std::string wire = ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "float" : "ubyte";
-            if (me == 0 && record) {
-              const IceTSizeType w = icetImageGetWidth(image), h = icetImageGetHeight(image);
-              std::vector<float> bottom_up(std::size_t(w) * std::size_t(h) * 4), rgba(bottom_up.size());
-              if (ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT) {
-                icetImageCopyColorf(image, bottom_up.data(), ICET_IMAGE_COLOR_RGBA_FLOAT);
-              } else {
-                std::vector<IceTUByte> u(bottom_up.size());
-                icetImageCopyColorub(image, u.data(), ICET_IMAGE_COLOR_RGBA_UBYTE);
-                for (std::size_t i = 0; i < u.size(); ++i) bottom_up[i] = float(u[i]) / 255.0f;
-              }
-              for (IceTSizeType y = 0; y < h; ++y)  // back to top-down rows
-                std::copy_n(&bottom_up[std::size_t(h - 1 - y) * std::size_t(w) * 4], std::size_t(w) * 4,
-                            &rgba[std::size_t(y) * std::size_t(w) * 4]);
-              const double diff = max_abs_difference(rgba, ref);
-              auto worst = std::find_if(icet_worst.begin(), icet_worst.end(),
-                                        [&](const auto& entry) { return entry.first == ic.name + " " + wire; });
-              if (worst == icet_worst.end()) worst = icet_worst.insert(icet_worst.end(), {ic.name + " " + wire, 0.0});
-              if (!std::isnan(diff)) worst->second = std::max(worst->second, diff);
-              std::fprintf(out.f, "icet,%d,%s,%d,%d,-1,%s,-,1x1,%s,active-pixels,%s,%.9g,0,%.9g,0,%.9g,%.9g,%.0f,%.1f,0,0,0,0,0,gather,"
-                           "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,nan,nan,nan,nan,nan,nan,nan\n", n, grid_text.c_str(), v, rep, ic.name.c_str(), wire.c_str(),
-                           early_text.c_str(), render_s, seconds, seconds, seconds, bytes_max, bytes_sum / n,
-                           ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "rgba32f" : "rgba8", sc.width, sc.height, active.sum,
-                           active.max, active.composite, diff);
-              if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0) {
-                std::ofstream img(save_dir + "/" + ic.name + "_" + wire + ".f32", std::ios::binary);
-                img.write(reinterpret_cast<const char*>(rgba.data()), std::streamsize(rgba.size() * sizeof(float)));
-              }
+        auto icet_frame = [&](const icet_config& ic, int rep) {
+          const bool record = rep >= 0;
+          icetSetColorFormat(ic.color);
+          icetSingleImageStrategy(ic.strategy);
+          icetCompositeOrder(front_to_back.data());
+          const IceTFloat background[4] = {0, 0, 0, 0};
+          const IceTDouble identity[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+          // the same partial, in float or rounded to 8 bits (before the timer, or inside it)
+          const void* buffer = ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT ? static_cast<const void*>(icet_float.data())
+                               : ic.convert_in_timer                   ? static_cast<const void*>(icet_ubyte_timed.data())
+                                                                       : static_cast<const void*>(icet_ubyte.data());
+          MPI_Barrier(MPI_COMM_WORLD);
+          const auto real1 = std::chrono::steady_clock::now();
+          const double c0 = MPI_Wtime();
+          if (ic.convert_in_timer) {  // the float partial's rect into IceT's bottom-up ubyte tile, with dsh's SSE2 encode
+            const dsh::rect r = dsh::intersect(partial.bounds(), dsh::rect{0, 0, sc.width, sc.height});
+            auto* tile = reinterpret_cast<dsh::rgba8*>(icet_ubyte_timed.data());
+            for (int y = r.y0; y < r.y1; ++y)
+              dsh::convert<dsh::rgba8, dsh::rgba32f>(
+                  partial.const_view().row(y, r.x0, r.x1),
+                  std::span<dsh::rgba8>(tile + std::size_t(sc.height - 1 - y) * std::size_t(sc.width) + std::size_t(r.x0),
+                                        std::size_t(r.width())));
+          }
+          IceTImage image = icetCompositeImage(buffer, nullptr, valid_viewport, identity, identity, background);
+          double seconds = MPI_Wtime() - c0;
+          if (trace && me == 0)
+            std::fprintf(stderr, "trace: %s %s composited in %.2f s real\n", ic.name.c_str(), ic.wire().c_str(),
+                         std::chrono::duration<double>(std::chrono::steady_clock::now() - real1).count());
+          IceTInt sent = 0;
+          icetGetIntegerv(ICET_BYTES_SENT, &sent);
+          double bytes_sent = double(sent), bytes_max = 0, bytes_sum = 0;
+          MPI_Allreduce(MPI_IN_PLACE, &seconds, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+          MPI_Allreduce(&bytes_sent, &bytes_max, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+          MPI_Allreduce(&bytes_sent, &bytes_sum, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+          const std::string wire = ic.wire();
+          if (me == 0 && record) {
+            const IceTSizeType w = icetImageGetWidth(image), h = icetImageGetHeight(image);
+            std::vector<float> bottom_up(std::size_t(w) * std::size_t(h) * 4), rgba(bottom_up.size());
+            if (ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT) {
+              icetImageCopyColorf(image, bottom_up.data(), ICET_IMAGE_COLOR_RGBA_FLOAT);
+            } else {
+              std::vector<IceTUByte> u(bottom_up.size());
+              icetImageCopyColorub(image, u.data(), ICET_IMAGE_COLOR_RGBA_UBYTE);
+              for (std::size_t i = 0; i < u.size(); ++i) bottom_up[i] = float(u[i]) / 255.0f;
+            }
+            for (IceTSizeType y = 0; y < h; ++y)  // back to top-down rows
+              std::copy_n(&bottom_up[std::size_t(h - 1 - y) * std::size_t(w) * 4], std::size_t(w) * 4,
+                          &rgba[std::size_t(y) * std::size_t(w) * 4]);
+            const double diff = max_abs_difference(rgba, ref);
+            auto worst = std::find_if(icet_worst.begin(), icet_worst.end(),
+                                      [&](const auto& entry) { return entry.first == ic.name + " " + wire; });
+            if (worst == icet_worst.end()) worst = icet_worst.insert(icet_worst.end(), {ic.name + " " + wire, 0.0});
+            if (!std::isnan(diff)) worst->second = std::max(worst->second, diff);
+            std::fprintf(out.f, "icet,%d,%s,%d,%d,-1,%s,-,1x1,%s,active-pixels,%s,%.9g,0,%.9g,0,%.9g,%.9g,%.0f,%.1f,0,0,0,0,0,gather,"
+                         "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,nan,nan,nan,nan,nan,nan,nan,%s\n", n, grid_text.c_str(), v, rep, ic.name.c_str(), wire.c_str(),
+                         early_text.c_str(), render_s, seconds, seconds, seconds, bytes_max, bytes_sum / n,
+                         ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "rgba32f" : "rgba8", sc.width, sc.height, active.sum,
+                         active.max, active.composite, diff, ic.color == ICET_IMAGE_COLOR_RGBA_UBYTE && !ic.convert_in_timer ? "rgba8" : "rgba32f");
+            if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0) {
+              std::ofstream img(save_dir + "/" + ic.name + "_" + wire + ".f32", std::ios::binary);
+              img.write(reinterpret_cast<const char*>(rgba.data()), std::streamsize(rgba.size() * sizeof(float)));
             }
           }
+        };
 #endif
+        // The blocks: every configuration, dsh's and IceT's, in an order
+        // shuffled per view (the same on every rank), composites W unrecorded
+        // warm-up frames and then its recorded frames back to back.
+        const std::size_t units = configs.size() + icet_units;
+        for (const std::size_t u : block_order(units, v)) {
+          for (int rep = -warmup; rep < reps; ++rep) {
+            if (u < configs.size()) {
+              dsh_frame(u, rep);
+            } else {
+#ifdef DSH_WITH_ICET
+              icet_frame(icet_configs[u - configs.size()], rep);
+#endif
+            }
+          }
         }
       }
     }

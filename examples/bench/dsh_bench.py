@@ -30,19 +30,24 @@ Phases (--only takes a comma list; default all):
   paper   SimGrid, the paper's cluster (Myrinet-2000, 2 Gb/s, compute measured x 15),
           n = 8 ... 1024, 512x512: a D sweep with the image left distributed (the paper's
           protocol), and, in a second run, dsh gathered to rank 0 against IceT's strategies
-          (bswap, radixk, radixkr, tree, automatic; float and ubyte).
+          (bswap, radixk, radixkr, tree, automatic; float, ubyte rounded before the timer
+          beside dsh's rgba8 partials, and ubyte-from-float rounded inside it beside dsh's
+          float partials with an rgba8 result).
   modern  the same on a 100 Gb/s, 1 us cluster, compute as measured.
   head    the head CT, both clusters: D sweep at n = 64, 256, 1024, dsh against IceT at 64 and 256.
   sizes   1920x1080 and 2048x2048 on both clusters and 3840x2160 on the modern one at
           n = 64, 256, 1024: dsh (gathered, and the paper's protocol beside it) against IceT.
-The full run takes about 95 minutes on an idle 2-core VM (93 for 6c8afee; docs/benchmarks.md,
-"Time taken", has each run's measured time); --quick (n = 16 and 64 only under SimGrid) about 8.
+Each configuration's frames of a view run as one block (its warm-up, then its recorded frames),
+the blocks in an order shuffled per view (bench_frames.cpp, block_order). The full run, one
+SimGrid job at a time, outlasts a session (--dry-run estimates it): split it with --only,
+--ranks and --reuse. docs/benchmarks.md, "Time taken", has each run's measured time.
   error   view 0 of every wire format, encoding and early-termination threshold against the
           NumPy oracle (n = 4, real MPI).
 Compute under SimGrid is measured (smpi/simulate-computation) for both libraries alike, and
 communication simulated. Every run also calibrates (ping-pong, over kernel) for the
 alpha-beta-gamma floor (analyze.py). Real-MPI runs go one at a time; SimGrid runs --jobs at a
-time (default 2, one core each), those at 1024 ranks on big images alone.
+time (default 1: a simulated rank's compute is the CPU time it measured, and a second
+simulation beside it inflates that through memory contention).
 
 Writes RESULTS/*.csv (raw frames, git-ignored), RESULTS/runs.json (every run's command,
 commit, date and wall time), tables, summaries and plots (analyze.py), and with --snapshot
@@ -171,7 +176,7 @@ def machine_type():
 
 
 def configs(items, wires=(("rgba32f", "runs"),), result="distributed", final=None):
-    """Config strings for dsh-bench-frames: method,tiles,wire,encoding,result[,final format]."""
+    """Config strings for dsh-bench-frames: method,tiles,wire,encoding,result[,final format[,input format]]."""
     out = []
     for m, tiles in items:
         for w, enc in wires:
@@ -199,14 +204,18 @@ def versus(n, quick, sweep=False):
     # 8x8:tight: the same with options.tight_tiles (off by default), for what tight rects cost and save
     floats = [("dsh-rf", "8x8"), ("dsh-rf", "8x8:tight"), ("dsh-rf", "1x1"), ("dsh-rf", "2x2"), ("dsh-rf", "4x4"), ("dsh-rf", "%dx%d" % (big, big)),
               ("dsh-sf", "2x2"), ("bswap", "-"), ("radixk", "-"), ("tree", "-"), ("direct", "%dx%d" % (direct, direct))]
+    # 8-bit partials (rounded before the timer, as IceT's ubyte and a GL readback): ",rgba8" after the final format
     eight = [configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8")], result="gather", final="rgba8"),
-             configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8"), ("bswap", "-")], [("rgba8", "runs")], result="gather", final="rgba8")]
+             configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8"), ("bswap", "-")], [("rgba8", "runs")], result="gather", final="rgba8"),
+             configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8"), ("bswap", "-")], [("rgba8", "runs"), ("rgba32f", "runs")],
+                     result="gather", final="rgba8,rgba8")]
     if n >= 1024:  # each frame of each costs seconds of real time to simulate here: the slowest and the redundant out
         floats = [f for f in floats if f not in (("dsh-rf", "1x1"), ("dsh-sf", "2x2"), ("tree", "-"))]
     if quick:
         floats = [("dsh-rf", "8x8"), ("dsh-rf", "2x2"), ("bswap", "-"), ("radixk", "-")]
         eight = [configs([("dsh-rf", "2x2")], result="gather", final="rgba8"),
-                 configs([("dsh-rf", "2x2"), ("bswap", "-")], [("rgba8", "runs")], result="gather", final="rgba8")]
+                 configs([("dsh-rf", "2x2"), ("bswap", "-")], [("rgba8", "runs")], result="gather", final="rgba8"),
+                 configs([("dsh-rf", "2x2"), ("bswap", "-")], [("rgba8", "runs")], result="gather", final="rgba8,rgba8")]
     # the paper's protocol beside it (result distributed), for the D shape and the bounds at this size
     dist = [configs([("dsh-rf", "4x4"), ("dsh-rf", "16x16"), ("bswap", "-"), ("radixk", "-")])] if sweep else []
     return ";".join([configs(floats, result="gather")] + eight + dist)
@@ -240,7 +249,7 @@ def estimate_cpu_s(spec):
     """A SimGrid run's CPU seconds, from a model fitted to the 53 SimGrid runs of the full run of
     6c8afee (2026-12-18, 2-core VM; within 0.73-1.38x of each, median 0.95): 3 s to start; per view
     and grid a render of 5.0 s per million pixels (0.4 of it for the head CT); per recorded or
-    warm-up frame (views x reps per grid, plus one warm-up) of a dsh configuration
+    warm-up frame (views x (reps + warm-up) per grid, plus the reference's frame per view) of a dsh configuration
     0.148 s x (n / 64)^1.35 + 0.61 s per million pixels, of an IceT one
     0.095 s x (n / 64)^2.05 + 0.015 s per million pixels. Real-MPI runs: their measured wall time
     on an idle VM, roughly."""
@@ -251,14 +260,16 @@ def estimate_cpu_s(spec):
     w, h = (int(v) for v in spec["size"].split("x"))
     mpix = w * h / 1e6
     views, reps = int(value("--views", "1")), int(value("--reps", "1"))
-    frames = views * reps + 1  # bench_frames' one warm-up frame (first view) per configuration and grid
+    warmup = int(value("--warmup", "1"))
+    frames = views * (reps + warmup)  # bench_frames' blocks: warm-up and recorded frames per configuration, view and grid
     grids = grid_count(spec["n"], value("--grids", "all"))
     dsh_configs = len(value("--configs", "").split(";"))
-    icet_configs = len(value("--icet-strategies", "bswap,radixk,radixkr,tree,automatic").split(",")) * 2 if "--icet" in args else 0
+    colours = len(value("--icet-colors", "float,ubyte,ubyte-from-float").split(","))
+    icet_configs = len(value("--icet-strategies", "bswap,radixk,radixkr,tree,automatic").split(",")) * colours if "--icet" in args else 0
     dsh_frame = 0.148 * (spec["n"] / 64) ** 1.35 + 0.61 * mpix
     icet_frame = 0.095 * (spec["n"] / 64) ** 2.05 + 0.015 * mpix
     render = 5.0 * mpix * (0.4 if spec["dataset"] == "ct-head" else 1.0)
-    return 3 + grids * views * render + grids * frames * (dsh_configs * dsh_frame + icet_configs * icet_frame)
+    return 3 + grids * views * (render + dsh_frame) + grids * frames * (dsh_configs * dsh_frame + icet_configs * icet_frame)
 
 
 def next_fitting(queue, running_mems, jobs, limit, mem=lambda s: s["mem_gb"]):
@@ -426,8 +437,10 @@ def main():
     p.add_argument("--only", default=None, help="comma list of phases: " + ",".join(PHASES) + " (default: all)")
     p.add_argument("--ranks", default=None,
                    help="comma list of n: only the runs of the phases at these rank counts (e.g. 256; default: all)")
-    p.add_argument("--jobs", type=int, default=2,
-                   help="SimGrid runs at a time (default 2: each simulation uses one core), within --memory")
+    p.add_argument("--jobs", type=int, default=1,
+                   help="SimGrid runs at a time, within --memory (default 1: a rank's simulated compute is the CPU time it "
+                        "measured, which a second simulation beside it inflates through memory contention; ratios of record "
+                        "come from runs made one at a time)")
     p.add_argument("--memory", type=float, default=None,
                    help="GB the SimGrid runs at a time may take together (default: 80 %% of the memory, e.g. 19 of 24)")
     p.add_argument("--dry-run", action="store_true", help="list the runs and exit")

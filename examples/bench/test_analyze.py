@@ -21,22 +21,23 @@ import dsh_bench  # noqa: E402
 HEADER = ("library,ranks,grid,view,rep,config,method,tiles_requested,tiles,wire,encoding,early_termination,render_s,plan_s,"
           "exchange_s,gather_s,composite_s,total_s,bytes_sent_max,bytes_sent_mean,pixels_sent_max,pixels_sent_mean,"
           "pixels_received_max,messages_max,stages,result,final_format,width,height,active_sum,active_max,active_composite,"
-          "diff_vs_dsh").split(",")
+          "diff_vs_dsh,input_format").split(",")
 OPTIONAL = ["metadata_s", "planning_s", "metadata_bytes_max", "metadata_bytes_mean", "bytes_copied_max", "bytes_copied_mean",
             "plan_reused"]
 
 
-def row(library, method, total, view, wire="rgba32f", final="rgba32f", optional=None, diff=0.0):
+def row(library, method, total, view, wire="rgba32f", final="rgba32f", optional=None, diff=0.0, inp=None):
     r = dict(library=library, ranks=4, grid="1x2x2", view=view, rep=0, config=0 if library == "dsh" else -1, method=method,
              tiles_requested="2x2" if library == "dsh" else "-", tiles="2x2" if library == "dsh" else "1x1",
-             wire=wire if library == "dsh" else ("float" if final == "rgba32f" else "ubyte"),
+             wire=wire if library == "dsh" else ("float" if final == "rgba32f" else
+                                                 "ubyte" if inp in (None, "rgba8") else "ubyte-from-float"),
              encoding="runs" if library == "dsh" else "active-pixels", early_termination="off", render_s=0.01,
              plan_s=total * 0.25 if library == "dsh" else 0, exchange_s=total * 0.5 if library == "dsh" else total,
              gather_s=total * 0.25 if library == "dsh" else 0, composite_s=total * 0.75, total_s=total, bytes_sent_max=4000,
              bytes_sent_mean=3000, pixels_sent_max=250 if library == "dsh" else 0, pixels_sent_mean=200,
              pixels_received_max=300 if library == "dsh" else 0, messages_max=3 if library == "dsh" else 0, stages=2,
              result="gather", final_format=final, width=64, height=64, active_sum=2500, active_max=900, active_composite=1000,
-             diff_vs_dsh=diff)
+             diff_vs_dsh=diff, input_format=inp or (final if library == "icet" else "rgba32f"))
     if optional is not None:
         r.update({k: optional.get(k, "nan") for k in OPTIONAL})
     return r
@@ -88,9 +89,13 @@ def test_tables_from_one_run(tmp_path, optional):
     rows = []
     for v, scale in enumerate((1.0, 1.1, 0.9)):  # medians: dsh 2 ms, IceT float 3 ms, dsh 8-bit 4 ms, IceT ubyte 1 ms
         rows += [row("dsh", "dsh-rf", 0.002 * scale, v, optional=extra),
-                 row("dsh", "dsh-rf", 0.004 * scale, v, wire="rgba8", final="rgba8", optional=extra, diff=0.004),
+                 row("dsh", "dsh-rf", 0.004 * scale, v, wire="rgba8", final="rgba8", optional=extra, diff=0.004, inp="rgba8"),
                  row("icet", "icet-radixkr", 0.003 * scale, v, optional={} if optional else None, diff=1e-7),
-                 row("icet", "icet-radixkr", 0.001 * scale, v, final="rgba8", optional={} if optional else None, diff=0.008)]
+                 row("icet", "icet-radixkr", 0.001 * scale, v, final="rgba8", optional={} if optional else None, diff=0.008),
+                 # from float partials: dsh 5 ms, IceT 10 ms (its rounding inside the timer)
+                 row("dsh", "dsh-rf", 0.005 * scale, v, wire="rgba8", final="rgba8", optional=extra, diff=0.004, inp="rgba32f"),
+                 row("icet", "icet-radixkr", 0.010 * scale, v, final="rgba8", optional={} if optional else None, diff=0.008,
+                     inp="rgba32f")]
     manifest = {"paper-512x512-n4-icet": write_run(res, "paper-512x512-n4-icet", rows, optional),
                 "_total": dict(wall_s=20.0, jobs=2, mode="full")}
     json.dump(manifest, open(os.path.join(res, "runs.json"), "w"))
@@ -100,6 +105,9 @@ def test_tables_from_one_run(tmp_path, optional):
     assert len(head) == 1
     assert float(head[0]["icet_over_dsh_float"]) == pytest.approx(1.5)
     assert float(head[0]["icet_over_dsh_8bit"]) == pytest.approx(0.25)
+    # each 8-bit pair starts from the same partial: 8-bit with ubyte, float with ubyte-from-float
+    assert float(head[0]["icet_over_dsh_8bit_from_float"]) == pytest.approx(2.0)
+    assert head[0]["icet_ubyte_from_float"] == "IceT radixkr ubyte-from-float"
     text = open(os.path.join(res, "headline.md")).read()
     assert "**1.50**" in text and "**0.25**" in text
     # IceT's ubyte path wins here, and the note says so with dsh's phases
