@@ -211,3 +211,23 @@ def test_a_run_killed_beside_another_goes_again_alone():
     assert len(failures) == 1 and isinstance(failures[0], Killed)
     failures = dsh_bench.run_simgrid([dict(name="bad", mem_gb=0.5)], 2, 19.0, fails)
     assert [str(e) for e in failures] == ["bad"]
+
+
+def test_compare_runs_reports_each_shared_ratio(tmp_path):
+    """compare_runs.py: both runs' IceT / dsh ratios per shared headline row, their relative difference,
+    and the count outside the tolerance."""
+    fields = ["platform", "size", "dataset", "ranks", "icet_over_dsh_float", "icet_over_dsh_8bit", "icet_over_dsh_8bit_from_float"]
+    for name, vals in (("a", ("1.00", "0.50", "nan")), ("b", ("1.05", "0.60", "nan"))):
+        os.makedirs(os.path.join(tmp_path, name))
+        with open(os.path.join(tmp_path, name, "summary-headline.csv"), "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(fields)
+            w.writerow(["paper", "512x512", "ct-body", "64", *vals])
+            if name == "a":  # a row only one run has is left out
+                w.writerow(["modern", "512x512", "ct-body", "64", "1", "1", "1"])
+    out = subprocess.run([sys.executable, os.path.join(HERE, "compare_runs.py"), os.path.join(tmp_path, "a"),
+                          os.path.join(tmp_path, "b")], check=True, capture_output=True, text=True).stdout
+    assert "| paper | 512x512 | ct-body | 64 | float | 1.000 | 1.050 | 4.9 % |" in out
+    assert "| paper | 512x512 | ct-body | 64 | 8-bit | 0.500 | 0.600 | **18.2 %** |" in out
+    assert "modern" not in out
+    assert "2 ratios compared; 1 differ by more than 10 % (largest 18.2 %)" in out
