@@ -77,93 +77,67 @@ inline void over_block_into_front(rgba32f* __restrict front, const rgba32f* __re
   for (std::size_t j = 0; j < block_pixels; ++j) over_pixel(front[j], back[j], front[j]);
 }
 
-}  // namespace detail
-
-// back[i] = over(front[i], back[i]) for every i. The spans must have equal
-// sizes and must not overlap. Float spans go pixel by pixel (a pixel is one
+// The kernel behind over_into_back (IntoBack) and over_into_front: out[i] =
+// over(front[i], back[i]), where out is back or front itself; each pixel is
+// read before it is written. Float spans go pixel by pixel (a pixel is one
 // vector); other formats decode whole blocks, and the pixels after the last
 // block one at a time with the same bits (dsh/detail/blocks.hpp); rgba8 over
 // rgba8 is integer arithmetic with the float path's bits (dsh/detail/over_rgba8.hpp).
-template <pixel_format Front, pixel_format Back>
-void over_into_back(std::span<const Front> front, std::span<Back> back) noexcept {
-  assert(front.size() == back.size());
+template <bool IntoBack, pixel_format Front, pixel_format Back>
+void over_span(const Front* front, const Back* back, std::conditional_t<IntoBack, Back, Front>* out,
+               std::size_t n) noexcept {
+  using Out = std::conditional_t<IntoBack, Back, Front>;
   if constexpr (std::is_same_v<Front, rgba8> && std::is_same_v<Back, rgba8>) {
-    detail::over_span_u8(front.data(), back.data(), back.data(), back.size());
+    over_span_u8(front, back, out, n);
   } else if constexpr (std::is_same_v<Front, rgba32f> && std::is_same_v<Back, rgba32f>) {
-    const rgba32f* __restrict f = front.data();
-    rgba32f* __restrict b = back.data();
-    for (std::size_t i = 0; i < front.size(); ++i) detail::over_pixel(f[i], b[i], b[i]);
+    for (std::size_t i = 0; i < n; ++i) over_pixel(front[i], back[i], out[i]);
   } else {
-    detail::for_each_block(
-        front.data(), back.data(), front.size(),
-        [](const Front* f, Back* b) {
-          alignas(64) rgba32f ff[detail::block_pixels];
-          alignas(64) rgba32f bf[detail::block_pixels];
-          const rgba32f* fp;
-          rgba32f* bp;
-          if constexpr (std::is_same_v<Front, rgba32f>) {
-            fp = f;
-          } else {
-            detail::decode_block(f, ff);
-            fp = ff;
-          }
-          if constexpr (std::is_same_v<Back, rgba32f>) {
-            bp = b;
-          } else {
-            detail::decode_block(b, bf);
-            bp = bf;
-          }
-          detail::over_block_into_back(fp, bp);
-          if constexpr (!std::is_same_v<Back, rgba32f>) detail::encode_block(bf, b);
-        },
-        [](const Front& f, Back& b) {
-          rgba32f r;
-          detail::over_pixel(detail::decode_pixel(f), detail::decode_pixel(b), r);
-          b = detail::encode_pixel<Back>(r);
-        });
+    std::size_t i = 0;
+    for (; i + block_pixels <= n; i += block_pixels) {
+      // Float operands are used in place (the written one through out);
+      // others are decoded into a block, composited, and encoded into out.
+      alignas(64) rgba32f ff[block_pixels];
+      alignas(64) rgba32f bf[block_pixels];
+      rgba32f* fp = ff;
+      rgba32f* bp = bf;
+      if constexpr (std::is_same_v<Front, rgba32f> && !IntoBack) fp = out + i;
+      else if constexpr (std::is_same_v<Front, rgba32f>) fp = const_cast<rgba32f*>(front + i);  // only read
+      else decode_block(front + i, ff);
+      if constexpr (std::is_same_v<Back, rgba32f> && IntoBack) bp = out + i;
+      else if constexpr (std::is_same_v<Back, rgba32f>) bp = const_cast<rgba32f*>(back + i);  // only read
+      else decode_block(back + i, bf);
+      if constexpr (IntoBack) {
+        over_block_into_back(fp, bp);
+        if constexpr (!std::is_same_v<Back, rgba32f>) encode_block(bf, out + i);
+      } else {
+        over_block_into_front(fp, bp);
+        if constexpr (!std::is_same_v<Front, rgba32f>) encode_block(ff, out + i);
+      }
+    }
+    for (; i < n; ++i) {
+      rgba32f r;
+      over_pixel(decode_pixel(front[i]), decode_pixel(back[i]), r);
+      out[i] = encode_pixel<Out>(r);
+    }
   }
 }
 
+}  // namespace detail
+
+// back[i] = over(front[i], back[i]) for every i. The spans must have equal
+// sizes and must not overlap.
+template <pixel_format Front, pixel_format Back>
+void over_into_back(std::span<const Front> front, std::span<Back> back) noexcept {
+  assert(front.size() == back.size());
+  detail::over_span<true, Front, Back>(front.data(), back.data(), back.data(), back.size());
+}
+
 // front[i] = over(front[i], back[i]) for every i. The spans must have equal
-// sizes and must not overlap. The same kernels as over_into_back.
+// sizes and must not overlap.
 template <pixel_format Front, pixel_format Back>
 void over_into_front(std::span<Front> front, std::span<const Back> back) noexcept {
   assert(front.size() == back.size());
-  if constexpr (std::is_same_v<Front, rgba8> && std::is_same_v<Back, rgba8>) {
-    detail::over_span_u8(front.data(), back.data(), front.data(), front.size());
-  } else if constexpr (std::is_same_v<Front, rgba32f> && std::is_same_v<Back, rgba32f>) {
-    rgba32f* __restrict f = front.data();
-    const rgba32f* __restrict b = back.data();
-    for (std::size_t i = 0; i < front.size(); ++i) detail::over_pixel(f[i], b[i], f[i]);
-  } else {
-    detail::for_each_block(
-        back.data(), front.data(), back.size(),
-        [](const Back* b, Front* f) {
-          alignas(64) rgba32f ff[detail::block_pixels];
-          alignas(64) rgba32f bf[detail::block_pixels];
-          rgba32f* fp;
-          const rgba32f* bp;
-          if constexpr (std::is_same_v<Front, rgba32f>) {
-            fp = f;
-          } else {
-            detail::decode_block(f, ff);
-            fp = ff;
-          }
-          if constexpr (std::is_same_v<Back, rgba32f>) {
-            bp = b;
-          } else {
-            detail::decode_block(b, bf);
-            bp = bf;
-          }
-          detail::over_block_into_front(fp, bp);
-          if constexpr (!std::is_same_v<Front, rgba32f>) detail::encode_block(ff, f);
-        },
-        [](const Back& b, Front& f) {
-          rgba32f r;
-          detail::over_pixel(detail::decode_pixel(f), detail::decode_pixel(b), r);
-          f = detail::encode_pixel<Front>(r);
-        });
-  }
+  detail::over_span<false, Front, Back>(front.data(), back.data(), front.data(), front.size());
 }
 
 // out[i] = over(front[i], back[i]); out must not overlap front or back.
