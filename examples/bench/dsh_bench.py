@@ -350,6 +350,15 @@ def run_simgrid(specs, jobs, limit, execute):
     return failures
 
 
+def versus_reps(n, size="512x512"):
+    """Recorded frames per block in the SimGrid runs of dsh against IceT: a simulated frame's
+    compute is measured CPU time, which varies by 10-40 % from frame to frame at n = 16 and 64
+    (two --quick runs of b2a1c30 with one recorded frame per block: 16 of 33 headline ratios
+    moved by more than 10 %); the median of 4 per view is steadier. 2 where a frame costs
+    seconds of real time to simulate (n >= 1024, 3840x2160)."""
+    return 2 if n >= 1024 or size == "3840x2160" else 4
+
+
 def plan_runs(a, have_icet_real, have_icet_smpi):
     """Every run as a dict: name, platform, n, binary, args (without --csv/--calibrate), size, dataset,
     mem_gb (its estimated resident memory: SimGrid runs every simulated rank in one process)."""
@@ -397,7 +406,7 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
                 items = [it for it in items if not (it[0] == "dsh-sf" and it[1] != "16x16")]
             add("%s-512x512-n%d-sweep" % (plat, n), plat, n, "frames", views, 1, grids, configs(items), False, extra=["--no-dup"])
             add("%s-512x512-n%d-icet" % (plat, n), plat, n, icet_bin, 2 if q else {1024: 2, 256: 2}.get(n, 6),
-                1, GRID[n] if (q or big) else "all", versus(n, q), have_icet_smpi,
+                versus_reps(n), GRID[n] if (q or big) else "all", versus(n, q), have_icet_smpi,
                 extra=["--no-dup", "--icet-strategies", icet_strategies(n, "512x512")])
     if "head" in a.only and a.smpi and "ct-head" in a.volumes:
         # the second dataset, the same protocol at n = 64, 256, 1024 (quick: 64)
@@ -407,7 +416,7 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
                 add("%s-512x512-n%d-head-sweep" % (plat, n), plat, n, "frames", views, 1, GRID[n],
                     configs(d_sweep([16, 64, 256], n)), False, dataset="ct-head", extra=["--no-dup"])
                 if n < 1024:  # against IceT at 64 and 256: at 1024 ~5 CPU-minutes more than the budget has
-                    add("%s-512x512-n%d-head-icet" % (plat, n), plat, n, icet_bin, 2, 1, GRID[n], versus(n, True),
+                    add("%s-512x512-n%d-head-icet" % (plat, n), plat, n, icet_bin, 2, versus_reps(n), GRID[n], versus(n, True),
                         have_icet_smpi, dataset="ct-head", extra=["--no-dup", "--icet-strategies", icet_strategies(n, "512x512")])
     if "sizes" in a.only and a.smpi:
         # image sizes users have: each view rendered once, every configuration composites it
@@ -417,7 +426,8 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
                     if size == "1920x1080" and q:  # 2048x2048 and 3840x2160 bracket it in a quick run
                         continue
                     four_k = size == "3840x2160"
-                    add("%s-%s-n%d-icet" % (plat, size, n), plat, n, icet_bin, 1 if (n >= 1024 or four_k) else 2, 1, GRID[n],
+                    add("%s-%s-n%d-icet" % (plat, size, n), plat, n, icet_bin, 1 if (n >= 1024 or four_k) else 2,
+                        versus_reps(n, size), GRID[n],
                         versus(n, True, sweep=not four_k), have_icet_smpi, size=size,
                         extra=["--no-dup", "--icet-strategies", icet_strategies(n, size)])
     return runs
