@@ -186,8 +186,24 @@ template <pixel_format P>
 // often that pixel's data is sent (each send quantizes it to Wire unless Wire
 // holds Accum exactly). Every over and every quantization multiplies (1 + N)
 // by at most (1 + delta), so the bound is (1 + d_op)^(m-1) (1 + d_wire)^sends - 1.
+//
+// Accumulating in rgba8 (the native 8-bit path: integer over, rounded to
+// nearest, dsh/detail/over_rgba8.hpp) the bound is linear instead: each over
+// is the exact over of its stored operands rounded once (|r_c|, |r_alpha| <=
+// 0.5/255), and with E = max_c |err_c| + |err_alpha| an over of valid pixels
+// gives E <= E_front + t_front * E_back + 1/255 exactly (no second-order
+// term: the colour error picks up err_alpha_front * c_back and the alpha
+// error err_alpha_front * (1 - alpha_back), which sum to at most
+// |err_alpha_front| as c_back <= alpha_back). Exact inputs have E = 0, so
+// any schedule of m inputs gives E <= (m - 1) / 255 (docs/numerics.md; a
+// test checks it against exact rationals). IceT's truncating 8-bit blend
+// errs by up to 1/255 per channel per over, always darker: 2 (m - 1) / 255.
 template <pixel_format Accum, pixel_format Wire = Accum>
 [[nodiscard]] inline double composite_error_bound(int m, int sends = 0) noexcept {
+  if constexpr (std::is_same_v<Accum, rgba8> && std::is_same_v<Wire, rgba8>) {
+    (void)sends;  // the wire holds the buffer's values exactly
+    return double(std::max(m - 1, 0)) / 255.0 * (1 + 1e-12);
+  }
   const error_bound op = over_error<Accum>();
   const error_bound q = quantize_error<Wire>();
   const bool exact_wire = std::is_same_v<Accum, Wire> || (q.rel == 0 && q.abs == 0);

@@ -209,6 +209,57 @@ int main(int argc, char** argv) {
       }
     }
 
+    // 2b. The native 8-bit path (options.native_rgba8): rgba8 partials, wire
+    // and result composite in an rgba8 buffer, bit for bit as the in-process
+    // engine accumulating in rgba8; the background (rounded to rgba8) behind
+    // each pixel once. With native_rgba8 = false the same frame goes through
+    // the float buffer: the float composite, rounded once.
+    {
+      const scene s = dsh_mpi_test::make_scene(37u, n, 48);
+      const dsh::image<dsh::rgba8> mine = converted<dsh::rgba8>(s.frames[std::size_t(me)]);
+      std::vector<dsh::image<dsh::rgba8>> partials;
+      for (const auto& fr : s.frames) partials.push_back(converted<dsh::rgba8>(fr));
+      std::vector<dsh::image_view<const dsh::rgba8>> v;
+      for (const auto& p : partials) v.push_back(p.const_view());
+      const std::span<const dsh::image_view<const dsh::rgba8>> views(v);
+      for (const dsh::strategy& m : {dsh::method::dsh_rf, dsh::method::dsh_sf, dsh::method::bswap, dsh::method::radixk,
+                                     dsh::method::direct, dsh::method::tree})
+        for (const dsh::encoding enc : {dsh::encoding::active_runs, dsh::encoding::raw})
+          for (const bool gather : {true, false})
+            for (const bool opaque : {false, true})
+              for (const bool native : {true, false}) {
+                const dsh::rgba32f background = opaque ? dsh::rgba32f{0.2f, 0.3f, 0.1f, 1.0f} : dsh::rgba32f{};
+                const std::string what = "rgba8 partials, wire and result, " + std::string(m.name) +
+                                         (enc == dsh::encoding::raw ? " raw" : " runs") + (gather ? " gather" : " distributed") +
+                                         (opaque ? " background" : "") + (native ? " native" : " float buffer");
+                dsh::mpi::compositor c(world, {.method = m, .tiles = {3, 2}, .wire = dsh::format::rgba8, .encoding = enc,
+                                               .result = gather ? dsh::mpi::result::gather(root) : dsh::mpi::result::distributed(),
+                                               .width = s.width, .height = s.height, .final_format = dsh::format::rgba8,
+                                               .background = background, .native_rgba8 = native, .validate = true});
+                const dsh::mpi::frame g = c.composite(mine, s.order[std::size_t(me)]);
+                const dsh::engine_options eo{.encoding = enc};
+                dsh::image<dsh::rgba8> want(dsh::rect{0, 0, s.width, s.height});
+                if (native) {
+                  const auto acc = dsh::serial::composite<dsh::rgba8, dsh::rgba8, dsh::rgba8>(c.last_layout(), c.last_schedule(),
+                                                                                            views, eo);
+                  const dsh::rgba8 bg = dsh::convert<dsh::rgba8>(background);
+                  for (std::size_t i = 0; i < acc.pixels().size(); ++i) want.pixels()[i] = dsh::over(acc.pixels()[i], bg);
+                } else {
+                  want = finished<dsh::rgba8>(dsh::serial::composite<dsh::rgba32f, dsh::rgba8, dsh::rgba8>(
+                                                  c.last_layout(), c.last_schedule(), views, eo),
+                                              background);
+                }
+                if (gather && me == root) check(g.final_image.as<dsh::rgba8>() == want, what + ": differs from in-process");
+                for (const dsh::any_image& piece : g.owned) {
+                  const auto& p = piece.as<dsh::rgba8>();
+                  bool same = true;
+                  for (int y = p.bounds().y0; y < p.bounds().y1 && same; ++y)
+                    for (int x = p.bounds().x0; x < p.bounds().x1 && same; ++x) same = p.at(x, y) == want.at(x, y);
+                  check(same, what + ": owned piece differs from in-process");
+                }
+              }
+    }
+
     // 3. duplicate_communicator = false: works on the caller's communicator and
     // gives its error handler back.
     {

@@ -92,3 +92,62 @@ TEST_CASE("subnormal alphas are flushed to zero by the engines, within the bound
   CHECK(!std::signbit(px[0].b));
   CHECK(px[0].a == 0.5f);
 }
+
+namespace {
+// The exact front-to-back composite of rgba8 layers as rationals N / 255^m
+// (__int128 holds 255^13, so m <= 12), and the norm max_c |err_c| + |err_alpha|
+// of pixel x of `got` against it: (|255^m g_c - 255 N_c| + |255^m g_a - 255 N_a|)
+// / 255^(m+1), with g the stored integers, computed exactly and divided once.
+double exact_norm_error_u8(const dsh::image<dsh::rgba8>& got, const std::vector<dsh::image<dsh::rgba8>>& p, int x) {
+  __extension__ typedef __int128 i128;  // GCC and Clang; -Wpedantic wants the marker
+  const int m = int(p.size());
+  i128 d = 1;  // the denominator of the accumulated back: 255^k
+  i128 c[4] = {0, 0, 0, 0};
+  for (int q = m - 1; q >= 0; --q) {  // c = f + (255 - a_f)/255 * c_back, over denominator 255 d
+    const dsh::rgba8 v = p[std::size_t(q)].at(x, 0);
+    const std::uint8_t f[4] = {v.r, v.g, v.b, v.a};
+    for (int k = 0; k < 4; ++k) c[k] = i128(f[k]) * d + i128(255 - v.a) * c[k];
+    d *= 255;
+  }
+  // got / 255 - c / d  =  (got * d - 255 c) / (255 d)
+  const dsh::rgba8 r = got.at(x, 0);
+  const std::uint8_t g[4] = {r.r, r.g, r.b, r.a};
+  auto diff = [&](int k) { const i128 e = i128(g[k]) * d - 255 * c[k]; return e < 0 ? -e : e; };
+  const i128 ea = diff(3);
+  i128 worst = 0;
+  for (int k = 0; k < 3; ++k) worst = std::max(worst, diff(k) + ea);
+  return double(worst) / double(d) / 255.0;
+}
+}  // namespace
+
+TEST_CASE("the native 8-bit path stays within (m - 1)/255 of the exact rational composite", "[numerics]") {
+  std::mt19937 rng(11);
+  // Alphas that stress rounding: tiny, half, near-opaque, opaque, and random.
+  const std::vector<int> alphas = {0, 1, 2, 127, 128, 129, 253, 254, 255};
+  for (int m : {2, 3, 5, 8, 12}) {
+    const auto l = stack(m);
+    for (int trial = 0; trial < 40; ++trial) {
+      std::vector<dsh::image<dsh::rgba8>> p;
+      for (int q = 0; q < m; ++q) {
+        dsh::image<dsh::rgba8> img(2, 1);
+        for (int x = 0; x < 2; ++x) {
+          const int a = trial % 2 ? alphas[rng() % alphas.size()] : int(rng() % 256);
+          auto c = [&] { return std::uint8_t(a == 0 ? 0 : int(rng() % unsigned(a + 1))); };
+          img.at(x, 0) = {c(), c(), c(), std::uint8_t(a)};
+        }
+        p.push_back(std::move(img));
+      }
+      for (const dsh::strategy& s : dsh::strategies) {
+        const dsh::schedule sch = dsh::make_plan(s, l, {.tile_columns = 2, .tile_rows = 1});
+        const auto got = dsh::serial::composite<dsh::rgba8, dsh::rgba8>(l, sch, p);
+        for (int x = 0; x < 2; ++x) {
+          INFO("m " << m << " trial " << trial << " " << s.name << " pixel " << x);
+          CHECK(exact_norm_error_u8(got, p, x) <= dsh::composite_error_bound<dsh::rgba8>(m));
+        }
+      }
+    }
+  }
+  CHECK(dsh::composite_error_bound<dsh::rgba8>(1) == 0.0);
+  CHECK(dsh::composite_error_bound<dsh::rgba8>(9) == Approx(8.0 / 255));
+  CHECK(dsh::composite_error_bound<dsh::rgba8>(9) < dsh::composite_error_bound<dsh::rgba32f, dsh::rgba8>(9, 8));
+}

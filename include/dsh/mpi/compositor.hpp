@@ -141,7 +141,7 @@ class basic_compositor {
       const double t1 = MPI_Wtime();
       traffic t = run_exchange(view, failure);
       const double t2 = MPI_Wtime();
-      t.note_copied(finish(f, failure));
+      t.note_copied(finish(f, failure, native_rgba8_frame<In>()));
       const double t3 = MPI_Wtime();
       f.stats = frame_statistics(t, t1 - t0, t2 - t1, t3 - t2, t3 - t0, times, failure);
       // Automatic tiles learn from this frame's time (reduced: the same on every rank).
@@ -260,51 +260,76 @@ class basic_compositor {
     agree(comm_->get(), failure.own);
   }
 
-  // Step 5: the exchange. Float partials: only the pixels this rank receives
-  // into or owns are copied into the buffer; what it only sends goes out
-  // straight from the partial (plan_fill). Other formats: the whole buffer.
-  // The traffic returned includes the bytes copied into the buffer.
+  // Step 5: the exchange. Float partials, and rgba8 partials on the native
+  // 8-bit path (options.native_rgba8, into an rgba8 buffer): only the pixels
+  // this rank receives into or owns are copied into the buffer; what it only
+  // sends goes out straight from the partial (plan_fill). Other formats: the
+  // whole buffer, decoded to float. The traffic returned includes the bytes
+  // copied into the buffer.
   template <class In>
   traffic run_exchange(image_view<const In> view, held_failure& failure) {
     const int me = rank();
-    image<rgba32f>& buffer = buffers_.working;
-    const fill_plan& fill = buffers_.fill;
-    std::optional<partial_source<rgba32f>> source;
-    std::int64_t copied = 0;
-    if constexpr (std::is_same_v<In, rgba32f>) {
-      copied = fill_working_buffer<rgba32f, In, Blend>(buffer, layout_, buffer.bounds(), me, view,
-                                                       std::span<const rect>(fill.regions));
-      const rect my_rect = intersect(layout_.rects[std::size_t(me)], view.bounds());
-      source = partial_source<rgba32f>{view.subview(my_rect), &fill};
-    } else {
-      copied = fill_working_buffer<rgba32f, In, Blend>(buffer, layout_, buffer.bounds(), me, view);
-    }
     const exchange_options eo{options_.encoding, 7000, options_.max_message_bytes};
-    traffic t = visit_format(options_.wire, [&]<class W>() {
-      return exchange<W, rgba32f, Blend>(comm_->get(), layout_, schedule_, buffer, eo, buffers_.exchange,
-                                         source ? &*source : nullptr, failure);
-    });
-    t.note_copied(copied);
-    return t;
+    // Composites into `buffer` (of the partial's own format: the partial's
+    // pixels are copied, sent from where they are, never converted).
+    auto run_in_place = [&]<class Accum>(image<Accum>& buffer, auto wire_tag) {
+      using W = typename decltype(wire_tag)::type;
+      const fill_plan& fill = buffers_.fill;
+      const std::int64_t copied = fill_working_buffer<Accum, In, Blend>(buffer, layout_, buffer.bounds(), me, view,
+                                                                        std::span<const rect>(fill.regions));
+      const rect my_rect = intersect(layout_.rects[std::size_t(me)], view.bounds());
+      const partial_source<Accum> source{view.subview(my_rect), &fill};
+      traffic t = exchange<W, Accum, Blend>(comm_->get(), layout_, schedule_, buffer, eo, buffers_.exchange, &source, failure);
+      t.note_copied(copied);
+      return t;
+    };
+    if constexpr (std::is_same_v<In, rgba8>) {
+      if (native_rgba8_frame<In>()) return run_in_place(buffers_.working8, std::type_identity<rgba8>{});
+    }
+    if constexpr (std::is_same_v<In, rgba32f>) {
+      return visit_format(options_.wire, [&]<class W>() { return run_in_place(buffers_.working, std::type_identity<W>{}); });
+    } else {
+      image<rgba32f>& buffer = buffers_.working;
+      const std::int64_t copied = fill_working_buffer<rgba32f, In, Blend>(buffer, layout_, buffer.bounds(), me, view);
+      traffic t = visit_format(options_.wire, [&]<class W>() {
+        return exchange<W, rgba32f, Blend>(comm_->get(), layout_, schedule_, buffer, eo, buffers_.exchange, nullptr, failure);
+      });
+      t.note_copied(copied);
+      return t;
+    }
   }
 
-  // Step 6: the result, in the final format, with the background. Returns
-  // the bytes this rank copied doing so.
-  std::int64_t finish(frame& f, held_failure& failure) {
+  // Whether this frame runs the native 8-bit path (options.native_rgba8).
+  template <class In>
+  [[nodiscard]] bool native_rgba8_frame() const noexcept {
+    return composites_in_rgba8(options_, format_of_input<In>());
+  }
+
+  // Step 6: the result, in the final format, with the background, from the
+  // float working buffer or (native: the native 8-bit path) the rgba8 one.
+  // Returns the bytes this rank copied doing so.
+  std::int64_t finish(frame& f, held_failure& failure, bool native) {
     std::int64_t copied = 0;
-    visit_format(options_.final_format, [&]<class Final>() {
+    auto from = [&]<class Final, class Accum>(image<Accum>& buffer) {
       if (options_.result.gather) {
         f.owned.clear();
-        copied = gather<Final, Blend>(comm_->get(), layout_, schedule_, buffers_.working, options_.result.root,
-                             options_.encoding, options_.background, f.final_image, buffers_.gather, failure,
-                             options_.max_message_bytes, gather_tag, options_.collective_gather_from);
+        copied = gather<Final, Blend, Accum>(comm_->get(), layout_, schedule_, buffer, options_.result.root,
+                                             options_.encoding, options_.background, f.final_image, buffers_.gather,
+                                             failure, options_.max_message_bytes, gather_tag,
+                                             options_.collective_gather_from);
       } else {
         f.final_image = any_image();
         attempt(failure, rank(), "result", [&] {
-          copied = keep_owned<Final, Blend>(layout_, schedule_, rank(), buffers_.working, options_.background, f.owned, buffers_.gather);
+          copied = keep_owned<Final, Blend, Accum>(layout_, schedule_, rank(), buffer, options_.background, f.owned,
+                                                   buffers_.gather);
         });
       }
-    });
+    };
+    if (native) {
+      from.template operator()<rgba8>(buffers_.working8);
+    } else {
+      visit_format(options_.final_format, [&]<class Final>() { from.template operator()<Final>(buffers_.working); });
+    }
     return copied;
   }
 

@@ -29,8 +29,16 @@ struct frame {
   frame_stats stats;
 };
 
+// The format tag of a partial's pixel type (a user-defined one composites in float).
+template <class In>
+[[nodiscard]] constexpr format format_of_input() noexcept {
+  if constexpr (is_builtin_format_v<In>) return format_of<In>();
+  else return format::rgba32f;
+}
+
 struct frame_buffers {
   image<rgba32f> working;  // the working buffer
+  image<rgba8> working8;   // the working buffer on the native 8-bit path (options.native_rgba8)
   exchange_workspace exchange;
   gather_workspace gather;
   fill_plan fill;  // this frame's, kept for its allocations
@@ -50,31 +58,45 @@ struct frame_buffers {
     try {
       const bool root_gathers = o.result.gather && me == o.result.root;
       const rect r = root_gathers ? l.screen() : buffer_hulls(l, s)[std::size_t(me)];
-      bytes = std::size_t(r.area()) * sizeof(rgba32f);
-      // A gathering root's rgba32f result is its working buffer, handed over
-      // to f at the end of the frame (gather.hpp): take last frame's back, so
-      // that a renderer reusing f allocates the screen once, not per frame
-      // (at 512x512 a fresh 4 MB buffer costs more than the whole plan phase).
-      if (root_gathers && o.final_format == format::rgba32f && f.final_image.format() == format::rgba32f &&
-          f.final_image.as<rgba32f>().pixels().size() > working.pixels().size())
-        std::swap(working, f.final_image.as<rgba32f>());
-      working.reshape(r);
+      const bool native = composites_in_rgba8(o, format_of_input<In>());
+      const format accum = native ? format::rgba8 : format::rgba32f;
+      bytes = std::size_t(r.area()) * bytes_per_pixel(accum);
+      // A gathering root's result in the buffer's format is its working
+      // buffer, handed over to f at the end of the frame (gather.hpp): take
+      // last frame's back, so that a renderer reusing f allocates the screen
+      // once, not per frame (at 512x512 a fresh 4 MB buffer costs more than
+      // the whole plan phase).
+      auto reuse_result = [&]<class Accum>(image<Accum>& buffer) {
+        constexpr format a = format_of<Accum>();
+        if (root_gathers && o.final_format == a && f.final_image.format() == a &&
+            f.final_image.as<Accum>().pixels().size() > buffer.pixels().size())
+          std::swap(buffer, f.final_image.as<Accum>());
+        buffer.reshape(r);
+      };
+      if (native)
+        reuse_result(working8);
+      else
+        reuse_result(working);
       step = "exchange buffers";
       bytes = 0;
-      if constexpr (std::is_same_v<In, rgba32f>) {
+      if (std::is_same_v<In, rgba32f> || native) {
         fill = plan_fill(l, s, me);
-        // Only a gathering root's rgba32f result (the buffer itself) is read
-        // outside the drawn bounds at the end (gather.hpp); elsewhere, when
-        // none of this rank's tasks reaches outside them either, the buffer
-        // is never read there, so it need not be filled there.
-        if (!(root_gathers && o.final_format == format::rgba32f)) clip_fill_to_drawn(l, s, me);
+        // Only a gathering root's result in the buffer's format (the buffer
+        // itself) is read outside the drawn bounds at the end (gather.hpp);
+        // elsewhere, when none of this rank's tasks reaches outside them
+        // either, the buffer is never read there, so it need not be filled there.
+        if (!(root_gathers && o.final_format == accum)) clip_fill_to_drawn(l, s, me);
       }
       visit_format(o.wire, [&]<class W>() { reserve_exchange<W>(exchange, l, s, me); });
       step = "gather buffers";
       if (o.result.gather)
         visit_format(o.final_format, [&]<class Final>() {
-          reserve_gather<Final, Blend>(gather, l, s, me, n, o.result.root, o.background, f.final_image, gather_sizes,
-                                       o.max_message_bytes, o.collective_gather_from);
+          if (native)
+            reserve_gather<Final, Blend, rgba8>(gather, l, s, me, n, o.result.root, o.background, f.final_image,
+                                                gather_sizes, o.max_message_bytes, o.collective_gather_from);
+          else
+            reserve_gather<Final, Blend>(gather, l, s, me, n, o.result.root, o.background, f.final_image, gather_sizes,
+                                         o.max_message_bytes, o.collective_gather_from);
         });
     } catch (...) {
       throw detail::current_error(me, step, bytes);

@@ -1,15 +1,16 @@
 // dsh/mpi/gather.hpp — the end of a frame: the background composited behind
-// every final pixel once, by the rank that holds it, in float; then the
-// owners' regions rounded once to the final format and sent to the root
-// (raw or active runs), or kept as this rank's pieces (distributed result).
+// every final pixel once, by the rank that holds it, in the working buffer's
+// format (float, or rgba8 on the native 8-bit path); then the owners' regions
+// rounded once to the final format and sent to the root (raw or active runs),
+// or kept as this rank's pieces (distributed result).
 //
 // The root's buffer covers the screen and already holds its own regions: it
 // receives the others' into the final image and sets what no owner covers
 // to the background. Each message names the regions it carries (a trailer
 // after its pieces), so the root places them without the sender's plan: a
 // root that plans only its own tiles learns just each rank's message size
-// beforehand (gather_message_sizes, one MPI_Gather of an integer). With an rgba32f result the buffer itself becomes the
-// final image (swapped, not copied; the old image is the next frame's buffer).
+// beforehand (gather_message_sizes, one MPI_Gather of an integer). With a result in the buffer's format the buffer
+// itself becomes the final image (swapped, not copied; the old image is the next frame's buffer).
 // Messages of any size go in chunks (dsh/mpi/chunked.hpp); a rank that
 // failed sends an empty message, and a failed root still receives every
 // message, so the ranks reach their next collective and agree there.
@@ -55,7 +56,23 @@ struct gather_workspace {
   byte_buffer all;                    // root: every message, one after another (MPI_Gatherv)
   std::vector<rgba32f> background_row;
   image<rgba32f> region;  // one owner region with its background, when it reaches past the buffer
+  std::vector<rgba8> background_row8;  // the same two for an rgba8 working buffer
+  image<rgba8> region8;
 };
+
+namespace detail {
+// ws's background row and region image for a working buffer of format Accum.
+template <pixel_format Accum>
+[[nodiscard]] auto& background_row_of(gather_workspace& ws) noexcept {
+  if constexpr (std::is_same_v<Accum, rgba8>) return ws.background_row8;
+  else return ws.background_row;
+}
+template <pixel_format Accum>
+[[nodiscard]] auto& region_of(gather_workspace& ws) noexcept {
+  if constexpr (std::is_same_v<Accum, rgba8>) return ws.region8;
+  else return ws.region;
+}
+}  // namespace detail
 
 // A gather message is a message of pieces (dsh/wire.hpp) followed by the
 // regions they fill, then their count (uint32 fields, rects as int32 bits):
@@ -164,17 +181,18 @@ inline void gather_messages(MPI_Comm comm, int me, int n, int root, byte_buffer&
   return std::vector<std::size_t>(all.begin(), all.end());
 }
 
-// v's pixels in regions = Blend(pixel in front, background behind), in place.
+// v's pixels in regions = Blend(pixel in front, background behind), in place,
+// in v's format (an rgba8 buffer composites the background rounded to rgba8).
 // A transparent background over_blend leaves alone (nothing to do).
-template <blend_policy Blend>
-void composite_background(image_view<rgba32f> v, std::span<const rect> regions, const rgba32f& background,
-                          std::vector<rgba32f>& row) {
+template <blend_policy Blend, pixel_format Accum>
+void composite_background(image_view<Accum> v, std::span<const rect> regions, const rgba32f& background,
+                          std::vector<Accum>& row) {
   if (Blend::is_identity(background)) return;
   for (const rect& region : regions) {
     const rect r = intersect(region, v.bounds());
     if (r.empty()) continue;
-    row.assign(std::size_t(r.width()), background);
-    for (int y = r.y0; y < r.y1; ++y) Blend::template into_front<rgba32f, rgba32f>(v.row(y, r.x0, r.x1), row);
+    row.assign(std::size_t(r.width()), convert<Accum, rgba32f>(background));
+    for (int y = r.y0; y < r.y1; ++y) Blend::template into_front<Accum, Accum>(v.row(y, r.x0, r.x1), row);
   }
 }
 
@@ -243,11 +261,11 @@ namespace detail {
 
 // Writes region r of dst, each pixel once: src converted to Final inside
 // `inside` (clipped to r), `value` elsewhere. Returns the bytes converted.
-template <pixel_format Final>
-std::int64_t write_region(image_view<const rgba32f> src, image_view<Final> dst, const rect& r, const rect& inside,
+template <pixel_format Final, pixel_format Accum>
+std::int64_t write_region(image_view<const Accum> src, image_view<Final> dst, const rect& r, const rect& inside,
                           const Final& value) {
   const rect in = write_area<Final>(dst, r, inside, value, [&](int y, int x0, int x1) {
-    convert<Final, rgba32f>(src.row(y, x0, x1), dst.row(y, x0, x1));
+    convert<Final, Accum>(src.row(y, x0, x1), dst.row(y, x0, x1));
   });
   return in.area() * std::int64_t(sizeof(Final));
 }
@@ -271,8 +289,8 @@ inline std::vector<std::vector<rect>> regions_by_owner(const schedule& s, int n)
 // On the root, `sizes` (from gather_message_sizes) gives each rank's message
 // size when its plan does not hold every owner region; without it the plan
 // gives them. chunk_limit and collective_from are the gather's (they decide
-// how messages go).
-template <pixel_format Final, blend_policy Blend = over_blend>
+// how messages go). Accum: the working buffer's format.
+template <pixel_format Final, blend_policy Blend = over_blend, pixel_format Accum = rgba32f>
 void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, int me, int n, int root,
                     const rgba32f& background, any_image& out, const std::vector<std::size_t>* sizes = nullptr,
                     std::size_t chunk_limit = default_max_message_bytes,
@@ -280,7 +298,7 @@ void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, in
   const std::vector<std::vector<rect>> regions = detail::regions_by_owner(s, n);
   int widest = 0;
   for (const owner_region& o : s.owners) widest = std::max(widest, o.region.width());
-  if (!Blend::is_identity(background)) ws.background_row.reserve(std::size_t(widest));
+  if (!Blend::is_identity(background)) detail::background_row_of<Accum>(ws).reserve(std::size_t(widest));
   if (me != root) {
     const std::vector<rect>& mine = regions[std::size_t(me)];
     if (mine.empty()) return;
@@ -289,7 +307,7 @@ void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, in
     rect largest{};
     for (const rect& r : mine)
       if (r.area() > largest.area()) largest = r;
-    if (largest.area() > ws.region.bounds().area()) ws.region.reshape(largest);
+    if (largest.area() > detail::region_of<Accum>(ws).bounds().area()) detail::region_of<Accum>(ws).reshape(largest);
     return;
   }
   if (ws.in.size() < std::size_t(n)) ws.in.resize(std::size_t(n));
@@ -308,7 +326,7 @@ void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, in
   }
   ws.all.reserve(total);
   ws.covered.reserve(s.owners.size() + std::size_t(n));
-  if constexpr (!std::is_same_v<Final, rgba32f>) out.emplace<Final>().reshape(l.screen());
+  if constexpr (!std::is_same_v<Final, Accum>) out.emplace<Final>().reshape(l.screen());
 }
 
 // Collective: gathers every rank's owner regions of s from its `buffer` to
@@ -319,10 +337,11 @@ void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, in
 // come named in their messages. Failures are held in `failure`, for the
 // caller to agree on (the compositor does so in its frame statistics). Every
 // final pixel is written once: the root's own from its buffer (in place with
-// an rgba32f result), the others' from their messages, the background where
-// no owner draws. Returns the bytes this rank copied (dsh/traffic.hpp).
-template <pixel_format Final, blend_policy Blend = over_blend>
-std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& buffer, int root, encoding enc,
+// a result in the buffer's format), the others' from their messages, the
+// background where no owner draws. Returns the bytes this rank copied
+// (dsh/traffic.hpp). The buffer is rgba32f, or rgba8 on the native 8-bit path.
+template <pixel_format Final, blend_policy Blend = over_blend, pixel_format Accum = rgba32f>
+std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>& buffer, int root, encoding enc,
             const rgba32f& background, any_image& out, gather_workspace& ws, held_failure& failure,
             std::size_t chunk_limit = default_max_message_bytes, int tag = gather_tag,
             int collective_from = collective_gather_ranks) {
@@ -347,26 +366,28 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
       // (every pixel no message names) to the background.
       const std::vector<rect> sent = detail::clip_regions(mine, drawn);
       if (Blend::is_identity(background)) {
-        build_message<Final, rgba32f, Blend>(ws.message, buffer.const_view(), sent, enc, scratch);
+        build_message<Final, Accum, Blend>(ws.message, buffer.const_view(), sent, enc, scratch);
         detail::append_region_trailer(ws.message, sent);
         return;
       }
       // The background goes in place, as on the root (the buffer is not
       // read again this frame). An owner region that reaches past this
       // rank's buffer (pixels nobody drew, which get the background too)
-      // goes through a region-sized float copy.
+      // goes through a region-sized copy.
       start_message(ws.message, sent.size(), gather_message_bytes<Final>(sent));
+      auto& row = detail::background_row_of<Accum>(ws);
+      image<Accum>& region = detail::region_of<Accum>(ws);
       for (const rect& r : sent) {
         if (buffer.bounds().contains(r)) {
-          composite_background<Blend>(buffer.view(), std::span<const rect>(&r, 1), background, ws.background_row);
-          append_piece<Final, rgba32f, Blend>(ws.message, buffer.const_view().subview(r), r, enc, scratch);
+          composite_background<Blend>(buffer.view(), std::span<const rect>(&r, 1), background, row);
+          append_piece<Final, Accum, Blend>(ws.message, buffer.const_view().subview(r), r, enc, scratch);
           continue;
         }
-        ws.region.reshape(r);
-        std::fill(ws.region.pixels().begin(), ws.region.pixels().end(), Blend::template identity<rgba32f>());
-        copied += copy_pixels(buffer.const_view(), ws.region.view()).area() * std::int64_t(sizeof(rgba32f));
-        composite_background<Blend>(ws.region.view(), std::span<const rect>(&r, 1), background, ws.background_row);
-        append_piece<Final, rgba32f, Blend>(ws.message, ws.region.const_view(), r, enc, scratch);
+        region.reshape(r);
+        std::fill(region.pixels().begin(), region.pixels().end(), Blend::template identity<Accum>());
+        copied += copy_pixels(buffer.const_view(), region.view()).area() * std::int64_t(sizeof(Accum));
+        composite_background<Blend>(region.view(), std::span<const rect>(&r, 1), background, row);
+        append_piece<Final, Accum, Blend>(ws.message, region.const_view(), r, enc, scratch);
       }
       detail::append_region_trailer(ws.message, sent);
     });
@@ -385,19 +406,19 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
   }
   if (ws.in.size() < std::size_t(n) || ws.expected.size() != std::size_t(n))
     throw error(me, "gather", "workspace", "not reserved for " + std::to_string(n) + " ranks (reserve_gather)");
-  // The final image: the buffer itself (float), or the root's regions rounded once.
+  // The final image: the buffer itself (the same format), or the root's regions rounded once.
   image_view<Final> screen;
   bool ready = false;  // the screen is there to receive into
   const rect whole = l.screen();
   ws.covered.assign(mine.begin(), mine.end());
   attempt(failure, me, "gather", [&] {
-    if constexpr (std::is_same_v<Final, rgba32f>) {
-      composite_background<Blend>(buffer.view(), mine, background, ws.background_row);  // the screen
+    if constexpr (std::is_same_v<Final, Accum>) {
+      composite_background<Blend>(buffer.view(), mine, background, detail::background_row_of<Accum>(ws));  // the screen
       screen = buffer.view();
     } else {
       // Converted once, and only inside the drawn bounds; the background elsewhere.
       const std::vector<rect> drawn_mine = detail::clip_regions(mine, drawn);
-      composite_background<Blend>(buffer.view(), drawn_mine, background, ws.background_row);
+      composite_background<Blend>(buffer.view(), drawn_mine, background, detail::background_row_of<Accum>(ws));
       image<Final>& img = out.emplace<Final>();
       img.reshape(whole);
       const Final bg = convert<Final, rgba32f>(background);
@@ -447,8 +468,8 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
     }
   }
   if (!failure.any()) detail::fill_uncovered<Final>(screen, ws.covered, convert<Final, rgba32f>(background));
-  if constexpr (std::is_same_v<Final, rgba32f>) {
-    image<rgba32f>& img = out.emplace<rgba32f>();
+  if constexpr (std::is_same_v<Final, Accum>) {
+    image<Final>& img = out.emplace<Final>();
     std::swap(buffer, img);
   }
   return copied;
@@ -457,8 +478,8 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
 // Collective: the gather above with its errors made collective (two one-int
 // MPI_Allreduce: after sizing the buffers and at the end), so a failure on
 // any rank is the same dsh::error on every rank.
-template <pixel_format Final, blend_policy Blend = over_blend>
-std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgba32f>& buffer, int root, encoding enc,
+template <pixel_format Final, blend_policy Blend = over_blend, pixel_format Accum = rgba32f>
+std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>& buffer, int root, encoding enc,
             const rgba32f& background, any_image& out, gather_workspace& ws, int tag = gather_tag,
             std::size_t chunk_limit = default_max_message_bytes, int collective_from = collective_gather_ranks) {
   int me = 0, n = 1;
@@ -467,11 +488,11 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
   held_failure failure;
   attempt(failure, me, "gather buffers", [&] {
     detail::check_chunk_limit(chunk_limit);
-    reserve_gather<Final, Blend>(ws, l, s, me, n, root, background, out, nullptr, chunk_limit, collective_from);
+    reserve_gather<Final, Blend, Accum>(ws, l, s, me, n, root, background, out, nullptr, chunk_limit, collective_from);
   });
   agree(comm, failure.own);
-  const std::int64_t copied =
-      gather<Final, Blend>(comm, l, s, buffer, root, enc, background, out, ws, failure, chunk_limit, tag, collective_from);
+  const std::int64_t copied = gather<Final, Blend, Accum>(comm, l, s, buffer, root, enc, background, out, ws, failure,
+                                                          chunk_limit, tag, collective_from);
   agree(comm, failure.own);
   return copied;
 }
@@ -479,21 +500,22 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<rgb
 // This rank's owner regions of `buffer`, background composited, as images of
 // format Final (reusing `pieces`' images where it can). Returns the bytes
 // copied (dsh/traffic.hpp).
-template <pixel_format Final, blend_policy Blend = over_blend>
-std::int64_t keep_owned(const layout& l, const schedule& s, int me, image<rgba32f>& buffer, const rgba32f& background,
+template <pixel_format Final, blend_policy Blend = over_blend, pixel_format Accum = rgba32f>
+std::int64_t keep_owned(const layout& l, const schedule& s, int me, image<Accum>& buffer, const rgba32f& background,
                 std::vector<any_image>& pieces, gather_workspace& ws) {
   const std::vector<rect> mine = detail::owned_regions(s, me);
   // Outside the drawn bounds (and outside this rank's buffer: pixels nobody
   // drew) a piece is the background, written directly.
   const rect inside = intersect(detail::drawn_bounds(l), buffer.bounds());
-  composite_background<Blend>(buffer.view(), detail::clip_regions(mine, inside), background, ws.background_row);
+  composite_background<Blend>(buffer.view(), detail::clip_regions(mine, inside), background,
+                              detail::background_row_of<Accum>(ws));
   pieces.resize(mine.size());
   const Final outside = convert<Final, rgba32f>(background);
   std::int64_t copied = 0;
   for (std::size_t i = 0; i < mine.size(); ++i) {
     image<Final>& piece = pieces[i].emplace<Final>();
     piece.reshape(mine[i]);
-    copied += detail::write_region<Final>(buffer.const_view(), piece.view(), mine[i], inside, outside);
+    copied += detail::write_region<Final, Accum>(buffer.const_view(), piece.view(), mine[i], inside, outside);
   }
   return copied;
 }

@@ -68,7 +68,8 @@ struct options {
   strategy method = dsh::method::dsh_rf;      // a row of dsh::strategies, or your own strategy
   tiles_spec tiles{8, 8};                     // for tiled strategies
   std::vector<int> k;                         // radix-k factors (empty: default factorization)
-  format wire = format::rgba32f;              // pixel format on the wire (compositing is in float)
+  format wire = format::rgba32f;              // pixel format on the wire (compositing is in float,
+                                              // except on the native 8-bit path: native_rgba8)
   dsh::encoding encoding = dsh::encoding::active_runs;  // active-pixel runs where smaller than raw
   result::spec result = result::gather(0);
   int width = 0;                              // the screen: REQUIRED (every rank's view lies inside it)
@@ -77,6 +78,13 @@ struct options {
                                               // once, to nearest, from the float composite
   rgba32f background{};                       // premultiplied; composited behind the result once,
                                               // by the rank that holds each final pixel
+  // rgba8 partials with the rgba8 wire and an rgba8 result: composite in
+  // rgba8 throughout, with no float pass (integer over rounded to nearest at
+  // every step, dsh/detail/over_rgba8.hpp; the background rounded to rgba8
+  // first). Its error is composite_error_bound<rgba8> (docs/numerics.md).
+  // false: a float working buffer, rounding to rgba8 on the wire and once at
+  // the end, which is the more accurate path (and the one for other inputs).
+  bool native_rgba8 = true;
   // Check every frame that the partials are valid premultiplied pixels (no
   // NaN/Inf, no negative channel, alpha <= 1, channels <= alpha) and validate
   // the schedule: one pass over the pixels plus the validator. Off by default
@@ -124,6 +132,12 @@ struct options {
   // tilings. Unset: measured once per compositor, then fitted frame by frame.
   std::optional<dsh::cost_model> cost_model;
 };
+
+// Whether a frame whose partials are in format `in` composites in rgba8
+// (options.native_rgba8): rgba8 partials, wire and result.
+[[nodiscard]] constexpr bool composites_in_rgba8(const options& o, format in) noexcept {
+  return o.native_rgba8 && in == format::rgba8 && o.wire == format::rgba8 && o.final_format == format::rgba8;
+}
 
 // The problems with options that make compositing impossible, as the error
 // every rank will report (nullopt: fine).

@@ -137,7 +137,8 @@ template <blend_policy Blend, class In>
           {"auto_interval", std::to_string(o.auto_interval)},
           {"max_message_bytes", std::to_string(o.max_message_bytes)},
           {"collective_gather_from", std::to_string(o.collective_gather_from)},
-          {"cost_model", model}};
+          {"cost_model", model},
+          {"native_rgba8", yes(o.native_rgba8)}};
 }
 
 namespace detail {
