@@ -7,7 +7,9 @@
 #pragma once
 
 #include <algorithm>
+#include <bit>
 #include <climits>
+#include <type_traits>
 #include <vector>
 
 #include "dsh/blend.hpp"
@@ -16,7 +18,73 @@
 #include "dsh/rect.hpp"
 #include "dsh/tiling.hpp"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace dsh {
+
+namespace detail {
+#if defined(__SSE2__)
+// Bit k set where pixel k of p[0, 4) has alpha > 0 (false for NaN).
+inline unsigned positive_alphas(const rgba32f* p) noexcept {
+  const float* f = &p[0].r;
+  const __m128 a01 = _mm_shuffle_ps(_mm_loadu_ps(f), _mm_loadu_ps(f + 4), _MM_SHUFFLE(3, 3, 3, 3));
+  const __m128 a23 = _mm_shuffle_ps(_mm_loadu_ps(f + 8), _mm_loadu_ps(f + 12), _MM_SHUFFLE(3, 3, 3, 3));
+  const __m128 a = _mm_shuffle_ps(a01, a23, _MM_SHUFFLE(2, 0, 2, 0));
+  return unsigned(_mm_movemask_ps(_mm_cmpgt_ps(a, _mm_setzero_ps())));
+}
+#endif
+
+// The first active pixel of row[0, n) (n: none) and the last (-1: none).
+// With over_blend, rgba8 and rgba32f rows are scanned four pixels at a time
+// (SSE2: alpha bytes against zero, alphas > 0.0f, which is false for NaN as
+// is_active is); the same answer as the scalar loop for every input.
+template <blend_policy Blend, class Q>
+[[nodiscard]] int first_active(const Q* row, int n) noexcept {
+  int i = 0;
+#if defined(__SSE2__)
+  if constexpr (std::is_same_v<Blend, over_blend> && std::is_same_v<Q, rgba8>) {
+    const __m128i zero = _mm_setzero_si128();
+    for (; i + 4 <= n; i += 4) {
+      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + i));
+      const unsigned alive = ~unsigned(_mm_movemask_epi8(_mm_cmpeq_epi8(v, zero))) & 0x8888u;
+      if (alive) return i + std::countr_zero(alive) / 4;
+    }
+  } else if constexpr (std::is_same_v<Blend, over_blend> && std::is_same_v<Q, rgba32f>) {
+    for (; i + 4 <= n; i += 4) {
+      const unsigned alive = positive_alphas(row + i);
+      if (alive) return i + std::countr_zero(alive);
+    }
+  }
+#endif
+  for (; i < n; ++i)
+    if (Blend::template is_active<Q>(row[i])) return i;
+  return n;
+}
+template <blend_policy Blend, class Q>
+[[nodiscard]] int last_active(const Q* row, int n) noexcept {
+  int i = n;
+#if defined(__SSE2__)
+  if constexpr (std::is_same_v<Blend, over_blend> && std::is_same_v<Q, rgba8>) {
+    const __m128i zero = _mm_setzero_si128();
+    for (; i >= 4; i -= 4) {
+      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + i - 4));
+      const unsigned alive = ~unsigned(_mm_movemask_epi8(_mm_cmpeq_epi8(v, zero))) & 0x8888u;
+      if (alive) return i - 4 + (31 - std::countl_zero(alive)) / 4;
+    }
+  } else if constexpr (std::is_same_v<Blend, over_blend> && std::is_same_v<Q, rgba32f>) {
+    for (; i >= 4; i -= 4) {
+      const unsigned alive = positive_alphas(row + i - 4);
+      if (alive) return i - 4 + (31 - std::countl_zero(alive));
+    }
+  }
+#endif
+  while (i-- > 0)
+    if (Blend::template is_active<Q>(row[i])) return i;
+  return -1;
+}
+}  // namespace detail
 
 // The smallest rect holding every active pixel of v (empty if none).
 template <blend_policy Blend = over_blend, class P>
@@ -26,18 +94,10 @@ template <blend_policy Blend = over_blend, class P>
   int x0 = INT_MAX, y0 = INT_MAX, x1 = INT_MIN, y1 = INT_MIN;
   for (int y = b.y0; y < b.y1; ++y) {
     const auto row = v.row(y);
-    int first = -1, last = -1;
-    for (int i = 0; i < int(row.size()); ++i)
-      if (Blend::template is_active<Q>(row[std::size_t(i)])) {
-        first = i;
-        break;
-      }
-    if (first < 0) continue;
-    for (int i = int(row.size()) - 1; i >= first; --i)
-      if (Blend::template is_active<Q>(row[std::size_t(i)])) {
-        last = i;
-        break;
-      }
+    const int count = int(row.size());
+    const int first = detail::first_active<Blend, Q>(row.data(), count);
+    if (first == count) continue;
+    const int last = first + detail::last_active<Blend, Q>(row.data() + first, count - first);
     x0 = std::min(x0, b.x0 + first);
     x1 = std::max(x1, b.x0 + last + 1);
     y0 = std::min(y0, y);
@@ -65,12 +125,10 @@ template <blend_policy Blend = over_blend, class P>
       // pixel matter, so scan in from both ends.
       const int x0 = std::max(b.x0, t.column_edge(tr.i0 + i)), x1 = std::min(b.x1, t.column_edge(tr.i0 + i + 1));
       const auto seg = v.row(y, x0, x1);
-      int first = 0;
       const int count = int(seg.size());
-      while (first < count && !Blend::template is_active<Q>(seg[std::size_t(first)])) ++first;
+      const int first = detail::first_active<Blend, Q>(seg.data(), count);
       if (first == count) continue;
-      int last = count - 1;
-      while (!Blend::template is_active<Q>(seg[std::size_t(last)])) --last;
+      const int last = first + detail::last_active<Blend, Q>(seg.data() + first, count - first);
       rect& r = acc[std::size_t(j * columns + i)];
       const rect hit{x0 + first, y, x0 + last + 1, y + 1};
       r = unite(r, hit);

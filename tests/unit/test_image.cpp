@@ -1,7 +1,11 @@
 // Images, views and active bounds (dsh/image.hpp, dsh/bounds.hpp).
 #include <catch2/catch.hpp>
 
+#include <cstdint>
+#include <iterator>
+#include <limits>
 #include <random>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -102,5 +106,42 @@ TEST_CASE("active bounds are tight, globally and per tile", "[image][bounds]") {
     for (int d = 0; d < t.count(); ++d)
       if (!want_tile[std::size_t(d)].empty()) expected.push_back({d, want_tile[std::size_t(d)]});
     REQUIRE(per_tile == expected);
+  }
+}
+
+TEST_CASE("the SSE2 activity scans find the scalar loop's first and last active pixel", "[image]") {
+  std::mt19937 rng(5);
+  const float alphas[] = {0.0f, -0.0f, 1.0f, 0.5f, -0.25f, 1e-40f, -1e-40f, std::numeric_limits<float>::quiet_NaN(),
+                          -std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
+                          -std::numeric_limits<float>::infinity()};
+  auto scalar_first = [](const auto* row, int n) {
+    using Q = std::remove_cv_t<std::remove_reference_t<decltype(*row)>>;
+    for (int i = 0; i < n; ++i)
+      if (dsh::over_blend::is_active<Q>(row[i])) return i;
+    return n;
+  };
+  auto scalar_last = [](const auto* row, int n) {
+    using Q = std::remove_cv_t<std::remove_reference_t<decltype(*row)>>;
+    for (int i = n - 1; i >= 0; --i)
+      if (dsh::over_blend::is_active<Q>(row[i])) return i;
+    return -1;
+  };
+  for (int trial = 0; trial < 4000; ++trial) {
+    const int n = int(rng() % 41);
+    const int density = int(rng() % 4);  // how often a pixel is active: never .. often
+    std::vector<dsh::rgba32f> f(static_cast<std::size_t>(n));
+    std::vector<dsh::rgba8> b(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) {
+      const bool on = density != 0 && int(rng() % 16) < density;
+      f[std::size_t(i)] = {1.0f, 2.0f, 3.0f, on ? alphas[rng() % std::size(alphas)] : (rng() % 2 ? 0.0f : -0.0f)};
+      // Colour bytes without alpha must not count: only the alpha byte decides.
+      b[std::size_t(i)] = {std::uint8_t(rng()), std::uint8_t(rng()), std::uint8_t(rng()),
+                           std::uint8_t(on ? rng() % 256 : 0)};
+    }
+    INFO("n " << n << " trial " << trial);
+    CHECK(dsh::detail::first_active<dsh::over_blend>(f.data(), n) == scalar_first(f.data(), n));
+    CHECK(dsh::detail::last_active<dsh::over_blend>(f.data(), n) == scalar_last(f.data(), n));
+    CHECK(dsh::detail::first_active<dsh::over_blend>(b.data(), n) == scalar_first(b.data(), n));
+    CHECK(dsh::detail::last_active<dsh::over_blend>(b.data(), n) == scalar_last(b.data(), n));
   }
 }
