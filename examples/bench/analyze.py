@@ -56,10 +56,11 @@ BYTES = {"rgba32f": 16, "rgba16f": 8, "rgba8": 4, "float": 16, "ubyte": 4, "ubyt
 NUM = ("render_s", "plan_s", "exchange_s", "gather_s", "composite_s", "total_s", "bytes_sent_max", "bytes_sent_mean",
        "pixels_sent_max", "pixels_sent_mean", "pixels_received_max", "messages_max", "active_sum", "active_max",
        "active_composite", "diff_vs_dsh", "metadata_s", "planning_s", "metadata_bytes_max", "metadata_bytes_mean",
-       "bytes_copied_max", "bytes_copied_mean", "plan_reused")
+       "bytes_copied_max", "bytes_copied_mean", "plan_reused", "compute_root_s", "compute_busiest_other_s",
+       "compute_mean_s")
 # Columns the compositor's statistics gain with issue 11 (absent from older CSVs: shown as "-").
 OPTIONAL = ("metadata_s", "planning_s", "metadata_bytes_max", "metadata_bytes_mean", "bytes_copied_max", "bytes_copied_mean",
-            "plan_reused")
+            "plan_reused", "compute_root_s", "compute_busiest_other_s", "compute_mean_s")
 
 
 def write_rows(path, rows, float_format):
@@ -242,6 +243,13 @@ def main():
     a = p.parse_args()
     res = a.results
     manifest, rows = load(res)
+    # Frames whose layout changed (a moving camera: planned and compiled afresh) are kept
+    # apart from the steady frames every table's medians are of.
+    changed = collections.defaultdict(list)  # (platform, size, dataset, n) -> rows
+    for r in rows:
+        if r.get("layout_changed") == "1":
+            changed[(r["platform"], r["size"], r["dataset"], r["ranks"])].append(r)
+    rows = [r for r in rows if r.get("layout_changed") != "1"]
     import matplotlib
 
     matplotlib.use("Agg")
@@ -331,6 +339,15 @@ def main():
                                 for c, k_ in (("dsh_float", kd), ("icet_float", ki), ("dsh_8bit", kd8), ("icet_ubyte", ki8))}
                         dshp = {f: med(g[kd], f + "_s") * 1e3 for f in ("plan", "exchange", "gather")}
                         dsh8 = {f: med(g[kd8], f + "_s") * 1e3 if kd8 else float("nan") for f in ("plan", "exchange", "gather")}
+
+                        gc = group(changed.get((plat, size, ds, n), []))
+
+                        def moved(k_):  # the same configuration's frames with a changed layout, ms
+                            return med(gc[k_], "measured_s") * 1e3 if k_ in gc else float("nan")
+
+                        def compute(k_, tag):  # root / busiest other / mean compute, ms
+                            return {tag + "_compute_" + f + "_ms": med(g[k_], "compute_%s_s" % f) * 1e3 if k_ else float("nan")
+                                    for f in ("root", "busiest_other", "mean")}
                         head_rows.append(dict(platform=plat, size=size, dataset=ds, ranks=n, dsh_float=label(kd), dsh_float_ms=dsh_f * 1e3,
                                               dsh_float_plan_ms=dshp["plan"], dsh_float_exchange_ms=dshp["exchange"],
                                               dsh_float_gather_ms=dshp["gather"],
@@ -352,6 +369,9 @@ def main():
                                               icet_ubyte_from_float=label(kif8) if kif8 else "-",
                                               icet_ubyte_from_float_ms=ice_f8 * 1e3,
                                               icet_over_dsh_8bit_from_float=ice_f8 / dsh_f8 if kf8 and kif8 else float("nan"),
+                                              dsh_float_changed_ms=moved(kd), dsh_8bit_changed_ms=moved(kd8),
+                                              **compute(kd, "dsh_float"), **compute(ki, "icet_float"),
+                                              **compute(kd8, "dsh_8bit"), **compute(ki8, "icet_ubyte"),
                                               frames=len(g[kd])))
                 if not lines:
                     continue
@@ -383,15 +403,26 @@ def main():
         write_rows(os.path.join(res, "summary-headline.csv"), head_rows, "%.6g")
         order = {"real": 0, "paper": 1, "modern": 2}
         head_rows.sort(key=lambda h: (order[h["platform"]], h["dataset"], eval(h["size"].replace("x", "*")), h["ranks"]))
-        tf = ["| platform | size | dataset | n | dsh best, float result | ms (plan / exchange / gather) | IceT best float | ms | "
-              "**IceT ÷ dsh** | floor ms | dsh ÷ floor | error dsh / IceT | frames |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-        t8 = ["| platform | size | dataset | n | dsh best, 8-bit result | ms | IceT best ubyte | ms | **IceT ÷ dsh** | floor ms | "
-              "error dsh / IceT |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+        tf = ["| platform | size | dataset | n | dsh best, float result | ms (plan / exchange / gather) | changed layout ms | "
+              "IceT best float | ms | **IceT ÷ dsh** | floor ms | dsh ÷ floor | error dsh / IceT | frames |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        t8 = ["| platform | size | dataset | n | dsh best, 8-bit result | ms | changed layout ms | IceT best ubyte | ms | "
+              "**IceT ÷ dsh** | floor ms | error dsh / IceT |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         t8f = ["| platform | size | dataset | n | dsh best, float partials, 8-bit result | ms | IceT best ubyte from float | ms | "
                "**IceT ÷ dsh** |", "|---|---|---|---|---|---|---|---|---|"]
+        tc = ["| platform | size | dataset | n | dsh float: root / busiest other / mean ms | root ÷ busiest | "
+              "IceT float | dsh 8-bit | root ÷ busiest | IceT ubyte |", "|---|---|---|---|---|---|---|---|---|---|"]
         wins = []
         for h in head_rows:
+            def c3(tag):
+                return " / ".join(sig(h[tag + "_compute_%s_ms" % f]) for f in ("root", "busiest_other", "mean"))
+
+            def rb(tag):
+                return sig(h[tag + "_compute_root_ms"] / h[tag + "_compute_busiest_other_ms"]) \
+                    if h[tag + "_compute_busiest_other_ms"] > 0 else "-"
+            tc.append("| %s | %s | %s | %d | %s | %s | %s | %s | %s | %s |" % (
+                h["platform"], h["size"], h["dataset"], h["ranks"], c3("dsh_float"), rb("dsh_float"), c3("icet_float"),
+                c3("dsh_8bit"), rb("dsh_8bit"), c3("icet_ubyte")))
             t8f.append("| %s | %s | %s | %d | %s | %s | %s | %s | **%s** |" % (
                 h["platform"], h["size"], h["dataset"], h["ranks"], h["dsh_8bit_from_float"], ms(h["dsh_8bit_from_float_ms"] / 1e3),
                 h["icet_ubyte_from_float"], ms(h["icet_ubyte_from_float_ms"] / 1e3), sig(h["icet_over_dsh_8bit_from_float"])))
@@ -399,12 +430,13 @@ def main():
                                   err_text((h["icet_float_error"], h["icet_float_psnr_db"]) if not math.isnan(h["icet_float_error"]) else None))
             errs_8 = "%s / %s" % (err_text((h["dsh_8bit_error"], h["dsh_8bit_psnr_db"]) if not math.isnan(h["dsh_8bit_error"]) else None),
                                   err_text((h["icet_ubyte_error"], h["icet_ubyte_psnr_db"]) if not math.isnan(h["icet_ubyte_error"]) else None))
-            tf.append("| %s | %s | %s | %d | %s | %.3f (%.3f / %.3f / %.3f) | %s | %.3f | **%.2f** | %.3f | %s | %s | %d |" % (
+            tf.append("| %s | %s | %s | %d | %s | %.3f (%.3f / %.3f / %.3f) | %s | %s | %.3f | **%.2f** | %.3f | %s | %s | %d |" % (
                 h["platform"], h["size"], h["dataset"], h["ranks"], h["dsh_float"], h["dsh_float_ms"], h["dsh_float_plan_ms"],
-                h["dsh_float_exchange_ms"], h["dsh_float_gather_ms"], h["icet_float"], h["icet_float_ms"], h["icet_over_dsh_float"],
+                h["dsh_float_exchange_ms"], h["dsh_float_gather_ms"], ms(h["dsh_float_changed_ms"] / 1e3), h["icet_float"], h["icet_float_ms"], h["icet_over_dsh_float"],
                 h["floor_float_ms"], sig(h["dsh_float_ms"] / h["floor_float_ms"]), errs_f, h["frames"]))
-            t8.append("| %s | %s | %s | %d | %s | %s | %s | %s | **%s** | %s | %s |" % (
-                h["platform"], h["size"], h["dataset"], h["ranks"], h["dsh_8bit"], ms(h["dsh_8bit_ms"] / 1e3), h["icet_ubyte"],
+            t8.append("| %s | %s | %s | %d | %s | %s | %s | %s | %s | **%s** | %s | %s |" % (
+                h["platform"], h["size"], h["dataset"], h["ranks"], h["dsh_8bit"], ms(h["dsh_8bit_ms"] / 1e3),
+                ms(h["dsh_8bit_changed_ms"] / 1e3), h["icet_ubyte"],
                 ms(h["icet_ubyte_ms"] / 1e3), sig(h["icet_over_dsh_8bit"]), ms(h["floor_8bit_ms"] / 1e3), errs_8))
             for kind, key, ikey in (("float", "float", "icet_float"), ("8-bit", "8bit", "icet_ubyte")):
                 ratio = h["icet_over_dsh_" + key]
@@ -420,13 +452,21 @@ def main():
                     h["platform"], h["size"], h["dataset"], h["ranks"], h["icet_ubyte_from_float"], 1 / ratio,
                     h["dsh_8bit_from_float"]))
         out["headline"] = ("dsh against IceT, best configuration of each, measured in the same run on the same frames "
-                           "(total time to rank 0; IceT ÷ dsh > 1: dsh faster, < 1: IceT faster). Errors: max abs (PSNR) "
+                           "(total time to rank 0; IceT ÷ dsh > 1: dsh faster, < 1: IceT faster; \"changed layout\": the same "
+                           "dsh configuration's first frame after another view, when it plans and compiles afresh, as a "
+                           "moving camera's frames do; the others are steady frames). Errors: max abs (PSNR) "
                            "against the NumPy oracle, view 0, for the real-MPI runs (whole-body CT, 512x512).\n\n"
                            "## Float result (dsh rgba32f, IceT float)\n\n" + "\n".join(tf)
                            + "\n\n## 8-bit result from 8-bit partials (dsh rgba8 partials, IceT ubyte; both rounded before "
                            "the timer, as a GL readback gives them)\n\n" + "\n".join(t8)
                            + "\n\n## 8-bit result from float partials (dsh rgba32f partials, IceT ubyte-from-float; both "
                            "round inside the timer)\n\n" + "\n".join(t8f)
+                           + "\n\n## Compute per rank: the root, the busiest other rank, the mean\n\n"
+                           "Medians over the frames of the configurations above. dsh: a rank's frame less the seconds it "
+                           "spent blocked in MPI (collectives, waiting for messages), bookkeeping included; IceT: the sum of "
+                           "its own timers of the phases that work on pixels (buffer read and write, compress, interlace, "
+                           "blend), so IceT's figures leave out its bookkeeping. Under SimGrid a rank's compute is the host "
+                           "CPU time it measured.\n\n" + "\n".join(tc)
                            + "\n\n## Where IceT wins\n\n" + ("\n".join(wins) if wins else "Nowhere in this run."))
         headline = head_rows
 

@@ -193,7 +193,8 @@ active_counts count_active(const dsh::image<dsh::rgba32f>& partial, int width, i
 struct optional_stats {
   double metadata_s = std::nan(""), planning_s = std::nan(""), metadata_bytes_max = std::nan(""),
          metadata_bytes_mean = std::nan(""), bytes_copied_max = std::nan(""), bytes_copied_mean = std::nan(""),
-         plan_reused = std::nan("");
+         plan_reused = std::nan(""), compute_root = std::nan(""), compute_busiest_other = std::nan(""),
+         compute_mean = std::nan("");
 };
 
 optional_stats read_optional_stats(const dsh::mpi::frame_stats& s) {
@@ -208,6 +209,9 @@ optional_stats read_optional_stats(const dsh::mpi::frame_stats& s) {
   if (const auto sec = j.find("seconds"); sec != j.end() && sec->is_object()) {
     field(*sec, "metadata", "max", o.metadata_s);
     field(*sec, "planning", "max", o.planning_s);
+    field(*sec, "compute", "root", o.compute_root);
+    field(*sec, "compute", "busiest_other", o.compute_busiest_other);
+    field(*sec, "compute", "mean", o.compute_mean);
   }
   field(j, "metadata_bytes", "max", o.metadata_bytes_max);
   field(j, "metadata_bytes", "mean", o.metadata_bytes_mean);
@@ -224,7 +228,8 @@ struct row_writer {
                     "render_s,plan_s,exchange_s,gather_s,composite_s,total_s,bytes_sent_max,bytes_sent_mean,pixels_sent_max,"
                     "pixels_sent_mean,pixels_received_max,messages_max,stages,result,final_format,width,height,"
                     "active_sum,active_max,active_composite,diff_vs_dsh,metadata_s,planning_s,metadata_bytes_max,"
-                    "metadata_bytes_mean,bytes_copied_max,bytes_copied_mean,plan_reused,input_format\n");
+                    "metadata_bytes_mean,bytes_copied_max,bytes_copied_mean,plan_reused,input_format,compute_root_s,"
+                    "compute_busiest_other_s,compute_mean_s,layout_changed\n");
   }
 };
 
@@ -584,8 +589,14 @@ int main(int argc, char** argv) {
         }
         // One dsh frame of config c; its row is written at once (its image is
         // compared with the reference, outside the timer).
+        // A first warm-up frame after another view (not the reference
+        // configuration's, which composited this view just before) is a frame
+        // whose layout changed: the compositor plans and compiles afresh. Its
+        // row says so (layout_changed = 1; analyze.py keeps it apart), so the
+        // tables show a moving camera's frame beside a steady one.
         auto dsh_frame = [&](std::size_t c, int rep) {
-          const bool record = rep >= 0;
+          const bool changed = rep == -warmup && v > first_view && c != reference;
+          const bool record = rep >= 0 || changed;
           MPI_Barrier(MPI_COMM_WORLD);
           dsh::mpi::frame& f = frames[c];
           const auto real1 = std::chrono::steady_clock::now();
@@ -605,7 +616,7 @@ int main(int argc, char** argv) {
               worst_diff[c] = std::max(worst_diff[c], diff);
             }
             std::fprintf(out.f, "dsh,%d,%s,%d,%d,%zu,%s,%s,%dx%d,%s,%s,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%.0f,%d,%s,"
-                         "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%s\n",
+                         "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%s,%.9g,%.9g,%.9g,%d\n",
                          n, grid_text.c_str(), v, rep, c, std::string(configs[c].method.name).c_str(),
                          (configs[c].tiles + configs[c].tightness).c_str(), s.tile_columns, s.tile_rows, std::string(dsh::to_string(configs[c].wire)).c_str(),
                          configs[c].runs ? "runs" : "raw", early_text.c_str(), render_s, s.plan.max, s.exchange.max,
@@ -615,7 +626,8 @@ int main(int argc, char** argv) {
                          configs[c].gather ? std::string(dsh::to_string(configs[c].final_format)).c_str() : "-", sc.width,
                          sc.height, active.sum, active.max, active.composite, diff, extra.metadata_s, extra.planning_s,
                          extra.metadata_bytes_max, extra.metadata_bytes_mean, extra.bytes_copied_max,
-                         extra.bytes_copied_mean, extra.plan_reused, std::string(dsh::to_string(configs[c].input)).c_str());
+                         extra.bytes_copied_mean, extra.plan_reused, std::string(dsh::to_string(configs[c].input)).c_str(),
+                         extra.compute_root, extra.compute_busiest_other, extra.compute_mean, changed ? 1 : 0);
             if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0 && configs[c].gather) {
               std::string name = configs[c].text;
               std::replace(name.begin(), name.end(), ',', '_');
@@ -656,6 +668,22 @@ int main(int argc, char** argv) {
                          std::chrono::duration<double>(std::chrono::steady_clock::now() - real1).count());
           IceTInt sent = 0;
           icetGetIntegerv(ICET_BYTES_SENT, &sent);
+          // IceT's compute: the sum of its own timers of the phases that
+          // work on pixels (reading and writing buffers, compressing, which
+          // is also its activity test, interlacing, blending); dsh's is its
+          // frame less its MPI waits, which also counts its bookkeeping.
+          double icet_compute = 0;
+          for (const IceTEnum timer : {ICET_BUFFER_READ_TIME, ICET_BUFFER_WRITE_TIME, ICET_COMPRESS_TIME,
+                                       ICET_INTERLACE_TIME, ICET_BLEND_TIME}) {
+            IceTDouble seconds_in = 0;
+            icetGetDoublev(timer, &seconds_in);
+            icet_compute += double(seconds_in);
+          }
+          double compute_max_other = 0, compute_sum = 0, compute_root = me == 0 ? icet_compute : 0.0;
+          const double compute_other = me == 0 ? 0.0 : icet_compute;
+          MPI_Allreduce(&compute_other, &compute_max_other, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+          MPI_Allreduce(&icet_compute, &compute_sum, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+          MPI_Allreduce(MPI_IN_PLACE, &compute_root, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
           double bytes_sent = double(sent), bytes_max = 0, bytes_sum = 0;
           MPI_Allreduce(MPI_IN_PLACE, &seconds, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
           MPI_Allreduce(&bytes_sent, &bytes_max, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
@@ -680,10 +708,11 @@ int main(int argc, char** argv) {
             if (worst == icet_worst.end()) worst = icet_worst.insert(icet_worst.end(), {ic.name + " " + wire, 0.0});
             if (!std::isnan(diff)) worst->second = std::max(worst->second, diff);
             std::fprintf(out.f, "icet,%d,%s,%d,%d,-1,%s,-,1x1,%s,active-pixels,%s,%.9g,0,%.9g,0,%.9g,%.9g,%.0f,%.1f,0,0,0,0,0,gather,"
-                         "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,nan,nan,nan,nan,nan,nan,nan,%s\n", n, grid_text.c_str(), v, rep, ic.name.c_str(), wire.c_str(),
+                         "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,nan,nan,nan,nan,nan,nan,nan,%s,%.9g,%.9g,%.9g,0\n", n, grid_text.c_str(), v, rep, ic.name.c_str(), wire.c_str(),
                          early_text.c_str(), render_s, seconds, seconds, seconds, bytes_max, bytes_sum / n,
                          ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "rgba32f" : "rgba8", sc.width, sc.height, active.sum,
-                         active.max, active.composite, diff, ic.color == ICET_IMAGE_COLOR_RGBA_UBYTE && !ic.convert_in_timer ? "rgba8" : "rgba32f");
+                         active.max, active.composite, diff, ic.color == ICET_IMAGE_COLOR_RGBA_UBYTE && !ic.convert_in_timer ? "rgba8" : "rgba32f",
+                         compute_root, compute_max_other, compute_sum / n);
             if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0) {
               std::ofstream img(save_dir + "/" + ic.name + "_" + wire + ".f32", std::ios::binary);
               img.write(reinterpret_cast<const char*>(rgba.data()), std::streamsize(rgba.size() * sizeof(float)));

@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dsh/error.hpp"
@@ -48,9 +49,9 @@ struct layout {
 // position order[q] is outside 0..n-1 or the same as an earlier rank's;
 // field_of(q) names the field ("ranks[3].order", "visibility_position").
 template <class FieldOf>
-void check_permutation(std::span<const int> order, FieldOf&& field_of) {
+void check_permutation(std::span<const int> order, FieldOf&& field_of, std::vector<int>& seen) {
   const int n = int(order.size());
-  std::vector<int> seen(order.size(), -1);
+  seen.assign(order.size(), -1);
   for (int q = 0; q < n; ++q) {
     const int k = order[std::size_t(q)];
     if (k < 0 || k >= n)
@@ -62,6 +63,11 @@ void check_permutation(std::span<const int> order, FieldOf&& field_of) {
                       "'s (positions must be a permutation)");
     seen[std::size_t(k)] = q;
   }
+}
+template <class FieldOf>
+void check_permutation(std::span<const int> order, FieldOf&& field_of) {
+  std::vector<int> seen;
+  check_permutation(order, std::forward<FieldOf>(field_of), seen);
 }
 
 // Throws dsh::error naming the rank, the field and the value of the first

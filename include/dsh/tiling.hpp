@@ -34,18 +34,18 @@ class tiling {
 
   tiling(int width, int height, int columns, int rows)
       : width_(width), height_(height), columns_(columns), rows_(rows) {
-    const std::string value = std::to_string(columns) + "x" + std::to_string(rows);
+    auto value = [&] { return std::to_string(columns) + "x" + std::to_string(rows); };  // formatted only for an error
     if (width < 1 || height < 1)
       throw error(-1, "screen", std::to_string(width) + "x" + std::to_string(height), "screen must be at least 1x1");
-    if (columns < 1 || rows < 1) throw error(-1, "tiles", value, "need at least one tile in each direction");
+    if (columns < 1 || rows < 1) throw error(-1, "tiles", value(), "need at least one tile in each direction");
     if (columns > width || rows > height)
-      throw error(-1, "tiles", value,
+      throw error(-1, "tiles", value(),
                   "more tiles than pixels on a " + std::to_string(width) + "x" + std::to_string(height) +
                       " screen (at most one tile per pixel column and row)");
     // Counted in 64 bits: 65536 x 65536 tiles would wrap an int to 0.
     const std::int64_t count = std::int64_t(columns) * std::int64_t(rows);
     if (count > max_tiles)
-      throw error(-1, "tiles", value,
+      throw error(-1, "tiles", value(),
                   std::to_string(count) + " tiles; at most " + std::to_string(max_tiles) +
                       " (2^20) tiles in all (planners and engines keep per-tile lists)");
   }

@@ -212,13 +212,14 @@ void build_message(byte_buffer& out, image_view<const Accum> buf, image_view<con
 
 // Splits a received message into its pieces; the receiver knows the regions
 // from the schedule. Throws dsh::error if the message does not match them.
+// Into `pieces` (cleared first; its allocation is reused).
 template <pixel_format Wire>
-[[nodiscard]] std::vector<piece_view> parse_message(std::span<const std::byte> msg, std::span<const rect> regions,
-                                                    int src = -1) {
+void parse_message_into(std::vector<piece_view>& pieces, std::span<const std::byte> msg, std::span<const rect> regions,
+                        int src = -1) {
   auto bad = [&](const std::string& why) { throw error(src, "message", std::to_string(msg.size()) + " bytes", why); };
+  pieces.clear();
   if (msg.size() < 4) bad("truncated message");
   if (detail::get_u32(msg.data()) != regions.size()) bad("piece count differs from the schedule");
-  std::vector<piece_view> pieces;
   pieces.reserve(regions.size());
   std::size_t at = 4;
   for (const rect& r : regions) {
@@ -236,6 +237,12 @@ template <pixel_format Wire>
     at += bytes;
   }
   if (at != msg.size()) bad("trailing bytes after the last piece");
+}
+template <pixel_format Wire>
+[[nodiscard]] std::vector<piece_view> parse_message(std::span<const std::byte> msg, std::span<const rect> regions,
+                                                    int src = -1) {
+  std::vector<piece_view> pieces;
+  parse_message_into<Wire>(pieces, msg, regions, src);
   return pieces;
 }
 

@@ -29,6 +29,7 @@
 namespace dsh {
 
 // The rect each rank's working buffer must cover (dsh/detail/execution.hpp).
+using detail::buffer_hull;
 using detail::buffer_hulls;
 
 // Which of rank q's pixels its working buffer must hold before stage 0, for

@@ -35,6 +35,17 @@ if(DSH_SMPI)
                          PROPERTIES TIMEOUT 900 ENVIRONMENT "TMPDIR=${CMAKE_CURRENT_BINARY_DIR}")
   endforeach()
 else()
+  # Zero heap allocations per steady-state frame (operator new counted; not
+  # under SimGrid, whose runtime shares the process's allocator).
+  add_executable(dsh-test-mpi-allocations test_allocations.cpp)
+  target_link_libraries(dsh-test-mpi-allocations PRIVATE dsh::mpi dsh_warnings)
+  foreach(np 1 2 3 4)
+    add_test(NAME "mpi: a steady-state frame allocates nothing n=${np}"
+             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS}
+                     $<TARGET_FILE:dsh-test-mpi-allocations> ${MPIEXEC_POSTFLAGS})
+    set_tests_properties("mpi: a steady-state frame allocates nothing n=${np}" PROPERTIES TIMEOUT 120
+                         ENVIRONMENT "${DSH_MPI_ENV}")
+  endforeach()
   foreach(np 1 2 3 4 5 7 8)
     add_test(NAME "mpi: compositor n=${np}"
              COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS}

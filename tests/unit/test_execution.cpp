@@ -1,10 +1,11 @@
-// The dataflow graph of dsh/detail/execution.hpp (plan_flow), the one the MPI
-// exchange runs: executed in process with every rank's sends and pieces
-// interleaved in random orders that respect only the graph's edges and
-// message arrival, it must give the in-process engine's buffers bit for bit.
-// A missing edge shows as a send built too early or too late, or pieces on a
-// pixel applied out of order (the binary16 wire and overlapping random
-// rects make either change bits).
+// The dataflow graph of dsh/detail/execution.hpp (plan_flow), the one the
+// executor runs over MPI and in process: with every rank progressing in
+// random orders (serial::run's progress_seed), the buffers must be the same
+// bits as rank-by-rank progress, and the result within the composite's
+// error bound of the long-double front-to-back composite (the independent
+// reference). A missing edge shows as a send built too early or too late,
+// or pieces on a pixel applied out of order (the binary16 wire and
+// overlapping random rects make either change bits).
 #include <catch2/catch.hpp>
 
 #include <iterator>
@@ -17,6 +18,7 @@
 #include "dsh/plan.hpp"
 #include "dsh/serial/execute.hpp"
 #include "dsh/wire.hpp"
+#include "support/exact.hpp"
 #include "support/toys.hpp"
 
 namespace {
@@ -49,84 +51,51 @@ world random_world(std::mt19937& rng, int n) {
   return w;
 }
 
-// Runs s the dataflow way, choosing at random among whatever is ready on any rank.
+// Runs s with the one executor (serial::run over the loopback), its ranks
+// progressing in the order drawn from `seed` (0: rank by rank), with tags
+// repeating every `tag_period` stages.
 template <class Wire>
-std::vector<dsh::image<dsh::rgba32f>> run_flow(const world& w, const dsh::schedule& s, std::mt19937& rng, int tag_period) {
-  const int n = w.l.size();
-  const std::vector<dsh::rect> hull = dsh::buffer_hulls(w.l, s);
-  std::vector<dsh::image<dsh::rgba32f>> buf(static_cast<std::size_t>(n));
-  std::vector<dsh::detail::rank_flow> flow;
-  for (int q = 0; q < n; ++q) {
-    dsh::fill_working_buffer<dsh::rgba32f, dsh::rgba32f>(buf[std::size_t(q)], w.l, hull[std::size_t(q)], q,
-                                                                w.partials[std::size_t(q)].const_view());
-    flow.push_back(dsh::detail::plan_flow(s, w.l.order, q, tag_period));
-  }
+std::vector<dsh::image<dsh::rgba32f>> run_flow(const world& w, const dsh::schedule& s, unsigned seed, int tag_period) {
   // Sender and receiver must agree on every message: same stage, peer and tasks.
+  const int n = w.l.size();
   std::map<std::tuple<int, int, int>, std::vector<int>> sent, received;
   for (int q = 0; q < n; ++q) {
-    for (const auto& m : flow[std::size_t(q)].out) sent[{m.stage, q, m.peer}] = m.tasks;
-    for (const auto& m : flow[std::size_t(q)].in) received[{m.stage, m.peer, q}] = m.tasks;
+    const dsh::detail::rank_flow f = dsh::detail::plan_flow(s, w.l.order, q, tag_period);
+    for (const auto& m : f.out) sent[{m.stage, q, m.peer}] = m.tasks;
+    for (const auto& m : f.in) received[{m.stage, m.peer, q}] = m.tasks;
   }
   REQUIRE(sent == received);
-  struct state {
-    std::vector<int> send_waits, piece_waits;
-    std::vector<char> sent, applied;
-  };
-  std::vector<state> st(static_cast<std::size_t>(n));
-  for (int q = 0; q < n; ++q) {
-    const auto& f = flow[std::size_t(q)];
-    st[std::size_t(q)] = {f.send_waits, f.piece_waits, std::vector<char>(f.out.size(), 0), std::vector<char>(f.pieces.size(), 0)};
-    for (int& waits : st[std::size_t(q)].piece_waits) ++waits;  // and for its message
-  }
-  std::map<std::tuple<int, int, int>, std::pair<dsh::byte_buffer, std::vector<dsh::piece_view>>> wire;
-  std::vector<Wire> scratch;
-  const dsh::detail::flush_guard no_subnormals;
-  for (;;) {
-    std::vector<std::pair<int, int>> ready;  // (rank, send m) or (rank, -1 - piece p)
-    for (int q = 0; q < n; ++q) {
-      const auto& f = flow[std::size_t(q)];
-      state& x = st[std::size_t(q)];
-      for (std::size_t m = 0; m < f.out.size(); ++m)
-        if (!x.sent[m] && x.send_waits[m] == 0) ready.emplace_back(q, int(m));
-      for (std::size_t p = 0; p < f.pieces.size(); ++p)
-        if (!x.applied[p] && x.piece_waits[p] == 0) ready.emplace_back(q, -1 - int(p));
-    }
-    if (ready.empty()) break;
-    const auto [q, what] = ready[rng() % ready.size()];
-    const auto& f = flow[std::size_t(q)];
-    state& x = st[std::size_t(q)];
-    if (what >= 0) {
-      const auto& m = f.out[std::size_t(what)];
-      const std::vector<dsh::rect> regions = dsh::detail::message_regions(s, m.tasks);
-      auto& [bytes, pieces] = wire[{m.stage, q, m.peer}];
-      dsh::build_message<Wire, dsh::rgba32f>(bytes, buf[std::size_t(q)].const_view(), regions, dsh::encoding::active_runs,
-                                             scratch);
-      pieces = dsh::parse_message<Wire>(bytes, regions, q);
-      x.sent[std::size_t(what)] = 1;
-      for (int p : f.send_then_piece[std::size_t(what)]) --x.piece_waits[std::size_t(p)];
-      // Arrival at the receiver.
-      const auto& g = flow[std::size_t(m.peer)];
-      for (std::size_t p = 0; p < g.pieces.size(); ++p) {
-        const auto& in = g.in[std::size_t(g.pieces[p].message)];
-        if (in.stage == m.stage && in.peer == q) --st[std::size_t(m.peer)].piece_waits[p];
+  std::vector<dsh::image_view<const dsh::rgba32f>> views;
+  for (const auto& p : w.partials) views.push_back(p.const_view());
+  dsh::engine_options o;
+  o.progress_seed = seed;
+  o.tag_period = tag_period;
+  return dsh::serial::run<dsh::rgba32f, Wire>(w.l, s, std::span<const dsh::image_view<const dsh::rgba32f>>(views), o);
+}
+
+// The independent reference: max over pixels of the norm error of the
+// assembled result against the long-double front-to-back composite, over
+// the bound for m inputs (<= 1: within it).
+template <class Wire>
+double error_over_bound(const world& w, const dsh::schedule& s, const std::vector<dsh::image<dsh::rgba32f>>& buffers) {
+  const dsh::image<dsh::rgba32f> img = dsh::serial::assemble<dsh::rgba32f>(s, buffers);
+  const std::vector<int> ranks = dsh::front_to_back(w.l);
+  const int n = w.l.size();
+  double worst = 0;
+  for (int y = 0; y < w.l.height; ++y)
+    for (int x = 0; x < w.l.width; ++x) {
+      dsh_test::long_pixel acc{0, 0, 0, 0};
+      int m = 0;
+      for (const int q : ranks) {
+        if (!w.l.rects[std::size_t(q)].contains(dsh::rect{x, y, x + 1, y + 1})) continue;
+        acc = dsh_test::over_long(acc, dsh_test::exact_long(w.partials[std::size_t(q)].at(x, y)));
+        ++m;
       }
-    } else {
-      const std::size_t p = std::size_t(-1 - what);
-      const auto& fp = f.pieces[p];
-      const auto& in = f.in[std::size_t(fp.message)];
-      const dsh::task& tk = s.tasks[std::size_t(fp.task)];
-      dsh::composite_piece<dsh::rgba32f, Wire>(buf[std::size_t(q)].view(),
-                                               wire.at({in.stage, in.peer, q}).second[std::size_t(fp.piece)], tk.src_in_front);
-      x.applied[p] = 1;
-      for (int m : f.piece_then_send[p]) --x.send_waits[std::size_t(m)];
-      for (int r : f.piece_then_piece[p]) --x.piece_waits[std::size_t(r)];
+      m = std::max(m, 1);
+      const double bound = dsh::composite_error_bound<dsh::rgba32f, Wire>(m, 2 * n * (1 + int(s.stage_count())));
+      worst = std::max(worst, double(dsh_test::composite_norm_error(img.at(x, y), acc)) / bound);
     }
-  }
-  for (int q = 0; q < n; ++q) {
-    for (char c : st[std::size_t(q)].sent) REQUIRE(c);
-    for (char c : st[std::size_t(q)].applied) REQUIRE(c);
-  }
-  return buf;
+  return worst;
 }
 
 }  // namespace
@@ -143,12 +112,13 @@ TEST_CASE("plan_flow: any order its edges allow gives the in-process engine's bi
       for (const dsh::schedule& t : {s, dsh::deliver_to(w.l, s, n - 1)}) {
         std::vector<dsh::image_view<const dsh::rgba32f>> views;
         for (const auto& p : w.partials) views.push_back(p.const_view());
-        const auto want = dsh::serial::run<dsh::rgba32f, dsh::rgba16f>(
-            w.l, t, std::span<const dsh::image_view<const dsh::rgba32f>>(views));
+        const auto want = run_flow<dsh::rgba16f>(w, t, 0, dsh::exchange_tag_period);
+        INFO("round " << round << " " << m.name);
+        REQUIRE(error_over_bound<dsh::rgba16f>(w, t, want) <= 1.0);
         for (int trial = 0; trial < 3; ++trial) {
-          INFO("round " << round << " " << m.name << " trial " << trial);
+          INFO("trial " << trial);
           // A tag period of 2 makes stages share tags: the chains must order them.
-          const auto got = run_flow<dsh::rgba16f>(w, t, rng, trial == 2 ? 2 : 16000);
+          const auto got = run_flow<dsh::rgba16f>(w, t, unsigned(rng() | 1u), trial == 2 ? 2 : dsh::exchange_tag_period);
           for (int q = 0; q < n; ++q) REQUIRE(got[std::size_t(q)] == want[std::size_t(q)]);
         }
       }
@@ -180,9 +150,17 @@ TEST_CASE("plan_flow: a send reads its stage's start even where a piece of that 
   s.owners = {{overlap, 2}};
   std::vector<dsh::image_view<const dsh::rgba32f>> views;
   for (const auto& p : w.partials) views.push_back(p.const_view());
-  const auto want = dsh::serial::run<dsh::rgba32f, dsh::rgba32f>(w.l, s, std::span<const dsh::image_view<const dsh::rgba32f>>(views));
+  const auto want = run_flow<dsh::rgba32f>(w, s, 0, dsh::exchange_tag_period);
+  // Rank 2's result is rank 1's overlap over rank 0's, as they were before
+  // stage 0 (each send read its stage's start), over rank 2's own.
+  for (int y = 0; y < 4; ++y)
+    for (int x = 4; x < 8; ++x) {
+      const dsh::rgba32f front = dsh::over(w.partials[1].at(x, y), w.partials[0].at(x, y));
+      const dsh::rgba32f b = w.partials[2].at(x, y);
+      REQUIRE(want[2].at(x, y) == dsh::over(front, b));
+    }
   for (int trial = 0; trial < 20; ++trial) {
-    const auto got = run_flow<dsh::rgba32f>(w, s, rng, 16000);
+    const auto got = run_flow<dsh::rgba32f>(w, s, unsigned(rng() | 1u), dsh::exchange_tag_period);
     for (int q = 0; q < 3; ++q) REQUIRE(got[std::size_t(q)] == want[std::size_t(q)]);
   }
 }

@@ -115,8 +115,16 @@ struct execution_plan {
   return message_flags(m.tasks, per_task);
 }
 
-// The rect each rank's working buffer must cover: its own rect and every
+// The rect rank q's working buffer must cover: its own rect and every
 // region it sends or receives.
+[[nodiscard]] inline rect buffer_hull(const layout& l, const schedule& s, int q) {
+  rect hull = l.rects[std::size_t(q)].empty() ? rect{} : l.rects[std::size_t(q)];
+  for (const task& t : s.tasks)
+    if (t.dst == q || t.src == q) hull = unite(hull, t.region);
+  return hull;
+}
+
+// The same for every rank.
 [[nodiscard]] inline std::vector<rect> buffer_hulls(const layout& l, const schedule& s) {
   std::vector<rect> hull(l.rects.size());
   for (std::size_t q = 0; q < hull.size(); ++q) hull[q] = l.rects[q].empty() ? rect{} : l.rects[q];

@@ -16,3 +16,4 @@
 #include "dsh/mpi/metadata.hpp"
 #include "dsh/mpi/options.hpp"
 #include "dsh/mpi/record.hpp"
+#include "dsh/mpi/tags.hpp"

@@ -13,6 +13,7 @@
 #include "dsh/cost_model.hpp"
 #include "dsh/image.hpp"
 #include "dsh/mpi/error.hpp"
+#include "dsh/mpi/tags.hpp"
 #include "dsh/over.hpp"
 #include "dsh/receive.hpp"
 #include "dsh/wire.hpp"
@@ -24,7 +25,7 @@ namespace dsh::mpi {
 // timing messages of many one-pixel pieces; broadcast from rank 0, so every
 // rank gets the same numbers (and so picks the same tiling). Timings vary
 // from run to run: the model is an estimate.
-[[nodiscard]] inline cost_model calibrate_cost_model(MPI_Comm comm, int tag = 6002) {
+[[nodiscard]] inline cost_model calibrate_cost_model(MPI_Comm comm, int tag = calibration_tag) {
   std::array<double, 4> m{0, 0, 0, 0};
   int me = 0, n = 1;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");

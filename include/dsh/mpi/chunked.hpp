@@ -41,11 +41,24 @@ inline void check_chunk_limit(std::size_t bytes) {
 // once; wait() completes every message posted.
 class chunked_sends {
  public:
-  chunked_sends(MPI_Comm comm, int tag, std::size_t limit) : comm_(comm), tag_(tag), limit_(limit) {
-    detail::check_chunk_limit(limit);
-  }
+  chunked_sends(MPI_Comm comm, int tag, std::size_t limit) { reset(comm, tag, limit); }
+  // Unusable until reset(): for a workspace that keeps one from frame to frame.
+  chunked_sends() = default;
   chunked_sends(const chunked_sends&) = delete;
   chunked_sends& operator=(const chunked_sends&) = delete;
+  chunked_sends(chunked_sends&&) noexcept = default;
+  chunked_sends& operator=(chunked_sends&&) noexcept = default;
+
+  // Starts afresh (every message posted before must be waited for), keeping
+  // the request list's allocation.
+  void reset(MPI_Comm comm, int tag, std::size_t limit) {
+    detail::check_chunk_limit(limit);
+    comm_ = comm, tag_ = tag, limit_ = limit;
+    requests_.clear();
+    waited_ = 0;
+  }
+  // Room for this many single-chunk posts without allocating.
+  void reserve(std::size_t posts) { requests_.reserve(posts); }
 
   // Posts bytes [data, data + bytes) to dst; the memory must stay untouched until wait().
   void post(const std::byte* data, std::size_t bytes, int dst) { post(data, bytes, dst, tag_); }
@@ -62,9 +75,13 @@ class chunked_sends {
     }
   }
   void wait() {
+    const double t0 = MPI_Wtime();
     detail::check(MPI_Waitall(int(requests_.size()), requests_.data(), MPI_STATUSES_IGNORE), "MPI_Waitall");
+    waited_ += MPI_Wtime() - t0;
     requests_.clear();
   }
+  // Seconds spent blocked in wait() since construction or reset().
+  [[nodiscard]] double waited_seconds() const noexcept { return waited_; }
   // Whether every message posted so far has left (completed requests stay
   // as MPI_REQUEST_NULL until wait()); does not block.
   [[nodiscard]] bool test() {
@@ -74,10 +91,11 @@ class chunked_sends {
   }
 
  private:
-  MPI_Comm comm_;
-  int tag_;
-  std::size_t limit_;
+  MPI_Comm comm_ = MPI_COMM_NULL;
+  int tag_ = 0;
+  std::size_t limit_ = default_max_message_bytes;
   std::vector<MPI_Request> requests_;
+  double waited_ = 0;
 };
 
 // Receives (of an exchange or a gather), each into a buffer that bounds
@@ -85,11 +103,33 @@ class chunked_sends {
 // compositing overlaps communication).
 class chunked_receives {
  public:
-  chunked_receives(MPI_Comm comm, int tag, std::size_t limit) : comm_(comm), tag_(tag), limit_(limit) {
-    detail::check_chunk_limit(limit);
-  }
+  chunked_receives(MPI_Comm comm, int tag, std::size_t limit) { reset(comm, tag, limit); }
+  // Unusable until reset(): for a workspace that keeps one from frame to frame.
+  chunked_receives() = default;
   chunked_receives(const chunked_receives&) = delete;
   chunked_receives& operator=(const chunked_receives&) = delete;
+  chunked_receives(chunked_receives&&) noexcept = default;
+  chunked_receives& operator=(chunked_receives&&) noexcept = default;
+
+  // Starts afresh (nothing may be pending), keeping the lists' allocations;
+  // slots count from 0 again.
+  void reset(MPI_Comm comm, int tag, std::size_t limit) {
+    detail::check_chunk_limit(limit);
+    comm_ = comm, tag_ = tag, limit_ = limit;
+    slots_.clear();
+    requests_.clear();
+    pending_ = 0;
+    waited_ = 0;
+  }
+  // Seconds spent blocked in MPI_Waitsome since construction or reset().
+  [[nodiscard]] double waited_seconds() const noexcept { return waited_; }
+  // Room for this many posts without allocating.
+  void reserve(std::size_t posts) {
+    slots_.reserve(posts);
+    requests_.reserve(posts);
+    indices_.reserve(posts);
+    statuses_.reserve(posts);
+  }
 
   // Posts the first chunk of a message from src into [data, data + capacity);
   // its slot is the number of posts before it.
@@ -113,8 +153,10 @@ class chunked_receives {
     statuses_.resize(requests_.size());
     for (bool finished_one = false; !finished_one;) {
       int completed = 0;
+      const double t0 = MPI_Wtime();
       detail::check(MPI_Waitsome(int(requests_.size()), requests_.data(), &completed, indices_.data(), statuses_.data()),
                     "MPI_Waitsome");
+      waited_ += MPI_Wtime() - t0;
       if (completed == MPI_UNDEFINED) return false;
       for (int c = 0; c < completed; ++c) {
         const std::size_t i = std::size_t(indices_[std::size_t(c)]);
@@ -150,14 +192,15 @@ class chunked_receives {
                   "MPI_Irecv");
   }
 
-  MPI_Comm comm_;
-  int tag_;
-  std::size_t limit_;
+  MPI_Comm comm_ = MPI_COMM_NULL;
+  int tag_ = 0;
+  std::size_t limit_ = default_max_message_bytes;
   std::vector<slot> slots_;
   std::vector<MPI_Request> requests_;
   std::vector<int> indices_;
   std::vector<MPI_Status> statuses_;
   std::size_t pending_ = 0;
+  double waited_ = 0;
 };
 
 }  // namespace dsh::mpi

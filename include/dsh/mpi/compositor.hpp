@@ -69,6 +69,7 @@ struct frame_times {
   double metadata = 0;  // seconds exchanging records and tight rects
   double planning = 0;  // seconds planning (or checking that the last plan still holds)
   std::int64_t metadata_bytes = 0;  // sent + received
+  double agreement = 0;  // seconds in step 4's agreement (an MPI_Allreduce)
 };
 
 template <blend_policy Blend = over_blend>
@@ -127,11 +128,13 @@ class basic_compositor {
     const image_view<const In> view(local);
     try {
       const double t0 = MPI_Wtime();
-      std::vector<tile_rect> my_tiles;
+      std::vector<tile_rect>& my_tiles = my_tiles_;
+      my_tiles.clear();
       const frame_record mine = local_record(view, visibility_position, my_tiles);
       frame_times times;
       const double m0 = MPI_Wtime();
-      const std::vector<frame_record> records = exchange_records(comm_->get(), mine);
+      exchange_records(comm_->get(), mine, record_ints_, records_);
+      const std::vector<frame_record>& records = records_;
       times.metadata = MPI_Wtime() - m0;
       times.metadata_bytes = std::int64_t(frame_record::ints * sizeof(int)) * size();  // sent 1, received n - 1
       agree_on_records(records);
@@ -143,7 +146,11 @@ class basic_compositor {
       const double t2 = MPI_Wtime();
       t.note_copied(finish(f, failure, native_rgba8_frame<In>()));
       const double t3 = MPI_Wtime();
-      f.stats = frame_statistics(t, t1 - t0, t2 - t1, t3 - t2, t3 - t0, times, failure);
+      // Compute: the frame less what this rank spent blocked in MPI (the
+      // metadata's collectives, the agreement, waiting for messages).
+      const double waited = times.metadata + times.agreement + buffers_.exchange.waited +
+                            (options_.result.gather ? buffers_.gather.waited : 0.0);
+      f.stats = frame_statistics(t, t1 - t0, t2 - t1, t3 - t2, t3 - t0, std::max(0.0, (t3 - t0) - waited), times, failure);
       // Automatic tiles learn from this frame's time (reduced: the same on every rank).
       if (options_.method.tiled && options_.tiles.automatic) auto_.observe(f.stats.composite.max);
     } catch (...) {
@@ -186,11 +193,11 @@ class basic_compositor {
   template <class In>
   void plan_frame(image_view<const In> view, const std::vector<frame_record>& records, std::vector<tile_rect>& my_tiles,
                   held_failure& failure, frame_times& times) {
-    layout l = layout_from_records(records, options_.width, options_.height);
-    plan_options po{1, 1, options_.k, std::nullopt};
+    layout& l = incoming_;  // kept between frames for its allocations
+    layout_from_records(records, options_.width, options_.height, l, seen_);
     const int root = options_.result.gather ? options_.result.root : -1;
+    tiling t;
     if (options_.method.tiled) {
-      tiling t;
       if (!options_.tiles.automatic) {
         t = fixed_tiling(options_);
         const double m0 = MPI_Wtime();
@@ -202,24 +209,28 @@ class basic_compositor {
         const cost_model model = !estimate ? cost_model{} : options_.cost_model ? *options_.cost_model : measure_cost_model();
         t = auto_.choose<Blend>(comm_->get(), options_, l, view, records, model, estimate, my_tiles, failure);
       }
-      po.tile_columns = t.columns();
-      po.tile_rows = t.rows();
-      if (plans_own_tiles(options_) && !(rank() == root && root_plans_every_tile(options_, size())))
-        po.only_tiles = tiles_taking_part(options_.method, l, t, rank());
     }
+    const bool own_tiles = options_.method.tiled && plans_own_tiles(options_) &&
+                           !(rank() == root && root_plans_every_tile(options_, size()));
     // Planning, reshaping and checking reach the same verdict on every rank
     // that plans a tile (they see the same inputs for it); running out of
-    // memory is local. Both are held and agreed on in step 4.
+    // memory is local. Both are held and agreed on in step 4. The plan is
+    // a function of the layout and the tiling (the tiles a rank plans follow
+    // from them, the other plan options are the compositor's), so a frame
+    // with both unchanged reuses it without building anything.
     const double p0 = MPI_Wtime();
-    reused_ = plan_valid_ && po == plan_options_ && same_layout(l, layout_);
+    reused_ = plan_valid_ && plan_options_.tile_columns == t.columns() && plan_options_.tile_rows == t.rows() &&
+              plan_options_.only_tiles.has_value() == own_tiles && same_layout(l, layout_);
     if (!reused_) {
       plan_valid_ = false;
       attempt(failure, rank(), "planning", [&] {
+        plan_options po{t.columns(), t.rows(), options_.k, std::nullopt};
+        if (own_tiles) po.only_tiles = tiles_taking_part(options_.method, l, t, rank());
         schedule s = frame_plan(options_, l, po);
         if (options_.validate && !po.only_tiles) validate(l, s);  // a rank's own tiles are not the whole screen
         check_piece_sizes(s, bytes_per_pixel(options_.wire), bytes_per_pixel(options_.final_format),
                           options_.result.gather ? options_.result.root : -1);
-        layout_ = std::move(l);
+        std::swap(layout_, l);  // the old layout's vectors are the next frame's
         schedule_ = std::move(s);
         plan_options_ = std::move(po);
         plan_valid_ = true;
@@ -240,24 +251,28 @@ class basic_compositor {
   // size (one MPI_Gather of an integer, counted as metadata).
   template <class In>
   void prepare(frame& f, held_failure& failure, frame_times& times) {
-    std::vector<std::size_t> sizes;
+    std::vector<std::size_t>& sizes = buffers_.root_gather_sizes;
     const bool sized = options_.result.gather && !root_knows_owners(options_, size());
     if (sized) {
       std::size_t mine = 0;
       if (!failure.any())
         attempt(failure, rank(), "gather sizes", [&] {
-          const std::vector<rect> owned = detail::owned_regions(schedule_, rank());
+          std::vector<rect>& owned = buffers_.owned;
+          detail::owned_regions_into(owned, schedule_, rank());
           mine = visit_format(options_.final_format, [&]<class Final>() { return gather_message_bytes<Final>(owned); });
         });
       const double m0 = MPI_Wtime();
-      sizes = gather_message_sizes(comm_->get(), mine, options_.result.root);
+      gather_message_sizes(comm_->get(), mine, options_.result.root, sizes);
       times.metadata += MPI_Wtime() - m0;
       times.metadata_bytes += std::int64_t(sizeof(unsigned long long)) * (rank() == options_.result.root ? size() - 1 : 1);
     }
     attempt(failure, rank(), "buffers", [&] {
-      buffers_.template reserve<In, Blend>(options_, layout_, schedule_, rank(), size(), f, sized ? &sizes : nullptr);
+      buffers_.template reserve<In, Blend>(options_, layout_, schedule_, rank(), size(), f, sized ? &sizes : nullptr,
+                                           reused_);
     });
+    const double a0 = MPI_Wtime();
     agree(comm_->get(), failure.own);
+    times.agreement = MPI_Wtime() - a0;
   }
 
   // Step 5: the exchange. Float partials, and rgba8 partials on the native
@@ -269,7 +284,7 @@ class basic_compositor {
   template <class In>
   traffic run_exchange(image_view<const In> view, held_failure& failure) {
     const int me = rank();
-    const exchange_options eo{options_.encoding, 7000, options_.max_message_bytes};
+    const exchange_options eo{options_.encoding, exchange_tag_base, options_.max_message_bytes};
     // Composites into `buffer` (of the partial's own format: the partial's
     // pixels are copied, sent from where they are, never converted).
     auto run_in_place = [&]<class Accum>(image<Accum>& buffer, auto wire_tag) {
@@ -335,9 +350,11 @@ class basic_compositor {
 
   // Step 7 (throws on every rank if any rank holds a failure).
   frame_stats frame_statistics(const traffic& t, double plan_s, double exchange_s, double gather_s, double total_s,
-                               const frame_times& times, const held_failure& failure) {
+                               double compute_s, const frame_times& times, const held_failure& failure) {
     frame_stats st = local_frame_stats(options_.method.name, options_.wire, options_.final_format, size(), schedule_,
                                        t, plan_s, exchange_s, gather_s, total_s);
+    st.compute_seconds = compute_s;
+    st.root = options_.result.gather ? options_.result.root : -1;
     st.metadata_seconds = times.metadata;
     st.planning_seconds = times.planning;
     st.local_metadata_bytes = times.metadata_bytes;
@@ -360,6 +377,11 @@ class basic_compositor {
   std::optional<cost_model> model_;
   frame_buffers buffers_;
   stats_reduction_op stats_op_;  // created once, not every frame
+  // Per-frame lists kept for their allocations (a steady frame allocates nothing).
+  std::vector<tile_rect> my_tiles_;
+  std::vector<int> record_ints_, seen_;
+  std::vector<frame_record> records_;
+  layout incoming_;
 };
 
 // The compositor with ordered premultiplied over.

@@ -42,6 +42,13 @@ struct frame_buffers {
   exchange_workspace exchange;
   gather_workspace gather;
   fill_plan fill;  // this frame's, kept for its allocations
+  // The compiled part of this rank's frame (its buffer hull, fill plan and
+  // exchange program), valid for the plan last reserved for while `compiled`.
+  rect hull{};
+  bool compiled = false;
+  format compiled_input = format::rgba32f;
+  std::vector<std::size_t> root_gather_sizes;  // the root's, when its plan does not hold every owner region
+  std::vector<rect> owned;                // this rank's owner regions, while sizing its gather message
 
   // Sizes every buffer for rank me's part of running s and gathering (or
   // keeping) its result: the working buffer (a gathering root's covers the
@@ -50,14 +57,21 @@ struct frame_buffers {
   // image in f (with `gather_sizes`, each rank's gather message size, when
   // the root's plan does not hold every owner region). Throws the error rank
   // me reports: the step that ran out of memory, with its size when known.
+  // With plan_unchanged (the plan of the last call, with the same options
+  // and input format) the compiled part is kept: a steady frame allocates nothing.
   template <class In, blend_policy Blend>
   void reserve(const options& o, const layout& l, const schedule& s, int me, int n, frame& f,
-               const std::vector<std::size_t>* gather_sizes = nullptr) {
+               const std::vector<std::size_t>* gather_sizes = nullptr, bool plan_unchanged = false) {
     const char* step = "working buffer";
     std::size_t bytes = 0;
     try {
+      const bool recompile = !(plan_unchanged && compiled && compiled_input == format_of_input<In>());
+      if (recompile) {
+        compiled = false;
+        hull = buffer_hull(l, s, me);
+      }
       const bool root_gathers = o.result.gather && me == o.result.root;
-      const rect r = root_gathers ? l.screen() : buffer_hulls(l, s)[std::size_t(me)];
+      const rect r = root_gathers ? l.screen() : hull;
       const bool native = composites_in_rgba8(o, format_of_input<In>());
       const format accum = native ? format::rgba8 : format::rgba32f;
       bytes = std::size_t(r.area()) * bytes_per_pixel(accum);
@@ -79,15 +93,17 @@ struct frame_buffers {
         reuse_result(working);
       step = "exchange buffers";
       bytes = 0;
-      if (std::is_same_v<In, rgba32f> || native) {
-        fill = plan_fill(l, s, me);
-        // Only a gathering root's result in the buffer's format (the buffer
-        // itself) is read outside the drawn bounds at the end (gather.hpp);
-        // elsewhere, when none of this rank's tasks reaches outside them
-        // either, the buffer is never read there, so it need not be filled there.
-        if (!(root_gathers && o.final_format == accum)) clip_fill_to_drawn(l, s, me);
+      if (recompile) {
+        if (std::is_same_v<In, rgba32f> || native) {
+          fill = plan_fill(l, s, me);
+          // Only a gathering root's result in the buffer's format (the buffer
+          // itself) is read outside the drawn bounds at the end (gather.hpp);
+          // elsewhere, when none of this rank's tasks reaches outside them
+          // either, the buffer is never read there, so it need not be filled there.
+          if (!(root_gathers && o.final_format == accum)) clip_fill_to_drawn(l, s, me);
+        }
+        visit_format(o.wire, [&]<class W>() { reserve_exchange<W>(exchange, l, s, me); });
       }
-      visit_format(o.wire, [&]<class W>() { reserve_exchange<W>(exchange, l, s, me); });
       step = "gather buffers";
       if (o.result.gather)
         visit_format(o.final_format, [&]<class Final>() {
@@ -98,6 +114,8 @@ struct frame_buffers {
             reserve_gather<Final, Blend>(gather, l, s, me, n, o.result.root, o.background, f.final_image, gather_sizes,
                                          o.max_message_bytes, o.collective_gather_from);
         });
+      compiled = true;
+      compiled_input = format_of_input<In>();
     } catch (...) {
       throw detail::current_error(me, step, bytes);
     }

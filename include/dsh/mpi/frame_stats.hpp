@@ -50,6 +50,16 @@ struct frame_stats {
   bool local_plan_reused = false;
   summary metadata_bytes, metadata, planning;
   int plan_reused = 0;
+  // Compute: a rank's frame (total) less the seconds it spent blocked in
+  // MPI (collectives, waiting for messages): what it worked. This rank's,
+  // then over ranks (max and mean), the gathering root's and the most of
+  // any other rank's (root = -1 for a distributed result: then busiest_other
+  // is the max). A root that works much more than the others is the frame's
+  // critical path (docs/benchmarks.md reports the three).
+  double compute_seconds = 0;
+  int root = -1;
+  summary compute;
+  double compute_root = 0, compute_busiest_other = 0;
 
   [[nodiscard]] std::string to_json() const {
     auto num = [](double v) {
@@ -68,7 +78,8 @@ struct frame_stats {
            ",\"messages_received\":" + sum(messages_received) + ",\"bytes_copied\":" + sum(bytes_copied) +
            ",\"seconds\":{\"plan\":" + sum(plan) + ",\"metadata\":" + sum(metadata) + ",\"planning\":" + sum(planning) +
            ",\"exchange\":" + sum(exchange) + ",\"gather\":" + sum(gather) + ",\"composite\":" + sum(composite) +
-           ",\"total\":" + sum(total) + "}}";
+           ",\"total\":" + sum(total) + ",\"compute\":{\"max\":" + num(compute.max) + ",\"mean\":" + num(compute.mean) +
+           ",\"root\":" + num(compute_root) + ",\"busiest_other\":" + num(compute_busiest_other) + "}}}";
   }
 };
 
@@ -93,7 +104,7 @@ struct frame_stats {
 }
 
 namespace detail {
-inline constexpr int reduced_fields = 18;  // each reduced by max, then the same by sum
+inline constexpr int reduced_fields = 21;  // each reduced by max, then the same by sum
 
 // MPI user operation on blocks of 2 * reduced_fields doubles: max of the first half, sum of the second.
 inline void max_then_sum(void* in, void* inout, int* len, MPI_Datatype*) {
@@ -147,8 +158,9 @@ inline void reduce_frame_stats(MPI_Comm comm, frame_stats& st, const held_failur
                                    double(t.bytes_copied), st.plan_seconds, st.exchange_seconds, st.gather_seconds,
                                    st.plan_seconds + st.exchange_seconds, st.total_seconds,
                                    double(st.local_metadata_bytes), st.metadata_seconds, st.planning_seconds,
-                                   st.local_plan_reused ? 1.0 : 0.0, double(st.stages),
-                                   failure.own ? double(n - me) : 0.0};
+                                   st.compute_seconds, me == st.root ? 0.0 : st.compute_seconds,
+                                   me == st.root ? st.compute_seconds : 0.0, st.local_plan_reused ? 1.0 : 0.0,
+                                   double(st.stages), failure.own ? double(n - me) : 0.0};
   for (int i = 0; i < fields; ++i) v[std::size_t(fields + i)] = v[std::size_t(i)];
   std::array<double, 2 * fields> r{};
   std::optional<stats_reduction_op> own;
@@ -157,11 +169,14 @@ inline void reduce_frame_stats(MPI_Comm comm, frame_stats& st, const held_failur
   if (const int first = n - int(r[std::size_t(fields - 1)]); first < n) throw_everywhere(comm, first, failure.own);
   summary* out[] = {&st.bytes_sent, &st.bytes_received, &st.pixels_sent, &st.pixels_received,
                           &st.messages_sent, &st.messages_received, &st.bytes_copied, &st.plan, &st.exchange, &st.gather,
-                          &st.composite, &st.total, &st.metadata_bytes, &st.metadata, &st.planning};
+                          &st.composite, &st.total, &st.metadata_bytes, &st.metadata, &st.planning, &st.compute};
   constexpr int summaries = int(sizeof out / sizeof out[0]);
+  static_assert(summaries + 5 == fields, "the fields after the summaries: 2 compute, plan_reused, stages, failure");
   for (int i = 0; i < summaries; ++i) *out[i] = {r[std::size_t(i)], r[std::size_t(fields + i)] / double(n)};
-  st.plan_reused = int(r[std::size_t(fields + summaries)] + 0.5);  // the sum
-  st.stages = int(r[std::size_t(summaries + 1)]);  // the max: ranks that plan their own tiles see their stages
+  st.compute_busiest_other = r[std::size_t(summaries)];  // the max over ranks but the root
+  st.compute_root = r[std::size_t(summaries + 1)];        // the max: only the root's is not 0
+  st.plan_reused = int(r[std::size_t(fields + summaries + 2)] + 0.5);  // the sum
+  st.stages = int(r[std::size_t(summaries + 3)]);  // the max: ranks that plan their own tiles see their stages
 
 }
 

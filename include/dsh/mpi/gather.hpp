@@ -38,14 +38,13 @@
 #include "dsh/mpi/error.hpp"
 #include "dsh/mpi/exchange.hpp"
 #include "dsh/mpi/options.hpp"
+#include "dsh/mpi/tags.hpp"
 #include "dsh/schedule.hpp"
 #include "dsh/receive.hpp"
 #include "dsh/wire.hpp"
 
 namespace dsh::mpi {
 
-// The tag of gather messages (options.hpp lists every tag dsh uses).
-inline constexpr int gather_tag = 6001;
 
 // Buffers kept between frames.
 struct gather_workspace {
@@ -58,6 +57,30 @@ struct gather_workspace {
   image<rgba32f> region;  // one owner region with its background, when it reaches past the buffer
   std::vector<rgba8> background_row8;  // the same two for an rgba8 working buffer
   image<rgba8> region8;
+  // Per-frame lists, kept for their allocations (a steady frame allocates nothing).
+  std::vector<rect> mine;       // this rank's owner regions (reserve_gather, keep_owned)
+  std::vector<rect> sent;       // the same clipped to the drawn bounds
+  std::vector<rect> named;      // the regions a received message names
+  std::vector<piece_view> pieces;
+  std::vector<unsigned long long> sizes;  // root, collective gather: each rank's message bytes
+  std::vector<std::size_t> at;            // root, collective gather: where each message starts in `all`
+  std::vector<int> counts, displs, from;
+  std::vector<std::int64_t> owner_pixels, owner_regions;  // root: per rank, while sizing
+  std::vector<std::ptrdiff_t> row_start, row_next;        // fill_uncovered's row buckets
+  std::vector<std::pair<int, int>> row_spans;
+  std::vector<rgba32f> scratch32;
+  std::vector<rgba16f> scratch16;
+  std::vector<rgba8> scratch8;
+  chunked_receives receives;
+  chunked_sends sends;
+  double waited = 0;  // seconds the last gather spent blocked in MPI (waits, the collective gather)
+
+  template <pixel_format Final>
+  [[nodiscard]] std::vector<Final>& scratch() noexcept {
+    if constexpr (std::is_same_v<Final, rgba8>) return scratch8;
+    else if constexpr (std::is_same_v<Final, rgba16f>) return scratch16;
+    else return scratch32;
+  }
 };
 
 namespace detail {
@@ -94,13 +117,13 @@ inline void append_region_trailer(byte_buffer& out, std::span<const rect> region
 
 // The regions a gather message from rank q names, each inside `screen`; msg
 // is cut to its pieces. Throws dsh::error naming q if it is malformed.
-inline std::vector<rect> read_region_trailer(std::span<const std::byte>& msg, const rect& screen, int q) {
+inline void read_region_trailer(std::vector<rect>& regions, std::span<const std::byte>& msg, const rect& screen, int q) {
   auto bad = [&](const std::string& why) { throw error(q, "gather message", std::to_string(msg.size()) + " bytes", why); };
   if (msg.size() < 4) bad("truncated message");
   const std::size_t count = dsh::detail::get_u32(msg.data() + msg.size() - 4);
   if (count > (msg.size() - 4) / 16) bad("region count " + std::to_string(count) + " does not fit the message");
   const std::byte* at = msg.data() + msg.size() - 4 - 16 * count;
-  std::vector<rect> regions(count);
+  regions.resize(count);
   for (rect& r : regions) {
     const auto v = [&](int i) { return int(std::int32_t(dsh::detail::get_u32(at + 4 * i))); };
     r = rect{v(0), v(1), v(2), v(3)};
@@ -108,7 +131,6 @@ inline std::vector<rect> read_region_trailer(std::span<const std::byte>& msg, co
     if (r.empty() || !screen.contains(r)) bad("region " + to_string(r) + " is empty or outside the screen " + to_string(screen));
   }
   msg = msg.first(msg.size() - region_trailer_bytes(count));
-  return regions;
 }
 
 // The collective gather moves messages in units of 16 bytes (so that MPI's
@@ -136,11 +158,13 @@ template <pixel_format Final>
 // gather_collectively allows, so counts and displacements fit an int). On the root, sizes[q] and
 // at[q] give rank q's message in ws.all.
 inline void gather_messages(MPI_Comm comm, int me, int n, int root, byte_buffer& message, std::size_t bytes,
-                            byte_buffer& all, std::vector<unsigned long long>& sizes, std::vector<std::size_t>& at) {
+                            byte_buffer& all, std::vector<unsigned long long>& sizes, std::vector<std::size_t>& at,
+                            std::vector<int>& counts, std::vector<int>& displs) {
   const unsigned long long mine = bytes;
   sizes.assign(me == root ? std::size_t(n) : 0, 0);
   check(MPI_Gather(&mine, 1, MPI_UNSIGNED_LONG_LONG, sizes.data(), 1, MPI_UNSIGNED_LONG_LONG, root, comm), "MPI_Gather");
-  std::vector<int> counts, displs;
+  counts.clear();
+  displs.clear();
   if (me == root) {
     counts.resize(std::size_t(n));
     displs.resize(std::size_t(n));
@@ -169,16 +193,22 @@ inline void gather_messages(MPI_Comm comm, int me, int n, int root, byte_buffer&
 }  // namespace detail
 
 // Collective: every rank's gather message size at the root (`mine` there
-// is ignored), for a root whose plan does not hold every owner region.
-[[nodiscard]] inline std::vector<std::size_t> gather_message_sizes(MPI_Comm comm, std::size_t mine, int root) {
+// is ignored), for a root whose plan does not hold every owner region: into
+// `sizes` on the root (n entries; emptied elsewhere), reusing its allocation.
+inline void gather_message_sizes(MPI_Comm comm, std::size_t mine, int root, std::vector<std::size_t>& sizes) {
+  static_assert(sizeof(std::size_t) == sizeof(unsigned long long), "sizes travel as unsigned long long");
   int me = 0, n = 1;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
   detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
   const unsigned long long v = me == root ? 0ull : static_cast<unsigned long long>(mine);
-  std::vector<unsigned long long> all(me == root ? std::size_t(n) : 0);
-  detail::check(MPI_Gather(&v, 1, MPI_UNSIGNED_LONG_LONG, all.data(), 1, MPI_UNSIGNED_LONG_LONG, root, comm),
+  sizes.assign(me == root ? std::size_t(n) : 0, 0);
+  detail::check(MPI_Gather(&v, 1, MPI_UNSIGNED_LONG_LONG, sizes.data(), 1, MPI_UNSIGNED_LONG_LONG, root, comm),
                 "MPI_Gather");
-  return std::vector<std::size_t>(all.begin(), all.end());
+}
+[[nodiscard]] inline std::vector<std::size_t> gather_message_sizes(MPI_Comm comm, std::size_t mine, int root) {
+  std::vector<std::size_t> sizes;
+  gather_message_sizes(comm, mine, root, sizes);
+  return sizes;
 }
 
 // v's pixels in regions = Blend(pixel in front, background behind), in place,
@@ -201,7 +231,8 @@ namespace detail {
 // Each row's covered spans are bucketed by row in one flat array (a counting
 // sort over the rows: O(rows + the regions' heights), no allocation per row).
 template <pixel_format P>
-void fill_uncovered(image_view<P> img, std::span<const rect> owners, const P& value) {
+void fill_uncovered(image_view<P> img, std::span<const rect> owners, const P& value, std::vector<std::ptrdiff_t>& start,
+                    std::vector<std::ptrdiff_t>& next, std::vector<std::pair<int, int>>& spans) {
   const rect b = img.bounds();
   std::int64_t covered = 0;
   for (const rect& o : owners) covered += intersect(o, b).area();
@@ -209,7 +240,7 @@ void fill_uncovered(image_view<P> img, std::span<const rect> owners, const P& va
   const std::size_t rows = std::size_t(b.height());
   // start[i]: where row b.y0 + i's spans begin; from a difference array of
   // the number of regions covering each row.
-  std::vector<std::ptrdiff_t> start(rows + 1, 0);
+  start.assign(rows + 1, 0);
   for (const rect& o : owners) {
     const rect c = intersect(o, b);
     if (c.empty()) continue;
@@ -218,8 +249,8 @@ void fill_uncovered(image_view<P> img, std::span<const rect> owners, const P& va
   }
   for (std::size_t i = 1; i <= rows; ++i) start[i] += start[i - 1];  // start[i + 1]: row i's count
   for (std::size_t i = 1; i <= rows; ++i) start[i] += start[i - 1];  // now where each row begins
-  std::vector<std::pair<int, int>> spans(std::size_t(start[rows]));
-  std::vector<std::ptrdiff_t> next(start.begin(), start.end() - 1);
+  spans.resize(std::size_t(start[rows]));
+  next.assign(start.begin(), start.end() - 1);
   for (const rect& o : owners) {
     const rect c = intersect(o, b);
     for (int y = c.y0; y < c.y1; ++y) spans[std::size_t(next[std::size_t(y - b.y0)]++)] = {c.x0, c.x1};
@@ -238,6 +269,12 @@ void fill_uncovered(image_view<P> img, std::span<const rect> owners, const P& va
     std::fill(row.begin() + (x - b.x0), row.end(), value);
   }
 }
+template <pixel_format P>
+void fill_uncovered(image_view<P> img, std::span<const rect> owners, const P& value) {
+  std::vector<std::ptrdiff_t> start, next;
+  std::vector<std::pair<int, int>> spans;
+  fill_uncovered(img, owners, value, start, next, spans);
+}
 }  // namespace detail
 
 namespace detail {
@@ -250,12 +287,17 @@ namespace detail {
   return b;
 }
 
-// The parts of `regions` inside `drawn` that are not empty, in order.
+// The parts of `regions` inside `drawn` that are not empty, in order, into
+// `out` (cleared first; its allocation is reused).
+inline void clip_regions_into(std::vector<rect>& out, std::span<const rect> regions, const rect& drawn) {
+  out.clear();
+  for (const rect& r : regions)
+    if (const rect c = intersect(r, drawn); !c.empty()) out.push_back(c);
+}
 [[nodiscard]] inline std::vector<rect> clip_regions(std::span<const rect> regions, const rect& drawn) {
   std::vector<rect> out;
   out.reserve(regions.size());
-  for (const rect& r : regions)
-    if (const rect c = intersect(r, drawn); !c.empty()) out.push_back(c);
+  clip_regions_into(out, regions, drawn);
   return out;
 }
 
@@ -270,17 +312,16 @@ std::int64_t write_region(image_view<const Accum> src, image_view<Final> dst, co
   return in.area() * std::int64_t(sizeof(Final));
 }
 
-// Rank me's owner regions of s, in list order.
-inline std::vector<rect> owned_regions(const schedule& s, int me) {
-  std::vector<rect> mine;
+// Rank me's owner regions of s, in list order, into `mine` (cleared first).
+inline void owned_regions_into(std::vector<rect>& mine, const schedule& s, int me) {
+  mine.clear();
   for (const owner_region& o : s.owners)
     if (o.owner == me) mine.push_back(o.region);
-  return mine;
 }
-inline std::vector<std::vector<rect>> regions_by_owner(const schedule& s, int n) {
-  std::vector<std::vector<rect>> regions(static_cast<std::size_t>(n));
-  for (const owner_region& o : s.owners) regions[std::size_t(o.owner)].push_back(o.region);
-  return regions;
+inline std::vector<rect> owned_regions(const schedule& s, int me) {
+  std::vector<rect> mine;
+  owned_regions_into(mine, s, me);
+  return mine;
 }
 }  // namespace detail
 
@@ -295,14 +336,18 @@ void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, in
                     const rgba32f& background, any_image& out, const std::vector<std::size_t>* sizes = nullptr,
                     std::size_t chunk_limit = default_max_message_bytes,
                     int collective_from = collective_gather_ranks) {
-  const std::vector<std::vector<rect>> regions = detail::regions_by_owner(s, n);
+  detail::owned_regions_into(ws.mine, s, me);
   int widest = 0;
   for (const owner_region& o : s.owners) widest = std::max(widest, o.region.width());
   if (!Blend::is_identity(background)) detail::background_row_of<Accum>(ws).reserve(std::size_t(widest));
+  ws.sent.reserve(ws.mine.size());
+  ws.scratch<Final>().reserve(std::size_t(widest));
+  const bool collective = detail::gather_collectively<Final>(l.screen(), chunk_limit, n, collective_from);
   if (me != root) {
-    const std::vector<rect>& mine = regions[std::size_t(me)];
+    const std::vector<rect>& mine = ws.mine;
     if (mine.empty()) return;
     ws.message.reserve(detail::message_capacity<Final>(mine) + region_trailer_bytes(mine.size()));
+    ws.sends.reserve(1);
     if (Blend::is_identity(background)) return;
     rect largest{};
     for (const rect& r : mine)
@@ -312,12 +357,22 @@ void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, in
   }
   if (ws.in.size() < std::size_t(n)) ws.in.resize(std::size_t(n));
   ws.expected.assign(std::size_t(n), 0);
-  const bool collective = detail::gather_collectively<Final>(l.screen(), chunk_limit, n, collective_from);
+  // Each rank's owner regions, counted (the plan's bound on its message: gather_message_bytes).
+  ws.owner_pixels.assign(std::size_t(n), 0);
+  ws.owner_regions.assign(std::size_t(n), 0);
+  for (const owner_region& o : s.owners) {
+    ws.owner_pixels[std::size_t(o.owner)] += o.region.area();
+    ++ws.owner_regions[std::size_t(o.owner)];
+  }
   std::size_t total = 0;
   for (int q = 0; q < n; ++q) {
     if (q == root) continue;
     std::size_t& bytes = ws.expected[std::size_t(q)];
-    bytes = sizes != nullptr ? (*sizes)[std::size_t(q)] : gather_message_bytes<Final>(regions[std::size_t(q)]);
+    const std::int64_t count = ws.owner_regions[std::size_t(q)];
+    bytes = sizes != nullptr ? (*sizes)[std::size_t(q)]
+            : count == 0    ? 0
+                            : std::size_t(raw_message_bytes(count, ws.owner_pixels[std::size_t(q)], sizeof(Final))) +
+                               region_trailer_bytes(std::size_t(count));
     if (bytes == 0) continue;
     if (collective)
       total += detail::gather_units(bytes) * detail::gather_unit;
@@ -326,6 +381,14 @@ void reserve_gather(gather_workspace& ws, const layout& l, const schedule& s, in
   }
   ws.all.reserve(total);
   ws.covered.reserve(s.owners.size() + std::size_t(n));
+  ws.sizes.reserve(std::size_t(n));
+  ws.at.reserve(std::size_t(n));
+  ws.counts.reserve(std::size_t(n));
+  ws.displs.reserve(std::size_t(n));
+  ws.from.reserve(std::size_t(n));
+  ws.receives.reserve(std::size_t(n));
+  ws.row_start.reserve(std::size_t(l.height) + 1);
+  ws.row_next.reserve(std::size_t(l.height) + 1);
   if constexpr (!std::is_same_v<Final, Accum>) out.emplace<Final>().reshape(l.screen());
 }
 
@@ -348,23 +411,32 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Acc
   int me = 0, n = 1;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
   detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
-  const std::vector<rect> mine = detail::owned_regions(s, me);
+  (void)s;  // reserve_gather took this rank's owner regions from it (ws.mine)
+  const std::vector<rect>& mine = ws.mine;
   const rect drawn = detail::drawn_bounds(l);
   std::int64_t copied = 0;
   const bool collective = detail::gather_collectively<Final>(l.screen(), chunk_limit, n, collective_from);
-  std::vector<unsigned long long> sizes;
-  std::vector<std::size_t> at;
+  std::vector<unsigned long long>& sizes = ws.sizes;
+  std::vector<std::size_t>& at = ws.at;
+  std::vector<Final>& scratch = ws.scratch<Final>();
+  ws.waited = 0;
+  // The collective gather of `bytes` of this rank's message (0: none, or failed), timed as waiting.
+  auto collect = [&](std::size_t bytes) {
+    const double t0 = MPI_Wtime();
+    detail::gather_messages(comm, me, n, root, ws.message, bytes, ws.all, sizes, at, ws.counts, ws.displs);
+    ws.waited += MPI_Wtime() - t0;
+  };
   if (me != root) {
     out = any_image();
     if (mine.empty()) {
-      if (collective) detail::gather_messages(comm, me, n, root, ws.message, 0, ws.all, sizes, at);
+      if (collective) collect(0);
       return 0;
     }
     attempt(failure, me, "gather", [&] {
-      std::vector<Final> scratch;
       // Only what lies inside the drawn bounds goes: the root sets the rest
       // (every pixel no message names) to the background.
-      const std::vector<rect> sent = detail::clip_regions(mine, drawn);
+      detail::clip_regions_into(ws.sent, mine, drawn);
+      const std::vector<rect>& sent = ws.sent;
       if (Blend::is_identity(background)) {
         build_message<Final, Accum, Blend>(ws.message, buffer.const_view(), sent, enc, scratch);
         detail::append_region_trailer(ws.message, sent);
@@ -392,16 +464,18 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Acc
       detail::append_region_trailer(ws.message, sent);
     });
     if (collective) {
-      detail::gather_messages(comm, me, n, root, ws.message, failure.any() ? 0 : ws.message.size(), ws.all, sizes, at);
+      collect(failure.any() ? 0 : ws.message.size());
       return copied;
     }
-    chunked_sends send(comm, tag, chunk_limit);
+    chunked_sends& send = ws.sends;
+    send.reset(comm, tag, chunk_limit);
     if (failure.any()) {
       send.post(nullptr, 0, root);
     } else {
       send.post(ws.message.data(), ws.message.size(), root);
     }
     send.wait();
+    ws.waited += send.waited_seconds();
     return copied;
   }
   if (ws.in.size() < std::size_t(n) || ws.expected.size() != std::size_t(n))
@@ -417,8 +491,8 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Acc
       screen = buffer.view();
     } else {
       // Converted once, and only inside the drawn bounds; the background elsewhere.
-      const std::vector<rect> drawn_mine = detail::clip_regions(mine, drawn);
-      composite_background<Blend>(buffer.view(), drawn_mine, background, detail::background_row_of<Accum>(ws));
+      detail::clip_regions_into(ws.sent, mine, drawn);
+      composite_background<Blend>(buffer.view(), ws.sent, background, detail::background_row_of<Accum>(ws));
       image<Final>& img = out.emplace<Final>();
       img.reshape(whole);
       const Final bg = convert<Final, rgba32f>(background);
@@ -436,9 +510,11 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Acc
     }
     attempt(failure, me, "gather", [&] {
       std::span<const std::byte> msg(data, bytes);
-      const std::vector<rect> regions = detail::read_region_trailer(msg, whole, q);
+      std::vector<rect>& regions = ws.named;
+      detail::read_region_trailer(regions, msg, whole, q);
       if (!ready) return;  // the root failed above: it only receives
-      for (const piece_view& p : parse_message<Final>(msg, regions, q)) {
+      parse_message_into<Final>(ws.pieces, msg, regions, q);
+      for (const piece_view& p : ws.pieces) {
         copy_piece<Final, Final, Blend>(screen, p);
         copied += p.region.area() * std::int64_t(sizeof(Final));
       }
@@ -446,13 +522,15 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Acc
     });
   };
   if (collective) {
-    detail::gather_messages(comm, me, n, root, ws.message, 0, ws.all, sizes, at);
+    collect(0);
     for (int q = 0; q < n; ++q)
       if (q != root && ws.expected[std::size_t(q)] != 0)
         place(q, ws.all.data() + at[std::size_t(q)], std::size_t(sizes[std::size_t(q)]));
   } else {
-    chunked_receives in(comm, tag, chunk_limit);
-    std::vector<int> from;
+    chunked_receives& in = ws.receives;
+    in.reset(comm, tag, chunk_limit);
+    std::vector<int>& from = ws.from;
+    from.clear();
     for (int q = 0; q < n; ++q) {
       const std::size_t bytes = ws.expected[std::size_t(q)];
       if (q == root || bytes == 0) continue;
@@ -466,8 +544,11 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Acc
       place(from[slot], ws.in[std::size_t(from[slot])].data(), bytes);
     })) {
     }
+    ws.waited += in.waited_seconds();
   }
-  if (!failure.any()) detail::fill_uncovered<Final>(screen, ws.covered, convert<Final, rgba32f>(background));
+  if (!failure.any())
+    detail::fill_uncovered<Final>(screen, ws.covered, convert<Final, rgba32f>(background), ws.row_start, ws.row_next,
+                                  ws.row_spans);
   if constexpr (std::is_same_v<Final, Accum>) {
     image<Final>& img = out.emplace<Final>();
     std::swap(buffer, img);
@@ -503,12 +584,13 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Acc
 template <pixel_format Final, blend_policy Blend = over_blend, pixel_format Accum = rgba32f>
 std::int64_t keep_owned(const layout& l, const schedule& s, int me, image<Accum>& buffer, const rgba32f& background,
                 std::vector<any_image>& pieces, gather_workspace& ws) {
-  const std::vector<rect> mine = detail::owned_regions(s, me);
+  detail::owned_regions_into(ws.mine, s, me);
+  const std::vector<rect>& mine = ws.mine;
   // Outside the drawn bounds (and outside this rank's buffer: pixels nobody
   // drew) a piece is the background, written directly.
   const rect inside = intersect(detail::drawn_bounds(l), buffer.bounds());
-  composite_background<Blend>(buffer.view(), detail::clip_regions(mine, inside), background,
-                              detail::background_row_of<Accum>(ws));
+  detail::clip_regions_into(ws.sent, mine, inside);
+  composite_background<Blend>(buffer.view(), ws.sent, background, detail::background_row_of<Accum>(ws));
   pieces.resize(mine.size());
   const Final outside = convert<Final, rgba32f>(background);
   std::int64_t copied = 0;

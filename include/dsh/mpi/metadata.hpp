@@ -26,42 +26,61 @@
 #include "dsh/mpi/error.hpp"
 #include "dsh/mpi/options.hpp"
 #include "dsh/mpi/record.hpp"
+#include "dsh/mpi/tags.hpp"
 #include "dsh/participation.hpp"
 #include "dsh/strategy.hpp"
 #include "dsh/tiling.hpp"
 
 namespace dsh::mpi {
 
-// Collective: every rank's record, in rank order.
-[[nodiscard]] inline std::vector<frame_record> exchange_records(MPI_Comm comm, const frame_record& mine) {
+// Collective: every rank's record, in rank order, into `records`, with
+// `all` for the packed ints (both keep their allocations from frame to frame:
+// the first frame allocates under agreement, dsh/mpi/agreement.hpp).
+inline void exchange_records(MPI_Comm comm, const frame_record& mine, std::vector<int>& all,
+                             std::vector<frame_record>& records) {
   int me = 0, n = 1;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
   detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
   const auto packed = mine.pack();
   const std::size_t ints = std::size_t(n) * frame_record::ints;
-  std::vector<int> all;
-  std::vector<frame_record> records;
-  allocate_agreed(comm, me, ints * sizeof(int) + std::size_t(n) * sizeof(frame_record), "frame records", [&] {
-    all.resize(ints);
-    records.reserve(std::size_t(n));
-  });
+  records.clear();
+  if (all.size() != ints)  // the same on every rank: it follows from n and the frames before
+    allocate_agreed(comm, me, ints * sizeof(int) + std::size_t(n) * sizeof(frame_record), "frame records", [&] {
+      all.resize(ints);
+      records.reserve(std::size_t(n));
+    });
   detail::check(MPI_Allgather(packed.data(), frame_record::ints, MPI_INT, all.data(), frame_record::ints, MPI_INT, comm),
                 "MPI_Allgather");
   for (int q = 0; q < n; ++q) records.push_back(frame_record::unpack(all.data() + std::size_t(q) * frame_record::ints));
+}
+[[nodiscard]] inline std::vector<frame_record> exchange_records(MPI_Comm comm, const frame_record& mine) {
+  std::vector<int> all;
+  std::vector<frame_record> records;
+  exchange_records(comm, mine, all, records);
   return records;
 }
 
-// The layout the records describe (identical on every rank); throws the same
+// The layout the records describe (identical on every rank), into l (its
+// vectors keep their allocations; no tight rects); throws the same
 // dsh::error on every rank if the visibility positions are not a permutation.
-[[nodiscard]] inline layout layout_from_records(const std::vector<frame_record>& records, int width, int height) {
-  layout l;
+inline void layout_from_records(const std::vector<frame_record>& records, int width, int height, layout& l,
+                                std::vector<int>& seen) {
   l.width = width;
   l.height = height;
+  l.order.clear();
+  l.rects.clear();
+  l.tight.clear();
+  l.tight_columns = l.tight_rows = 0;
   for (const frame_record& r : records) {
     l.order.push_back(r.visibility_position);
     l.rects.push_back(r.active);
   }
-  check_permutation(l.order, [](int) { return std::string("visibility_position"); });
+  check_permutation(l.order, [](int) { return std::string("visibility_position"); }, seen);
+}
+[[nodiscard]] inline layout layout_from_records(const std::vector<frame_record>& records, int width, int height) {
+  layout l;
+  std::vector<int> seen;
+  layout_from_records(records, width, height, l, seen);
   return l;
 }
 
@@ -112,7 +131,7 @@ inline std::int64_t share_tight_rects(MPI_Comm comm, layout& l, const std::vecto
 // records' rects on both ends. Returns the bytes this rank sent and received.
 inline std::int64_t share_tight_rects_sparse(MPI_Comm comm, layout& l, const std::vector<frame_record>& records,
                                              const std::vector<tile_rect>& mine, const tiling& t, const strategy& s,
-                                             int root, int tag = 5001) {
+                                             int root, int tag = tight_rects_tag) {
   const int n = int(records.size());
   int me = 0;
   detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");

@@ -110,8 +110,8 @@ struct options {
   // received once more; the gather is lossless). false: never reshape.
   bool deliver_to_root = true;
   // Work on a duplicate of the communicator (own tags and error handler).
-  // false: use it directly (dsh then uses tags 5001, 6001, 6002 and 7000..22999 on
-  // it); for simulators where MPI_Comm_dup is expensive.
+  // false: use it directly (dsh then uses the tags of dsh/mpi/tags.hpp, 5001,
+  // 6001, 6002 and 7000..22999, on it); for simulators where MPI_Comm_dup is expensive.
   bool duplicate_communicator = true;
   int auto_interval = 8;  // tiles = auto: re-estimate every this many frames (not measured)
   // A message larger than this goes as several MPI messages of at most this

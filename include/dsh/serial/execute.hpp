@@ -3,29 +3,39 @@
 //
 // The reference engine for tests, and how benchmarks separate compute from
 // communication. Each rank gets a working buffer in Accum (float by default)
-// covering everything it will hold. Every stage builds the same messages the
-// MPI engine sends (dsh/wire.hpp: one per (src, dst, stage), pieces in Wire,
-// raw or active runs) and applies the received pieces in the canonical order
-// with the blend policy (dsh/blend.hpp; over_blend by default). So for the same schedule and options the two engines
-// produce bitwise identical images, and every run gives the same bits.
-// Compositing runs with float subnormals flushed to zero (x86 FTZ/DAZ), which
-// keeps the kernels at full speed on faint data (dsh/detail/denormals.hpp).
+// covering everything it will hold, and its part of the schedule compiled
+// (dsh/program.hpp); then the one executor (dsh/executor.hpp) that the MPI
+// engine runs over MPI runs every rank here over a loopback
+// (dsh/serial/loopback.hpp): the same messages (dsh/wire.hpp: one per (src,
+// dst, stage), pieces in Wire, raw or active runs), the same dataflow, the
+// received pieces applied in the canonical order with the blend policy
+// (dsh/blend.hpp; over_blend by default). So for the same schedule and
+// options the two engines produce bitwise identical images, and every run,
+// in whatever order its ranks progress, gives the same bits. Compositing
+// runs with float subnormals flushed to zero (x86 FTZ/DAZ), which keeps the
+// kernels at full speed on faint data (dsh/detail/denormals.hpp).
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <limits>
+#include <random>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dsh/blend.hpp"
 #include "dsh/detail/denormals.hpp"
 #include "dsh/detail/execution.hpp"
+#include "dsh/executor.hpp"
 #include "dsh/encoding.hpp"
 #include "dsh/error.hpp"
 #include "dsh/image.hpp"
 #include "dsh/layout.hpp"
+#include "dsh/program.hpp"
 #include "dsh/schedule.hpp"
+#include "dsh/serial/loopback.hpp"
 #include "dsh/traffic.hpp"
 #include "dsh/receive.hpp"
 #include "dsh/wire.hpp"
@@ -41,9 +51,33 @@ struct engine_options {
   // shows in the result. Same image and traffic as the full fill. Needs
   // Accum = In = rgba32f (ignored otherwise).
   bool partial_fill = false;
+  // The order ranks progress in: 0, rank by rank, each reporting every
+  // receive completed so far; otherwise drawn from this seed (a random rank
+  // with completed receives reports a random non-empty part of them), to
+  // show that the executor's result does not depend on arrival order.
+  unsigned progress_seed = 0;
+  // The wire stage by stage (dsh/executor.hpp), as the MPI engine by default.
+  bool wire_in_stage_order = true;
+  // Tags repeat every this many stages (the MPI engine's period by default;
+  // a short one makes stages share tags, which the dataflow must order).
+  int tag_period = exchange_tag_period;
 };
 
 namespace serial {
+
+namespace detail {
+// The executor's failures in process: thrown where they happen (no rank
+// waits for another to hear of them).
+struct throwing_failures {
+  [[nodiscard]] bool any() const noexcept { return false; }
+  template <class Fn>
+  void attempt(Fn&& fn, int) {
+    fn();
+  }
+  [[noreturn]] void peer_failed() { throw error(-1, "exchange", "", "internal: an empty message in process"); }
+  [[noreturn]] void stalled() { throw error(-1, "schedule", "", "internal: the dataflow stalled with pieces or sends left"); }
+};
+}  // namespace detail
 
 // Runs s and returns every rank's working buffer after the last stage.
 // partials[q] must cover layout rect q; only pixels inside it are used.
@@ -80,43 +114,66 @@ template <pixel_format Accum = rgba32f, pixel_format Wire = Accum, class In, ble
     fill_working_buffer<Accum, In, Blend>(b, l, hull[std::size_t(q)], q, partials[std::size_t(q)]);
     buffers.push_back(std::move(b));
   }
-  if (per_rank) per_rank->assign(std::size_t(n), traffic{});
-  const detail::execution_plan plan = detail::plan_execution(s, l.order);
-  const detail::flush_guard no_subnormals;
-  std::vector<Wire> scratch;
-  for (const detail::stage_plan& st : plan.stages) {
-    // Every message of the stage is built from the buffers as they were at its start.
-    std::vector<byte_buffer> bytes(st.messages.size());
-    std::vector<std::vector<piece_view>> pieces(st.messages.size());
-    for (std::size_t m = 0; m < st.messages.size(); ++m) {
-      const detail::message_plan& mp = st.messages[m];
-      const std::vector<rect> regions = detail::message_regions(s, mp);
-      if constexpr (float_partials) {
-        if (partial_fill) {
-          const image_view<const In>& p = partials[std::size_t(mp.src)];
-          const image_view<const Accum> own = p.subview(intersect(l.rects[std::size_t(mp.src)], p.bounds()));
-          build_message<Wire, Accum, Blend>(bytes[m], buffers[std::size_t(mp.src)].const_view(), own, regions,
-                                            detail::message_flags(mp, fills[std::size_t(mp.src)].from_partial),
-                                            options.encoding, scratch);
-        }
-      }
-      if (!partial_fill)
-        build_message<Wire, Accum, Blend>(bytes[m], buffers[std::size_t(mp.src)].const_view(), regions, options.encoding,
-                                          scratch);
-      pieces[m] = parse_message<Wire>(bytes[m], regions, mp.src);
-      if (per_rank) {
-        std::int64_t px = 0;
-        for (const rect& r : regions) px += r.area();
-        traffic::count((*per_rank)[std::size_t(mp.src)], (*per_rank)[std::size_t(mp.dst)], px,
-                       std::int64_t(bytes[m].size()));
+  detail::throwing_failures failures;  // errors are thrown where they happen: nothing is held for other ranks
+  loopback net(n);
+  std::vector<loopback::endpoint> ends;
+  std::vector<exchange_program> programs(static_cast<std::size_t>(n));
+  std::vector<exchange_state> states(static_cast<std::size_t>(n));
+  std::vector<partial_source<Accum>> sources(static_cast<std::size_t>(n));
+  using run_type = exchange_run<Wire, Accum, Blend, loopback::endpoint, detail::throwing_failures>;
+  std::vector<run_type> runs;
+  ends.reserve(std::size_t(n));
+  runs.reserve(std::size_t(n));
+  const executor_options eo{options.encoding, 7000, options.tag_period, options.wire_in_stage_order};
+  const dsh::detail::flush_guard no_subnormals;
+  for (int q = 0; q < n; ++q) {
+    const std::size_t i = std::size_t(q);
+    compile_exchange<Wire>(programs[i], l, s, q, options.tag_period);
+    states[i].template reserve<Wire>(programs[i]);
+    ends.emplace_back(net, q);
+    const partial_source<Accum>* source = nullptr;
+    if constexpr (float_partials) {
+      if (partial_fill) {
+        const image_view<const In>& p = partials[i];
+        sources[i] = partial_source<Accum>{p.subview(intersect(l.rects[i], p.bounds())), &fills[i]};
+        source = &sources[i];
       }
     }
-    for (int t : st.receives) {
-      const task& tk = s.tasks[std::size_t(t)];
-      const piece_view& p = pieces[std::size_t(plan.message_of[std::size_t(t)])][std::size_t(plan.piece_of[std::size_t(t)])];
-      composite_piece<Accum, Wire, Blend>(buffers[std::size_t(tk.dst)].view(), p, tk.src_in_front);
-    }
+    runs.emplace_back(programs[i], states[i], s, buffers[i].view(), source, eo, ends[i], failures);
   }
+  for (run_type& r : runs) r.start();
+  std::mt19937 rng(options.progress_seed);
+  std::vector<std::pair<std::size_t, std::size_t>> now;
+  std::vector<int> waiting;
+  for (;;) {
+    waiting.clear();
+    for (int q = 0; q < n; ++q)
+      if (!net.completed(q).empty()) waiting.push_back(q);
+    if (waiting.empty()) break;
+    if (options.progress_seed == 0) {
+      for (const int q : waiting) {
+        now.clear();
+        now.swap(net.completed(q));  // reported receives may complete more at once
+        for (const auto& [slot, bytes] : now) runs[std::size_t(q)].arrived(slot, bytes);
+        runs[std::size_t(q)].resume();
+      }
+      continue;
+    }
+    const int q = waiting[rng() % waiting.size()];
+    auto& done = net.completed(q);
+    std::shuffle(done.begin(), done.end(), rng);
+    const std::size_t take = 1 + rng() % done.size();
+    now.assign(done.end() - std::ptrdiff_t(take), done.end());
+    done.resize(done.size() - take);
+    for (const auto& [slot, bytes] : now) runs[std::size_t(q)].arrived(slot, bytes);
+    runs[std::size_t(q)].resume();
+  }
+  if (per_rank) per_rank->assign(std::size_t(n), traffic{});
+  for (int q = 0; q < n; ++q) {
+    const traffic t = runs[std::size_t(q)].finish();
+    if (per_rank) (*per_rank)[std::size_t(q)] = t;
+  }
+  if (net.unmatched()) throw error(-1, "schedule", "", "internal: messages left unmatched after the run");
   return buffers;
 }
 
