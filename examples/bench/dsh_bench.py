@@ -350,12 +350,16 @@ def run_simgrid(specs, jobs, limit, execute):
     return failures
 
 
-def versus_reps(n, size="512x512"):
+def versus_reps(n, size="512x512", quick=False):
     """Recorded frames per block in the SimGrid runs of dsh against IceT: a simulated frame's
     compute is measured CPU time, which varies by 10-40 % from frame to frame at n = 16 and 64
     (two --quick runs of b2a1c30 with one recorded frame per block: 16 of 33 headline ratios
     moved by more than 10 %); the median of 4 per view is steadier. 2 where a frame costs
-    seconds of real time to simulate (n >= 1024, 3840x2160)."""
+    seconds of real time to simulate (n >= 1024, 3840x2160). A quick run, with one or two
+    views, records 6 per block at 2048x2048 and 3840x2160 (two quick runs of 8d26130 with 4
+    and 2: 11 of 33 ratios moved by more than 10 %, the most at those sizes, 12-40 %)."""
+    if quick and size != "512x512":
+        return 6
     return 2 if n >= 1024 or size == "3840x2160" else 4
 
 
@@ -405,7 +409,8 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
             if big:  # SF only at D = 256, to stay in the time budget
                 items = [it for it in items if not (it[0] == "dsh-sf" and it[1] != "16x16")]
             add("%s-512x512-n%d-sweep" % (plat, n), plat, n, "frames", views, 1, grids, configs(items), False, extra=["--no-dup"])
-            add("%s-512x512-n%d-icet" % (plat, n), plat, n, icet_bin, 2 if q else {1024: 2, 256: 2}.get(n, 6),
+            # quick: 4 views (two quick runs of 8d26130 with 2: ratios at n = 16 and 64 moved by up to 20 %)
+            add("%s-512x512-n%d-icet" % (plat, n), plat, n, icet_bin, 4 if q else {1024: 2, 256: 2}.get(n, 6),
                 versus_reps(n), GRID[n] if (q or big) else "all", versus(n, q), have_icet_smpi,
                 extra=["--no-dup", "--icet-strategies", icet_strategies(n, "512x512")])
     if "head" in a.only and a.smpi and "ct-head" in a.volumes:
@@ -416,7 +421,8 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
                 add("%s-512x512-n%d-head-sweep" % (plat, n), plat, n, "frames", views, 1, GRID[n],
                     configs(d_sweep([16, 64, 256], n)), False, dataset="ct-head", extra=["--no-dup"])
                 if n < 1024:  # against IceT at 64 and 256: at 1024 ~5 CPU-minutes more than the budget has
-                    add("%s-512x512-n%d-head-icet" % (plat, n), plat, n, icet_bin, 2, versus_reps(n), GRID[n], versus(n, True),
+                    add("%s-512x512-n%d-head-icet" % (plat, n), plat, n, icet_bin, 4 if q else 2, versus_reps(n), GRID[n],
+                        versus(n, True),
                         have_icet_smpi, dataset="ct-head", extra=["--no-dup", "--icet-strategies", icet_strategies(n, "512x512")])
     if "sizes" in a.only and a.smpi:
         # image sizes users have: each view rendered once, every configuration composites it
@@ -427,7 +433,7 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
                         continue
                     four_k = size == "3840x2160"
                     add("%s-%s-n%d-icet" % (plat, size, n), plat, n, icet_bin, 1 if (n >= 1024 or four_k) else 2,
-                        versus_reps(n, size), GRID[n],
+                        versus_reps(n, size, q), GRID[n],
                         versus(n, True, sweep=not four_k), have_icet_smpi, size=size,
                         extra=["--no-dup", "--icet-strategies", icet_strategies(n, size)])
     return runs
