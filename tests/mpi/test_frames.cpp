@@ -260,6 +260,63 @@ int main(int argc, char** argv) {
               }
     }
 
+    // 2c. A moving camera on one frame object (composite_into): the root takes
+    // last frame's final image back as its canvas and writes the background
+    // only where it may not hold it; every frame must still be the
+    // in-process image, as the drawn area grows, shrinks, moves and empties.
+    {
+      const int w = 40, h = 30;
+      const unsigned camera[] = {51u, 52u, 53u, 51u, 54u, 55u};
+      for (const dsh::strategy& m : {dsh::method::dsh_rf, dsh::method::bswap, dsh::method::direct})
+        for (const int path : {0, 1, 2})  // float result from float; native rgba8; rgba8 result from float
+          for (const bool opaque : {false, true}) {
+            const dsh::rgba32f background = opaque ? dsh::rgba32f{0.2f, 0.3f, 0.1f, 1.0f} : dsh::rgba32f{};
+            const dsh::format fin = path == 0 ? dsh::format::rgba32f : dsh::format::rgba8;
+            dsh::mpi::compositor c(world, {.method = m, .tiles = {3, 2}, .wire = path == 1 ? dsh::format::rgba8 : dsh::format::rgba32f,
+                                           .result = dsh::mpi::result::gather(root), .width = w, .height = h,
+                                           .final_format = fin, .background = background, .validate = true});
+            dsh::mpi::frame moving;
+            for (std::size_t k = 0; k < std::size(camera); ++k) {
+              scene s = dsh_mpi_test::make_scene(camera[k], n, 40, k == 4, -1, w, h);
+              if (k == 2 || k == 5)  // everything drawn in a corner: the drawn bounds a small part of the screen
+                for (auto& img : s.frames)
+                  for (int y = 0; y < h; ++y)
+                    for (int x = 0; x < w; ++x)
+                      if (x >= 11 || y >= 9) img.at(x, y) = dsh::rgba32f{};
+              const std::string what = "moving camera, frame " + std::to_string(k) + ", " + std::string(m.name) +
+                                       (path == 0 ? " float" : path == 1 ? " native rgba8" : " rgba8 result") +
+                                       (opaque ? " background" : "");
+              if (path == 1) {
+                const dsh::image<dsh::rgba8> mine = converted<dsh::rgba8>(s.frames[std::size_t(me)]);
+                c.composite_into(mine.const_view(), s.order[std::size_t(me)], moving);
+                if (me != root) continue;
+                std::vector<dsh::image<dsh::rgba8>> partials;
+                for (const auto& fr : s.frames) partials.push_back(converted<dsh::rgba8>(fr));
+                std::vector<dsh::image_view<const dsh::rgba8>> v;
+                for (const auto& p : partials) v.push_back(p.const_view());
+                const auto acc = dsh::serial::composite<dsh::rgba8, dsh::rgba8, dsh::rgba8>(
+                    c.last_layout(), c.last_schedule(), std::span<const dsh::image_view<const dsh::rgba8>>(v));
+                dsh::image<dsh::rgba8> want(dsh::rect{0, 0, w, h});
+                const dsh::rgba8 bg = dsh::convert<dsh::rgba8>(background);
+                for (std::size_t i = 0; i < acc.pixels().size(); ++i) want.pixels()[i] = dsh::over(acc.pixels()[i], bg);
+                check(moving.final_image.as<dsh::rgba8>() == want, what + ": differs from in-process");
+                continue;
+              }
+              c.composite_into(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)], moving);
+              if (me != root) continue;
+              const auto v = dsh_mpi_test::views(s);
+              const auto plain = dsh::serial::composite<dsh::rgba32f, dsh::rgba32f>(
+                  c.last_layout(), c.last_schedule(), std::span<const dsh::image_view<const dsh::rgba32f>>(v));
+              if (path == 0)
+                check(moving.final_image.as<dsh::rgba32f>() == finished<dsh::rgba32f>(plain, background),
+                      what + ": differs from in-process");
+              else
+                check(moving.final_image.as<dsh::rgba8>() == finished<dsh::rgba8>(plain, background),
+                      what + ": differs from in-process");
+            }
+          }
+    }
+
     // 3. duplicate_communicator = false: works on the caller's communicator and
     // gives its error handler back.
     {

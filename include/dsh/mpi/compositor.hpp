@@ -121,7 +121,12 @@ class basic_compositor {
   }
 
   // As composite(), reusing f's images and this compositor's buffers: a
-  // renderer that composites frame after frame allocates only when sizes grow.
+  // renderer that composites frame after frame allocates only when sizes
+  // grow (and not at all while the layout stays the same). The gathering
+  // root takes f.final_image back as its canvas and writes the background
+  // only where last frame's image may not hold it (outside last frame's
+  // drawn bounds it does): a caller that draws into f.final_image between
+  // frames must empty it (f.final_image = {}) before passing f again.
   template <class P>
   void composite_into(image_view<P> local, int visibility_position, frame& f) {
     using In = std::remove_const_t<P>;

@@ -19,9 +19,11 @@
 #include <mpi.h>
 
 #include <algorithm>
+#include <array>
 #include <climits>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <span>
 #include <utility>
 #include <vector>
@@ -74,6 +76,15 @@ struct gather_workspace {
   chunked_receives receives;
   chunked_sends sends;
   double waited = 0;  // seconds the last gather spent blocked in MPI (waits, the collective gather)
+  // Root: the final image it handed out last frame (its pixels' address),
+  // which held the background (these bytes, of this format, on this screen)
+  // everywhere outside `canvas_drawn`, that frame's drawn bounds. When the
+  // same image comes back as the next frame's canvas, the pixels no owner
+  // covers need the background written only inside canvas_drawn.
+  const void* canvas = nullptr;
+  rect canvas_screen{}, canvas_drawn{};
+  format canvas_format = format::rgba32f;
+  std::array<std::byte, 16> canvas_background{};
 
   template <pixel_format Final>
   [[nodiscard]] std::vector<Final>& scratch() noexcept {
@@ -546,9 +557,31 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Acc
     }
     ws.waited += in.waited_seconds();
   }
-  if (!failure.any())
-    detail::fill_uncovered<Final>(screen, ws.covered, convert<Final, rgba32f>(background), ws.row_start, ws.row_next,
-                                  ws.row_spans);
+  if (!failure.any()) {
+    // Every pixel no owner covers gets the background, but where this canvas
+    // already holds it: outside last frame's drawn bounds, when it is last
+    // frame's final image (nothing but the owners' regions, which are
+    // covered, has been written to it since, apart from pixels the exchange
+    // left at the identity outside the drawn bounds: so in the buffer's own
+    // format only with a background that is the identity).
+    const Final bg = convert<Final, rgba32f>(background);
+    std::array<std::byte, 16> bg_bytes{};
+    std::memcpy(bg_bytes.data(), &bg, sizeof(Final));
+    constexpr bool own_canvas = std::is_same_v<Final, Accum>;
+    const bool kept = ws.canvas == static_cast<const void*>(screen.data()) && ws.canvas_screen == whole &&
+                      ws.canvas_format == format_of<Final>() && ws.canvas_background == bg_bytes &&
+                      (!own_canvas || (Blend::is_identity(background) && Blend::is_identity(bg)));
+    const rect to_fill = kept ? intersect(whole, ws.canvas_drawn) : whole;
+    if (!to_fill.empty())
+      detail::fill_uncovered<Final>(screen.subview(to_fill), ws.covered, bg, ws.row_start, ws.row_next, ws.row_spans);
+    ws.canvas = screen.data();
+    ws.canvas_screen = whole;
+    ws.canvas_drawn = drawn;
+    ws.canvas_format = format_of<Final>();
+    ws.canvas_background = bg_bytes;
+  } else {
+    ws.canvas = nullptr;
+  }
   if constexpr (std::is_same_v<Final, Accum>) {
     image<Final>& img = out.emplace<Final>();
     std::swap(buffer, img);
