@@ -6,6 +6,7 @@
 #pragma once
 
 #include <algorithm>
+#include <atomic>
 #include <cassert>
 #include <cstdint>
 #include <cstddef>
@@ -21,6 +22,14 @@
 #include "dsh/rect.hpp"
 
 namespace dsh {
+
+namespace detail {
+// A new allocation's id (image::storage()).
+inline std::uint64_t next_storage_id() noexcept {
+  static std::atomic<std::uint64_t> last{0};
+  return last.fetch_add(1, std::memory_order_relaxed) + 1;
+}
+}  // namespace detail
 
 // P may be const-qualified (image_view<const rgba32f> is a read-only view).
 template <class P>
@@ -149,6 +158,7 @@ class image {
       size_ = capacity_ = 0;
       data_.reset(static_cast<P*>(::operator new(grown * sizeof(P), std::align_val_t(alignof(P)))));
       capacity_ = grown;
+      storage_ = detail::next_storage_id();
     }
     bounds_ = b;
     size_ = area;
@@ -166,6 +176,11 @@ class image {
   [[nodiscard]] P& at(int x, int y) noexcept { return view().at(x, y); }
   [[nodiscard]] const P& at(int x, int y) const noexcept { return view().at(x, y); }
 
+  // Which allocation holds the pixels: unique in the process, new whenever
+  // reshape allocates (0: none), carried by moves and swaps. The MPI
+  // compositor's root recognises last frame's final image by it.
+  [[nodiscard]] std::uint64_t storage() const noexcept { return storage_; }
+
   [[nodiscard]] std::span<P> pixels() noexcept { return {data_.get(), size_}; }
   [[nodiscard]] std::span<const P> pixels() const noexcept { return {data_.get(), size_}; }
 
@@ -178,6 +193,7 @@ class image {
     std::swap(data_, o.data_);
     std::swap(size_, o.size_);
     std::swap(capacity_, o.capacity_);
+    std::swap(storage_, o.storage_);
   }
   friend void swap(image& a, image& b) noexcept { a.swap(b); }
 
@@ -189,6 +205,7 @@ class image {
   std::unique_ptr<P, release> data_;
   std::size_t size_ = 0;      // bounds_.area()
   std::size_t capacity_ = 0;  // pixels allocated
+  std::uint64_t storage_ = 0;  // storage()
 };
 
 // Writes `area` of dst once per pixel: inner(y, x0, x1) writes the part of

@@ -5,7 +5,10 @@
 // of memory anywhere in the frame (dsh/mpi/compositor.hpp, step 4).
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
+#include <cstdint>
+#include <optional>
 #include <type_traits>
 #include <vector>
 
@@ -49,6 +52,7 @@ struct frame_buffers {
   format compiled_input = format::rgba32f;
   std::vector<std::size_t> root_gather_sizes;  // the root's, when its plan does not hold every owner region
   std::vector<rect> owned;                // this rank's owner regions, while sizing its gather message
+  std::optional<rect> fill_clip;          // what `fill` was clipped to on a gathering root's kept canvas
 
   // Sizes every buffer for rank me's part of running s and gathering (or
   // keeping) its result: the working buffer (a gathering root's covers the
@@ -93,17 +97,37 @@ struct frame_buffers {
         reuse_result(working);
       step = "exchange buffers";
       bytes = 0;
-      if (recompile) {
-        if (std::is_same_v<In, rgba32f> || native) {
-          fill = plan_fill(l, s, me);
-          // Only a gathering root's result in the buffer's format (the buffer
-          // itself) is read outside the drawn bounds at the end (gather.hpp);
-          // elsewhere, when none of this rank's tasks reaches outside them
-          // either, the buffer is never read there, so it need not be filled there.
-          if (!(root_gathers && o.final_format == accum)) clip_fill_to_drawn(l, s, me);
-        }
-        visit_format(o.wire, [&]<class W>() { reserve_exchange<W>(exchange, l, s, me); });
+      constexpr bool fills_regions = std::is_same_v<In, rgba32f>;
+      // A gathering root whose buffer is last frame's final image (its canvas,
+      // gather.hpp), with a transparent background: outside last frame's
+      // drawn bounds that image holds the identity already, so its fill
+      // (which with the result in the buffer's format covers the root's
+      // owner regions, with deliver_to every tile) is clipped to those and
+      // this frame's drawn bounds, where stale or new pixels may be.
+      std::optional<rect> canvas_clip;
+      if (root_gathers && o.final_format == accum && (fills_regions || native) && Blend::is_identity(o.background)) {
+        const std::uint64_t id = native ? working8.storage() : working.storage();
+        const bool was_identity = std::all_of(gather.canvas_background.begin(), gather.canvas_background.end(),
+                                              [](std::byte b) { return b == std::byte{0}; });
+        if (id != 0 && gather.canvas == id && gather.canvas_screen == l.screen() &&
+            gather.canvas_format == accum && was_identity)
+          canvas_clip = unite(detail::drawn_bounds(l), gather.canvas_drawn);
       }
+      if ((recompile || canvas_clip != fill_clip) && (fills_regions || native)) {
+        fill = plan_fill(l, s, me);
+        // Only a gathering root's result in the buffer's format (the buffer
+        // itself) is read outside the drawn bounds at the end (gather.hpp);
+        // elsewhere, when none of this rank's tasks reaches outside them
+        // either, the buffer is never read there, so it need not be filled there.
+        if (!(root_gathers && o.final_format == accum)) {
+          clip_fill_to_drawn(l, s, me);
+        } else if (canvas_clip) {
+          std::vector<rect> clipped = detail::clip_regions(fill.regions, *canvas_clip);
+          fill.regions.swap(clipped);
+        }
+        fill_clip = canvas_clip;
+      }
+      if (recompile) visit_format(o.wire, [&]<class W>() { reserve_exchange<W>(exchange, l, s, me); });
       step = "gather buffers";
       if (o.result.gather)
         visit_format(o.final_format, [&]<class Final>() {

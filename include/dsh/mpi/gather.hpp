@@ -81,7 +81,7 @@ struct gather_workspace {
   // everywhere outside `canvas_drawn`, that frame's drawn bounds. When the
   // same image comes back as the next frame's canvas, the pixels no owner
   // covers need the background written only inside canvas_drawn.
-  const void* canvas = nullptr;
+  std::uint64_t canvas = 0;  // image::storage() of that image (0: none)
   rect canvas_screen{}, canvas_drawn{};
   format canvas_format = format::rgba32f;
   std::array<std::byte, 16> canvas_background{};
@@ -493,6 +493,7 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Acc
     throw error(me, "gather", "workspace", "not reserved for " + std::to_string(n) + " ranks (reserve_gather)");
   // The final image: the buffer itself (the same format), or the root's regions rounded once.
   image_view<Final> screen;
+  std::uint64_t canvas_id = 0;  // the final image's image::storage()
   bool ready = false;  // the screen is there to receive into
   const rect whole = l.screen();
   ws.covered.assign(mine.begin(), mine.end());
@@ -500,6 +501,7 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Acc
     if constexpr (std::is_same_v<Final, Accum>) {
       composite_background<Blend>(buffer.view(), mine, background, detail::background_row_of<Accum>(ws));  // the screen
       screen = buffer.view();
+      canvas_id = buffer.storage();
     } else {
       // Converted once, and only inside the drawn bounds; the background elsewhere.
       detail::clip_regions_into(ws.sent, mine, drawn);
@@ -510,6 +512,7 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Acc
       for (const rect& r : mine)
         copied += detail::write_region<Final>(buffer.const_view(), img.view(), r, intersect(drawn, buffer.bounds()), bg);
       screen = img.view();
+      canvas_id = img.storage();
     }
     ready = true;
   });
@@ -568,19 +571,19 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Acc
     std::array<std::byte, 16> bg_bytes{};
     std::memcpy(bg_bytes.data(), &bg, sizeof(Final));
     constexpr bool own_canvas = std::is_same_v<Final, Accum>;
-    const bool kept = ws.canvas == static_cast<const void*>(screen.data()) && ws.canvas_screen == whole &&
+    const bool kept = ws.canvas != 0 && ws.canvas == canvas_id && ws.canvas_screen == whole &&
                       ws.canvas_format == format_of<Final>() && ws.canvas_background == bg_bytes &&
                       (!own_canvas || (Blend::is_identity(background) && Blend::is_identity(bg)));
     const rect to_fill = kept ? intersect(whole, ws.canvas_drawn) : whole;
     if (!to_fill.empty())
       detail::fill_uncovered<Final>(screen.subview(to_fill), ws.covered, bg, ws.row_start, ws.row_next, ws.row_spans);
-    ws.canvas = screen.data();
+    ws.canvas = canvas_id;
     ws.canvas_screen = whole;
     ws.canvas_drawn = drawn;
     ws.canvas_format = format_of<Final>();
     ws.canvas_background = bg_bytes;
   } else {
-    ws.canvas = nullptr;
+    ws.canvas = 0;
   }
   if constexpr (std::is_same_v<Final, Accum>) {
     image<Final>& img = out.emplace<Final>();
