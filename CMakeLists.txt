@@ -85,7 +85,7 @@ endif()
 # (smpicxx, SimGrid's own <mpi.h>) keeps only this common set, without -Werror.
 add_library(dsh_warnings INTERFACE)
 target_compile_options(dsh_warnings INTERFACE
-  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wno-missing-field-initializers>
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>
   $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 if(NOT DSH_SMPI)
   target_compile_options(dsh_warnings INTERFACE

@@ -136,7 +136,7 @@ endif()
 add_test(NAME "cmake: find_package(dsh) consumer builds and runs"
          COMMAND ${CMAKE_COMMAND} -DDSH_BUILD_DIR=${PROJECT_BINARY_DIR} -DDSH_SOURCE_DIR=${PROJECT_SOURCE_DIR}
                  -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/cmake-consumer -DGENERATOR=${CMAKE_GENERATOR}
-                 -DCXX=${CMAKE_CXX_COMPILER} -DWITH_MPI=${DSH_CONSUMER_WITH_MPI} -DMPIEXEC=${MPIEXEC_EXECUTABLE}
+                 -DCXX=${CMAKE_CXX_COMPILER} -DCXX_ID=${CMAKE_CXX_COMPILER_ID} -DWITH_MPI=${DSH_CONSUMER_WITH_MPI} -DMPIEXEC=${MPIEXEC_EXECUTABLE}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/run_consumer_test.cmake)
 set_tests_properties("cmake: find_package(dsh) consumer builds and runs" PROPERTIES TIMEOUT 900)
 

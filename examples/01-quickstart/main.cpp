@@ -11,7 +11,7 @@ int main() {
   std::vector<dsh::image<dsh::rgba32f>> partials;  // one premultiplied partial image per rank
   for (int q = 0; q < 4; ++q) {
     dsh::image<dsh::rgba32f> img(layout.rects[q]);
-    for (auto& p : img.pixels()) p = {0.1f * q, 0.05f, 0.2f, 0.3f};
+    for (auto& p : img.pixels()) p = {0.1f * float(q), 0.05f, 0.2f, 0.3f};
     partials.push_back(std::move(img));
   }
   const dsh::schedule s = dsh::make_plan(dsh::method::dsh_rf, layout, {.tile_columns = 4, .tile_rows = 4});

@@ -478,9 +478,11 @@ def main():
                  "(../shared/data/ct_whole_body_269x512x512_int16.npz); give its path with --ct." % a.ct)
     res = a.results = os.path.abspath(a.results)
     cache = os.path.join(res, "cache")
-    os.makedirs(cache, exist_ok=True)
     log = os.path.join(res, "commands.log")
-    open(log, "a").close()
+    dry = a.dry_run  # a dry run lists the runs and writes, fetches and builds nothing
+    if not dry:
+        os.makedirs(cache, exist_ok=True)
+        open(log, "a").close()
     manifest_path = os.path.join(res, "runs.json")
     manifest = json.load(open(manifest_path)) if os.path.exists(manifest_path) else {}
     manifest.pop("_total", None)
@@ -490,14 +492,17 @@ def main():
     import numpy as np
 
     a.ct_npy = os.path.join(cache, "ct.npy")
-    if not os.path.exists(a.ct_npy):
+    if not os.path.exists(a.ct_npy) and not dry:
         say("converting the CT to .npy (a cache, so each rank reads only its z-slab)")
         with np.load(a.ct) as z:
             np.save(a.ct_npy, np.ascontiguousarray(z[list(z.keys())[0]]))
     a.scene_path = os.path.join(cache, "scene.json")
-    json.dump(SCENE, open(a.scene_path, "w"), indent=1)
+    if not dry:
+        json.dump(SCENE, open(a.scene_path, "w"), indent=1)
     a.volumes, spacings = {"ct-body": a.ct_npy}, {"ct-body": SCENE["spacing"]}
-    if "head" in a.only:
+    if "head" in a.only and dry:
+        a.volumes["ct-head"], spacings["ct-head"] = os.path.join(cache, "head", "head.npy"), SCENE["spacing"]
+    elif "head" in a.only:
         head = ensure_head(a, cache, log)
         if head:
             a.volumes["ct-head"], spacings["ct-head"] = head
@@ -507,14 +512,23 @@ def main():
             return a.scene_path
         w, h = (int(v) for v in size.split("x"))
         path = os.path.join(cache, "scene-%s%s.json" % (size, "" if dataset == "ct-body" else "-" + dataset))
-        json.dump(dict(SCENE, image=[w, h], spacing=spacings[dataset]), open(path, "w"), indent=1)
+        if not dry:
+            json.dump(dict(SCENE, image=[w, h], spacing=spacings[dataset]), open(path, "w"), indent=1)
         return path
     a.scene_for = scene_for
 
     # IceT: from source, natively and for SimGrid; else Debian's paraview for real MPI only.
     a.smpi = not a.no_smpi and shutil.which("smpirun") is not None
     icet_native = icet_smpi = None
-    if not a.no_icet:
+    if dry:
+        # What a real run would build: IceT from its source natively and under
+        # SimGrid (else Debian's paraview, real MPI only).
+        have_src = os.path.exists(a.icet_src)
+        have_icet_real, have_icet_smpi = not a.no_icet, not a.no_icet and a.smpi and have_src
+        say("would build dsh%s into %s%s" % (" and IceT (%s)" % ("from " + a.icet_src if have_src else "Debian's paraview")
+                                             if not a.no_icet else "", BUILD,
+                                             " and, for SimGrid, %s" % BUILD_SMPI if a.smpi else ""))
+    elif not a.no_icet:
         if os.path.exists(a.icet_src):
             try:
                 say("IceT from %s (built once into %s)" % (a.icet_src, ICET_CACHE))
@@ -529,13 +543,15 @@ def main():
         if icet_native is None:
             icet_native = ensure_paraview(cache, log)
 
-    build(icet_native, icet_smpi if a.smpi else None, a.smpi, log)
-    have_icet_real = icet_native is not None and os.path.exists(os.path.join(BUILD, "bin", "dsh-bench-icet"))
-    have_icet_smpi = icet_smpi is not None and os.path.exists(os.path.join(BUILD_SMPI, "bin", "dsh-bench-icet"))
-    if a.smpi and not have_icet_smpi and not a.no_icet:
-        say("no IceT under SimGrid in this run: the SimGrid tables have dsh only")
+    if not dry:
+        build(icet_native, icet_smpi if a.smpi else None, a.smpi, log)
+        have_icet_real = icet_native is not None and os.path.exists(os.path.join(BUILD, "bin", "dsh-bench-icet"))
+        have_icet_smpi = icet_smpi is not None and os.path.exists(os.path.join(BUILD_SMPI, "bin", "dsh-bench-icet"))
+        if a.smpi and not have_icet_smpi and not a.no_icet:
+            say("no IceT under SimGrid in this run: the SimGrid tables have dsh only")
     tmp = os.path.join(cache, "smpi-tmp")
-    os.makedirs(tmp, exist_ok=True)
+    if not dry:
+        os.makedirs(tmp, exist_ok=True)
     commit = commit_measured()
 
     specs = plan_runs(a, have_icet_real, have_icet_smpi)

@@ -25,9 +25,35 @@ class any_image {
   }
   [[nodiscard]] bool empty() const noexcept { return bounds().empty(); }
 
-  // The image as format P; throws dsh::error if it holds another format.
+  // An empty image standing for pixels another rank holds: the MPI
+  // compositor's final_image on a rank that is not the gathering root
+  // (held_by(root)), or on every rank of a distributed result
+  // (held_in_pieces()). as<P>() on it says where the pixels are.
+  static constexpr int held_in_pieces_rank = -2;
+  [[nodiscard]] static any_image held_by(int rank) noexcept {
+    any_image a;
+    a.held_by_ = rank;
+    return a;
+  }
+  [[nodiscard]] static any_image held_in_pieces() noexcept { return held_by(held_in_pieces_rank); }
+  // The rank holding the pixels instead (held_by), held_in_pieces_rank, or
+  // -1: this image holds its own pixels (possibly none).
+  [[nodiscard]] int held_by() const noexcept { return held_by_; }
+  // Whether it stands for pixels held elsewhere (held_by or held_in_pieces).
+  [[nodiscard]] bool elsewhere() const noexcept { return held_by_ != -1; }
+
+  // The image as format P; throws dsh::error if it holds another format, or
+  // stands for pixels held elsewhere (held_by).
   template <pixel_format P>
   [[nodiscard]] const image<P>& as() const {
+    if (held_by_ == held_in_pieces_rank)
+      throw error(-1, "image", "none",
+                  "this rank holds no whole image: the result is distributed (options.result), each rank's "
+                  "pixels are in its frame's owned pieces");
+    if (held_by_ >= 0)
+      throw error(-1, "image", "none",
+                  "this rank holds no image: the result is gathered on rank " + std::to_string(held_by_) +
+                      " (options.result)");
     if (const image<P>* i = std::get_if<image<P>>(&image_)) return *i;
     throw error(-1, "image format", std::string(to_string(format())),
                 "the image is not " + std::string(pixel_traits<P>::name));
@@ -41,6 +67,7 @@ class any_image {
   // pixels are then unspecified.
   template <pixel_format P>
   image<P>& emplace() {
+    held_by_ = -1;
     if (!std::holds_alternative<image<P>>(image_)) image_.template emplace<image<P>>();
     return std::get<image<P>>(image_);
   }
@@ -56,6 +83,7 @@ class any_image {
  private:
   // Index order = dsh::format's (rgba32f, rgba16f, rgba8).
   std::variant<image<rgba32f>, image<rgba16f>, image<rgba8>> image_;
+  int held_by_ = -1;
 };
 
 }  // namespace dsh

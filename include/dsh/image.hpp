@@ -41,14 +41,17 @@ class image_view {
   image_view() = default;
 
   // data points at pixel (bounds.x0, bounds.y0); stride is the distance in
-  // pixels between the starts of consecutive rows (>= bounds.width()).
+  // pixels from the start of screen row y to that of row y + 1, at least the
+  // view width in magnitude. A negative stride reads a buffer stored bottom
+  // row first (OpenGL's origin) without a copy: data then points into the
+  // buffer's row for screen row bounds.y0 (see flipped_view).
   image_view(P* data, rect bounds, std::ptrdiff_t stride) : data_(data), bounds_(bounds), stride_(stride) {
     if (bounds.x1 < bounds.x0 || bounds.y1 < bounds.y0)
       throw error(-1, "view bounds", to_string(bounds), "inverted rect");
     bounds_ = bounds.empty() ? rect{} : bounds;
-    if (stride < bounds_.width())
+    if ((stride < 0 ? -stride : stride) < bounds_.width())
       throw error(-1, "view stride", std::to_string(stride),
-                  "row stride is smaller than the view width " + std::to_string(bounds_.width()));
+                  "row stride is smaller in magnitude than the view width " + std::to_string(bounds_.width()));
     if (data == nullptr && !bounds_.empty()) throw error(-1, "view data", "null", "non-empty view without pixels");
   }
   image_view(P* data, rect bounds) : image_view(data, bounds, bounds.empty() ? 0 : bounds.x1 - bounds.x0) {}
@@ -207,6 +210,21 @@ class image {
   std::size_t capacity_ = 0;  // pixels allocated
   std::uint64_t storage_ = 0;  // storage()
 };
+
+// The screen rect r of a width x height buffer stored bottom row first
+// (OpenGL's glReadPixels: buffer row 0 is screen row height - 1), whose rows
+// are `pitch` pixels apart (>= width), as a view on the screen (y pointing
+// down) without a copy. r must lie inside the buffer.
+template <class P>
+[[nodiscard]] image_view<P> flipped_view(P* buffer, int width, int height, std::ptrdiff_t pitch, const rect& r) {
+  if (pitch < width)
+    throw error(-1, "view stride", std::to_string(pitch), "row pitch is smaller than the width " + std::to_string(width));
+  if (r.empty()) return image_view<P>(buffer, rect{}, 0);
+  if (!rect{0, 0, width, height}.contains(r))
+    throw error(-1, "view bounds", to_string(r),
+                "outside the " + std::to_string(width) + "x" + std::to_string(height) + " buffer");
+  return image_view<P>(buffer + std::ptrdiff_t(height - 1 - r.y0) * pitch + r.x0, r, -pitch);
+}
 
 // Writes `area` of dst once per pixel: inner(y, x0, x1) writes the part of
 // row y inside `inside` (row span [x0, x1)), `value` fills the rest. Returns

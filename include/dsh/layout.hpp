@@ -24,12 +24,12 @@ namespace dsh {
 struct layout {
   int width = 0;
   int height = 0;
-  std::vector<int> order;  // order[q]: visibility position of rank q (0 = front-most)
-  std::vector<rect> rects; // rects[q]: bounding rect of rank q's pixels, half-open, may be empty
+  std::vector<int> order{};  // order[q]: visibility position of rank q (0 = front-most)
+  std::vector<rect> rects{};  // rects[q]: bounding rect of rank q's pixels, half-open, may be empty
 
   // Tighter per-tile rects (optional): tight[q] lists rank q's non-empty
   // (tile, rect) pairs in ascending tile order, for tiles tight_columns x tight_rows.
-  std::vector<std::vector<tile_rect>> tight;
+  std::vector<std::vector<tile_rect>> tight{};
   int tight_columns = 0;
   int tight_rows = 0;
 

@@ -44,16 +44,16 @@ struct owner_region {
 };
 
 struct schedule {
-  std::string method;     // name of the strategy that planned it (informational:
+  std::string method{};   // name of the strategy that planned it (informational:
                           // engines read only the data below, never the method)
-  std::string parameters; // its parameters as planned, e.g. "k=8,8" (informational)
+  std::string parameters{};  // its parameters as planned, e.g. "k=8,8" (informational)
   int ranks = 0;          // n
   int width = 0;          // screen
   int height = 0;
   int tile_columns = 1;   // the tiling task.tile refers to: tx x ty tiles
   int tile_rows = 1;      // (1 x 1: the whole screen is tile 0)
-  std::vector<task> tasks;
-  std::vector<owner_region> owners;
+  std::vector<task> tasks{};
+  std::vector<owner_region> owners{};
 
   // 1 + the largest stage index (0 without tasks).
   [[nodiscard]] int stage_count() const noexcept {

@@ -31,29 +31,29 @@ namespace dsh {
 struct plan_options {
   int tile_columns = 1;  // "tiles": tx x ty screen tiles (tiled strategies)
   int tile_rows = 1;
-  std::vector<int> k;    // "k": radix-k factors (empty: the default factorization)
+  std::vector<int> k{};  // "k": radix-k factors (empty: the default factorization)
   // Only these tiles (ascending, distinct), for a rank that plans just its
   // part of the screen (dsh/participation.hpp). A strategy with
   // plans_tile_subsets returns exactly the tasks and owners its full plan has
   // in these tiles, in the same order; others ignore it and plan everything.
   // Unset: every tile.
-  std::optional<std::vector<int>> only_tiles;
+  std::optional<std::vector<int>> only_tiles{};
   friend bool operator==(const plan_options&, const plan_options&) = default;
 };
 
 // One parameter a strategy takes: its name, its text syntax (for command
 // lines and messages) and a parser that writes it into plan_options.
 struct parameter {
-  std::string_view name;
-  std::string_view syntax;
-  std::string_view help;
+  std::string_view name{};
+  std::string_view syntax{};
+  std::string_view help{};
   void (*parse)(std::string_view text, plan_options& into) = nullptr;
   std::string (*show)(const plan_options& from) = nullptr;  // the canonical text (schedule::parameters)
 };
 
 struct strategy {
-  std::string_view name;         // "dsh-rf": command lines, JSON, statistics
-  std::string_view description;  // one line, with the paper
+  std::string_view name{};       // "dsh-rf": command lines, JSON, statistics
+  std::string_view description{};  // one line, with the paper
   bool tiled = false;            // plans over tile_columns x tile_rows tiles (else one region, 1 x 1)
   std::span<const parameter* const> parameters{};
   schedule (*plan)(const layout&, const plan_options&) = nullptr;

@@ -1,9 +1,11 @@
 # Installs the build tree into a scratch prefix, then configures, builds and
 # runs, with find_package(dsh), what a user's project does:
 #   tests/cmake/consumer-base  the base package only; checks it sets nothing else
-#   tests/cmake/consumer       COMPONENTS json scene mpi; a plain and an MPI program
+#   tests/cmake/consumer       COMPONENTS json scene mpi; a plain and an MPI program,
+#                              and every installed header compiled on its own
 #   the standalone examples    01-quickstart, 02-schedule, 03-mpi-minimal
-# WITH_MPI (the tested build has dsh::mpi) and MPIEXEC come from tests/CMakeLists.txt.
+# WITH_MPI (the tested build has dsh::mpi), MPIEXEC and CXX_ID come from tests/CMakeLists.txt.
+# All of them compile under -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Werror.
 file(REMOVE_RECURSE ${WORK_DIR})
 function(run)
   execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
@@ -27,12 +29,25 @@ if(WITH_MPI)
 else()
   set(consumer_mpi OFF)
 endif()
+# Every project, examples included, builds as a demanding user's would: with
+# GCC's or Clang's strict warnings as errors, and the installed headers not
+# treated as system headers (CMAKE_NO_SYSTEM_FROM_IMPORTED), so that a
+# warning inside a dsh header fails the build.
+# GCC 12's -Wrestrict misfires inside libstdc++'s std::string at -O3 (GCC bug
+# 105329, in any code that concatenates strings), so GCC gets -Wno-restrict.
+set(strict "")
+if(CXX_ID STREQUAL "GNU")
+  set(strict "-DCMAKE_CXX_FLAGS=-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Werror -Wno-restrict"
+             -DCMAKE_NO_SYSTEM_FROM_IMPORTED=ON)
+elseif(CXX_ID STREQUAL "Clang")
+  set(strict "-DCMAKE_CXX_FLAGS=-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Werror" -DCMAKE_NO_SYSTEM_FROM_IMPORTED=ON)
+endif()
 foreach(project IN LISTS projects)
   string(REPLACE ":" ";" parts ${project})
   list(GET parts 0 name)
   list(GET parts 1 source)
   run(${CMAKE_COMMAND} -S ${source} -B ${WORK_DIR}/${name} -G ${GENERATOR} -DCMAKE_CXX_COMPILER=${CXX}
-      -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release -DDSH_CONSUMER_MPI=${consumer_mpi})
+      -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release -DDSH_CONSUMER_MPI=${consumer_mpi} ${strict})
   run(${CMAKE_COMMAND} --build ${WORK_DIR}/${name})
 endforeach()
 run(${WORK_DIR}/base/consumer-base)

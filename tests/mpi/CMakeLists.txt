@@ -46,7 +46,7 @@ else()
     set_tests_properties("mpi: a steady-state frame allocates nothing n=${np}" PROPERTIES TIMEOUT 120
                          ENVIRONMENT "${DSH_MPI_ENV}")
   endforeach()
-  foreach(np 1 2 3 4 5 7 8)
+  foreach(np 1 2 3 4 5 6 7 8)
     add_test(NAME "mpi: compositor n=${np}"
              COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS}
                      $<TARGET_FILE:dsh-test-mpi-compositor> ${MPIEXEC_POSTFLAGS})

@@ -1,11 +1,11 @@
 // MPI compositor and exchange engine against the in-process engine.
 //
-// Run with any number of ranks (ctest runs 1, 2, 3, 4, 5, 7, 8; SimGrid 64
+// Run with any number of ranks (ctest runs 1-8; SimGrid 64
 // and 256). For random scenes, every method, wire format and encoding:
 //  * the gathered image equals the in-process engine's for the same layout
 //    and schedule, bit for bit;
 //  * it is within the documented bound of the exact front-to-back composite;
-//  * distributed results equal the gathered image;
+//  * distributed results equal the gathered image, and own every pixel once;
 //  * a root that plans only its own tiles (no validation) gathers the same image;
 //  * all-empty and single-contributor scenes, and automatic tiles, work.
 // usage: test_compositor [seeds] [max_side] [all]   (all = 0: fewer format/encoding
@@ -15,6 +15,8 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <numeric>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -143,9 +145,98 @@ void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string&
         }
         int owned = 0;
         for (const dsh::owner_region& ow : d.last_schedule().owners) owned += ow.owner == me ? 1 : 0;
+        owned += int(dsh::unowned_regions(d.last_layout(), d.last_schedule(), me).size());  // the pixels nobody owns it takes
         check(int(g.owned.size()) == owned, what + ": owned piece count");
       }
     }
+  }
+}
+
+// Distributed results own every pixel of the screen once (issue 24): for
+// every method, on screens mostly left empty (small rects, some ranks with
+// none: DSH leaves such tiles without an owner), with tight tiles and not,
+// with every rank planning the whole screen (validate) and only its own
+// tiles, with a transparent and an opaque background. Every rank's pieces
+// are sent to rank 0, which checks that they cover the screen, each pixel
+// once, and that each piece equals the gathered image (background included).
+void every_pixel_owned(checker& check, MPI_Comm comm) {
+  int me = 0, n = 1;
+  MPI_Comm_rank(comm, &me);
+  MPI_Comm_size(comm, &n);
+  for (unsigned seed = 0; seed < (n > 16 ? 1u : 3u); ++seed) {  // one under SimGrid
+    scene s;
+    s.width = 64 + int(seed) * 7;
+    s.height = 48 - int(seed) * 5;
+    std::mt19937 rng(4242u + seed);
+    auto uniform = [&](int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); };
+    s.order.resize(std::size_t(n));
+    std::iota(s.order.begin(), s.order.end(), 0);
+    std::shuffle(s.order.begin(), s.order.end(), rng);
+    for (int q = 0; q < n; ++q) {
+      dsh::image<dsh::rgba32f> f(s.width, s.height);
+      if (uniform(0, 4) != 0) {
+        const int w = uniform(1, 12), h = uniform(1, 12);
+        const int x0 = uniform(0, s.width - w), y0 = uniform(0, s.height - h);
+        for (int y = y0; y < y0 + h; ++y)
+          for (int x = x0; x < x0 + w; ++x) f.at(x, y) = {0.25f, 0.125f, 0.0625f, 0.5f};
+      }
+      s.frames.push_back(std::move(f));
+    }
+    for (const dsh::strategy& m : dsh::strategies)
+      for (const bool tight : {false, true})
+        for (const bool validate : {false, true})
+          for (const bool opaque : {false, true}) {
+            const std::string what = "every pixel owned: seed " + std::to_string(seed) + " " + std::string(m.name) +
+                                     (tight ? " tight" : "") + (validate ? " validated" : " own tiles") +
+                                     (opaque ? " background" : "");
+            dsh::mpi::options o{.method = m, .tiles = {4, 3}, .result = dsh::mpi::result::gather(0),
+                                .width = s.width, .height = s.height, .validate = validate, .tight_tiles = tight};
+            if (opaque) o.background = {0.5f, 0.25f, 0.75f, 1.0f};
+            const dsh::image_view<const dsh::rgba32f> mine = s.frames[std::size_t(me)].const_view();
+            dsh::mpi::compositor gathering(comm, o);
+            const dsh::mpi::frame g = gathering.composite(mine, s.order[std::size_t(me)]);
+            dsh::image<dsh::rgba32f> want(s.width, s.height);
+            if (me == 0) want = g.final_image.as<dsh::rgba32f>();
+            MPI_Bcast(want.pixels().data(), int(want.pixels().size_bytes()), MPI_BYTE, 0, comm);
+            o.result = dsh::mpi::result::distributed();
+            dsh::mpi::compositor distributed(comm, o);
+            const dsh::mpi::frame d = distributed.composite(mine, s.order[std::size_t(me)]);
+            std::vector<int> rects;
+            bool same = true;
+            for (const dsh::any_image& piece : d.owned) {
+              const dsh::image<dsh::rgba32f>& p = piece.as<dsh::rgba32f>();
+              const dsh::rect b = p.bounds();
+              rects.insert(rects.end(), {b.x0, b.y0, b.x1, b.y1});
+              for (int y = b.y0; y < b.y1 && same; ++y)
+                for (int x = b.x0; x < b.x1 && same; ++x) same = p.at(x, y) == want.at(x, y);
+            }
+            check(same, what + ": a piece differs from the gathered image");
+            int count = int(rects.size());
+            std::vector<int> counts(static_cast<std::size_t>(n)), displs(static_cast<std::size_t>(n));
+            MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
+            int total = 0;
+            for (int q = 0; q < n; ++q) {
+              displs[std::size_t(q)] = total;
+              total += counts[std::size_t(q)];
+            }
+            std::vector<int> all(std::size_t(std::max(total, 1)));
+            MPI_Gatherv(rects.data(), count, MPI_INT, all.data(), counts.data(), displs.data(), MPI_INT, 0, comm);
+            if (me != 0) continue;
+            std::vector<int> owners(std::size_t(s.width) * std::size_t(s.height), 0);
+            bool inside = true;
+            for (int e = 0; e + 3 < total; e += 4) {
+              const dsh::rect b{all[std::size_t(e)], all[std::size_t(e + 1)], all[std::size_t(e + 2)], all[std::size_t(e + 3)]};
+              inside = inside && dsh::rect{0, 0, s.width, s.height}.contains(b) && !b.empty();
+              if (!inside) break;
+              for (int y = b.y0; y < b.y1; ++y)
+                for (int x = b.x0; x < b.x1; ++x) ++owners[std::size_t(y) * std::size_t(s.width) + std::size_t(x)];
+            }
+            check(inside, what + ": a piece is empty or outside the screen");
+            const auto unowned = std::count(owners.begin(), owners.end(), 0);
+            const auto twice = std::count_if(owners.begin(), owners.end(), [](int c) { return c > 1; });
+            check(unowned == 0 && twice == 0, what + ": " + std::to_string(unowned) + " pixels owned by no rank, " +
+                                                  std::to_string(twice) + " by more than one");
+          }
   }
 }
 
@@ -250,6 +341,7 @@ int main(int argc, char** argv) {
       run_scene(scene_for(unsigned(1000 * n + seed), max_side), check, MPI_COMM_WORLD, "seed " + std::to_string(seed), true, all);
     run_scene(scene_for(7u, max_side, true), check, MPI_COMM_WORLD, "all empty", false, all);
     pair_in_several_stages(check, MPI_COMM_WORLD);
+    every_pixel_owned(check, MPI_COMM_WORLD);
     // Each rank replays the whole schedule in process here, 48 times per
     // scene: at 256 simulated ranks that alone ran past the test's timeout.
     // Native runs (n = 1..8) and SimGrid at 64 ranks cover it.

@@ -3,8 +3,10 @@
 // this). Afterwards the compositor still works.
 #include <mpi.h>
 
+#include <cstdint>
 #include <cstdio>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -35,6 +37,35 @@ int main(int argc, char** argv) {
     }
     if (!same_error_everywhere(msg, words, MPI_COMM_WORLD, label)) ++failures;
   };
+  // Frame numbers: `given` < 0 passes none. ok: no error expected.
+  auto attempt_numbered = [&](const char* label, std::int64_t given, const std::vector<std::string>& words,
+                              bool ok = false) {
+    std::string msg = "(no error)";
+    try {
+      (void)c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)],
+                        given < 0 ? std::optional<std::int64_t>() : std::optional<std::int64_t>(given));
+    } catch (const dsh::error& e) {
+      msg = e.what();
+    }
+    if (ok ? !same_error_everywhere(msg, {"(no error)"}, MPI_COMM_WORLD, label)
+           : !same_error_everywhere(msg, words, MPI_COMM_WORLD, label))
+      ++failures;
+  };
+  // An option every rank got wrong is nobody's fault in particular: the
+  // message names no rank (issue 24).
+  auto everyones = [&](const char* label, const std::vector<std::string>& words, dsh::mpi::compositor& comp) {
+    std::string msg = "(no error)";
+    try {
+      (void)comp.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+    } catch (const dsh::error& e) {
+      msg = e.what();
+    }
+    if (!same_error_everywhere(msg, words, MPI_COMM_WORLD, label)) ++failures;
+    if (msg.find("rank ") != std::string::npos) {
+      std::fprintf(stderr, "%s: the error names a rank: \"%s\"\n", label, msg.c_str());
+      ++failures;
+    }
+  };
   const dsh::image<dsh::rgba32f>& good = s.frames[std::size_t(me)];
   const int position = s.order[std::size_t(me)];
 
@@ -59,7 +90,70 @@ int main(int argc, char** argv) {
   }
   {
     dsh::mpi::compositor zero(MPI_COMM_WORLD, {.method = dsh::method::dsh_rf, .tiles = {0, 4}, .width = s.width, .height = s.height});
-    attempt("zero tiles", good, position, {"tiles = 0x4"}, zero);
+    everyones("zero tiles", {"options.tiles = 0x4", "at least one tile"}, zero);
+    dsh::mpi::compositor many(MPI_COMM_WORLD, {.method = dsh::method::dsh_sf, .tiles = {2048, 1024}, .width = 4096,
+                                               .height = 4096});
+    everyones("too many tiles", {"options.tiles = 2048x1024", "2^20"}, many);
+    // Radix-k factors whose product is not n: found by the planner, named as the option.
+    dsh::mpi::compositor k(MPI_COMM_WORLD, {.method = dsh::method::radixk, .k = {n + 1}, .width = s.width,
+                                            .height = s.height});
+    everyones("radix-k factors", {"options.k = " + std::to_string(n + 1), "product of the radix-k factors"}, k);
+  }
+  // Frames out of step (issue 24): with frame numbers, a rank that skipped
+  // a frame is the same error on every rank, frame after frame, and nobody
+  // hangs; a rank that gives no number where the others do, too.
+  if (n >= 2) {
+    attempt_numbered("a rank a frame ahead", me == bad ? 6 : 5, {bad_text, "frame_number = 6", "differs from 5"});
+    attempt_numbered("a rank without a frame number", me == bad ? -1 : 5, {bad_text, "frame_number = none"});
+    for (std::int64_t step = 0; step < 4; ++step) {  // the bad rank skips step 1: every later call is one ahead
+      const std::int64_t mine = me == bad && step >= 1 ? step + 1 : step;
+      if (step == 0)
+        attempt_numbered("skipped frame, step 0", mine, {}, true);
+      else
+        attempt_numbered(("skipped frame, step " + std::to_string(step)).c_str(), mine,
+                         {bad_text, "frame_number = " + std::to_string(step + 1), "skipped or repeated a frame"});
+    }
+    // Construction options that decide collectives: agreed before anything waits.
+    std::string msg = "(no error)";
+    try {
+      dsh::mpi::compositor dup(MPI_COMM_WORLD, {.width = s.width, .height = s.height, .duplicate_communicator = me != bad});
+    } catch (const dsh::error& e) {
+      msg = e.what();
+    }
+    if (!same_error_everywhere(msg, {bad_text, "options.duplicate_communicator = false", "differs from rank 0's true"},
+                               MPI_COMM_WORLD, "duplicate_communicator differs"))
+      ++failures;
+  }
+  // The result read where it is not: the message says where it is.
+  {
+    dsh::mpi::compositor gathered(MPI_COMM_WORLD, {.result = dsh::mpi::result::gather(n - 1), .width = s.width,
+                                                   .height = s.height, .final_format = dsh::format::rgba8});
+    const dsh::mpi::frame f = gathered.composite(good.const_view(), position);
+    std::string msg = "(no error)";
+    try {
+      (void)f.final_image.as<dsh::rgba8>();
+    } catch (const dsh::error& e) {
+      msg = e.what();
+    }
+    const bool want_error = me != n - 1;
+    const std::string where = "gathered on rank " + std::to_string(n - 1);
+    if (want_error ? msg.find(where) == std::string::npos : msg != "(no error)") {
+      std::fprintf(stderr, "rank %d: reading the gathered result: \"%s\"\n", me, msg.c_str());
+      ++failures;
+    }
+    dsh::mpi::compositor distributed(MPI_COMM_WORLD, {.result = dsh::mpi::result::distributed(), .width = s.width,
+                                                      .height = s.height});
+    const dsh::mpi::frame g = distributed.composite(good.const_view(), position);
+    msg = "(no error)";
+    try {
+      (void)g.final_image.as<dsh::rgba32f>();
+    } catch (const dsh::error& e) {
+      msg = e.what();
+    }
+    if (msg.find("the result is distributed") == std::string::npos) {
+      std::fprintf(stderr, "rank %d: reading a distributed result's final image: \"%s\"\n", me, msg.c_str());
+      ++failures;
+    }
   }
   // Options that differ between ranks: one message naming the option and both values.
   if (n >= 2) {
@@ -79,9 +173,9 @@ int main(int argc, char** argv) {
   }
   {
     dsh::mpi::compositor no_screen(MPI_COMM_WORLD, {.method = dsh::method::dsh_rf});
-    attempt("screen size missing", good, position, {"options.width x height = 0x0", "the screen size is required"}, no_screen);
+    everyones("screen size missing", {"options.width x height = 0x0", "the screen size is required"}, no_screen);
     dsh::mpi::compositor far_root(MPI_COMM_WORLD, {.result = dsh::mpi::result::gather(n), .width = s.width, .height = s.height});
-    attempt("root outside the communicator", good, position, {"options.result.root = " + std::to_string(n)}, far_root);
+    everyones("root outside the communicator", {"options.result.root = " + std::to_string(n)}, far_root);
   }
   // The compositor is still usable and right after all that.
   const auto f = c.composite(good.const_view(), position);

@@ -31,6 +31,31 @@ TEST_CASE("views address pixels in screen coordinates through a stride", "[image
                     Catch::Contains("stride"));
 }
 
+TEST_CASE("a negative stride reads a bottom-up (OpenGL) buffer without a copy", "[image]") {
+  // A 7x5 screen in a buffer with 9-pixel rows, bottom row first: buffer row
+  // k holds screen row 4 - k; pixel value = 10 * screen y + x.
+  const int width = 7, height = 5, pitch = 9;
+  std::vector<dsh::rgba8> gl(std::size_t(pitch * height));
+  for (int k = 0; k < height; ++k)
+    for (int x = 0; x < width; ++x) gl[std::size_t(k * pitch + x)].r = std::uint8_t(10 * (height - 1 - k) + x);
+  const dsh::rect r{2, 1, 6, 4};
+  const dsh::image_view<dsh::rgba8> v = dsh::flipped_view(gl.data(), width, height, pitch, r);
+  CHECK(v.bounds() == r);
+  CHECK(v.stride() == -pitch);
+  for (int y = r.y0; y < r.y1; ++y)
+    for (int x = r.x0; x < r.x1; ++x) CHECK(v.at(x, y).r == 10 * y + x);
+  CHECK(v.row(3, 3, 5)[1].r == 34);
+  CHECK(v.subview({3, 2, 5, 4}).at(4, 3).r == 34);
+  // Copying it into an owning image (what the engines do through row()) keeps screen order.
+  dsh::image<dsh::rgba8> copy(dsh::rect{0, 0, width, height});
+  CHECK(dsh::copy_pixels(dsh::image_view<const dsh::rgba8>(v), copy.view()) == r);
+  CHECK(copy.at(5, 1).r == 15);
+  CHECK_THROWS_WITH(dsh::flipped_view(gl.data(), width, height, pitch, dsh::rect{0, 0, 8, 1}),
+                    Catch::Contains("outside the 7x5 buffer"));
+  CHECK_THROWS_WITH(dsh::flipped_view(gl.data(), width, height, 6, r), Catch::Contains("pitch"));
+  CHECK_THROWS_WITH(dsh::image_view<dsh::rgba8>(gl.data(), r, -3), Catch::Contains("stride"));
+}
+
 TEST_CASE("owning images start transparent and copy between formats", "[image]") {
   dsh::image<dsh::rgba32f> a(dsh::rect{2, 2, 6, 5});
   CHECK(a.width() == 4);

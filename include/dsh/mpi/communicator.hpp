@@ -3,6 +3,9 @@
 
 #include <mpi.h>
 
+#include <string>
+
+#include "dsh/error.hpp"
 #include "dsh/mpi/error.hpp"
 
 namespace dsh::mpi::detail {
@@ -14,6 +17,7 @@ namespace dsh::mpi::detail {
 class owned_comm {
  public:
   explicit owned_comm(MPI_Comm parent, bool duplicate = true) : owned_(duplicate) {
+    agree_on_duplicate(parent, duplicate);
     if (duplicate) {
       check(MPI_Comm_dup(parent, &comm_), "MPI_Comm_dup");
     } else {
@@ -42,6 +46,25 @@ class owned_comm {
   [[nodiscard]] int size() const noexcept { return size_; }
 
  private:
+  // MPI_Comm_dup is collective: a rank that duplicates while another does not
+  // would wait for ever. One MPI_Allreduce on the parent first makes a
+  // differing choice the same dsh::error on every rank, naming the lowest
+  // rank whose choice differs from rank 0's.
+  static void agree_on_duplicate(MPI_Comm parent, bool duplicate) {
+    int choice[2] = {duplicate ? 1 : 0, duplicate ? 0 : 1}, all[2] = {0, 0};
+    check(MPI_Allreduce(choice, all, 2, MPI_INT, MPI_MIN, parent), "MPI_Allreduce");
+    if (all[0] == 1 || all[1] == 1) return;  // every rank duplicates, or none does
+    int me = 0, n = 1, first = duplicate ? 1 : 0;
+    check(MPI_Comm_rank(parent, &me), "MPI_Comm_rank");
+    check(MPI_Comm_size(parent, &n), "MPI_Comm_size");
+    check(MPI_Bcast(&first, 1, MPI_INT, 0, parent), "MPI_Bcast");
+    int mine = (duplicate ? 1 : 0) != first ? me : n, lowest = n;
+    check(MPI_Allreduce(&mine, &lowest, 1, MPI_INT, MPI_MIN, parent), "MPI_Allreduce");
+    auto text = [](int v) { return std::string(v ? "true" : "false"); };
+    throw error(lowest, "options.duplicate_communicator", text(1 - first),
+                "differs from rank 0's " + text(first) + " (every rank must make the same choice: MPI_Comm_dup is collective)");
+  }
+
   MPI_Comm comm_ = MPI_COMM_NULL;
   bool owned_ = true;
   MPI_Errhandler saved_ = MPI_ERRHANDLER_NULL;

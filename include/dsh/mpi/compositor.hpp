@@ -59,6 +59,7 @@
 #include "dsh/participation.hpp"
 #include "dsh/schedule.hpp"
 #include "dsh/strategy.hpp"
+#include "dsh/unowned.hpp"
 #include "dsh/validate.hpp"
 #include "dsh/working_buffer.hpp"
 
@@ -109,15 +110,25 @@ class basic_compositor {
   // Collective: every rank calls it with its partial image (premultiplied,
   // any pixel format, inside the options' screen) and its visibility
   // position (0 = front-most; a permutation across ranks).
+  //
+  // frame_number (optional; e.g. the time step): when given, it must be the
+  // same on every rank, else every rank throws the same dsh::error naming the
+  // rank out of step. Without it the compositor cannot tell a rank that
+  // skipped a frame from a late one, and composites its next frame with
+  // the others' current one.
+  //
+  // Every rank of the communicator must call it: a rank that never calls
+  // leaves the others waiting in MPI, which no MPI program can detect (the
+  // rank may yet come); the compositor does not time out.
   template <class P>
-  frame composite(image_view<P> local, int visibility_position) {
+  frame composite(image_view<P> local, int visibility_position, std::optional<std::int64_t> frame_number = {}) {
     frame f;
-    composite_into(local, visibility_position, f);
+    composite_into(local, visibility_position, f, frame_number);
     return f;
   }
   template <pixel_format P>
-  frame composite(const image<P>& local, int visibility_position) {
-    return composite(local.const_view(), visibility_position);
+  frame composite(const image<P>& local, int visibility_position, std::optional<std::int64_t> frame_number = {}) {
+    return composite(local.const_view(), visibility_position, frame_number);
   }
 
   // As composite(), reusing f's images and this compositor's buffers: a
@@ -128,14 +139,16 @@ class basic_compositor {
   // drawn bounds it does): a caller that draws into f.final_image between
   // frames must empty it (f.final_image = {}) before passing f again.
   template <class P>
-  void composite_into(image_view<P> local, int visibility_position, frame& f) {
+  void composite_into(image_view<P> local, int visibility_position, frame& f,
+                      std::optional<std::int64_t> frame_number = {}) {
     using In = std::remove_const_t<P>;
     const image_view<const In> view(local);
     try {
       const double t0 = MPI_Wtime();
       std::vector<tile_rect>& my_tiles = my_tiles_;
       my_tiles.clear();
-      const frame_record mine = local_record(view, visibility_position, my_tiles);
+      const frame_record mine = local_record(view, visibility_position, my_tiles,
+                                             frame_number.value_or(frame_record::no_frame_number));
       frame_times times;
       const double m0 = MPI_Wtime();
       exchange_records(comm_->get(), mine, record_ints_, records_);
@@ -167,23 +180,26 @@ class basic_compositor {
     }
   }
   template <pixel_format P>
-  void composite_into(const image<P>& local, int visibility_position, frame& f) {
-    composite_into(local.const_view(), visibility_position, f);
+  void composite_into(const image<P>& local, int visibility_position, frame& f,
+                      std::optional<std::int64_t> frame_number = {}) {
+    composite_into(local.const_view(), visibility_position, f, frame_number);
   }
 
  private:
   // Step 1: this rank's record; errors are held back until everyone knows.
   template <class In>
-  frame_record local_record(image_view<const In> view, int visibility_position, std::vector<tile_rect>& my_tiles) {
+  frame_record local_record(image_view<const In> view, int visibility_position, std::vector<tile_rect>& my_tiles,
+                            std::int64_t frame_number) {
     local_error_.reset();
     return make_record<Blend>(options_, fingerprint_, options_error_, rank(), view, visibility_position, my_tiles,
-                              local_error_);
+                              local_error_, frame_number);
   }
 
   // Step 2: the same verdict on every rank.
   void agree_on_records(const std::vector<frame_record>& records) {
     for (const frame_record& r : records)
       if (r.fingerprint != records[0].fingerprint) throw_options_mismatch(comm_->get(), records, options_);
+    if (std::optional<error> skew = frame_number_skew(records)) throw *skew;  // every rank finds the same
     for (int q = 0; q < int(records.size()); ++q)
       if (records[std::size_t(q)].failed) throw_everywhere(comm_->get(), q, local_error_);
   }
@@ -231,10 +247,19 @@ class basic_compositor {
       attempt(failure, rank(), "planning", [&] {
         plan_options po{t.columns(), t.rows(), options_.k, std::nullopt};
         if (own_tiles) po.only_tiles = tiles_taking_part(options_.method, l, t, rank());
-        schedule s = frame_plan(options_, l, po);
+        schedule s = [&] {
+          try {
+            return frame_plan(options_, l, po);
+          } catch (const error& e) {
+            throw as_options_error(e);  // "k" is options.k
+          }
+        }();
         if (options_.validate && !po.only_tiles) validate(l, s);  // a rank's own tiles are not the whole screen
         check_piece_sizes(s, bytes_per_pixel(options_.wire), bytes_per_pixel(options_.final_format),
                           options_.result.gather ? options_.result.root : -1);
+        // Distributed: the pixels no owner region covers that this rank
+        // takes (dsh/unowned.hpp), so that the ranks' pieces cover the screen.
+        if (!options_.result.gather) unowned_regions_into(unowned_, l, s, rank(), unowned_ws_);
         std::swap(layout_, l);  // the old layout's vectors are the next frame's
         schedule_ = std::move(s);
         plan_options_ = std::move(po);
@@ -338,10 +363,10 @@ class basic_compositor {
                                              failure, options_.max_message_bytes, gather_tag,
                                              options_.collective_gather_from);
       } else {
-        f.final_image = any_image();
+        f.final_image = any_image::held_in_pieces();
         attempt(failure, rank(), "result", [&] {
           copied = keep_owned<Final, Blend, Accum>(layout_, schedule_, rank(), buffer, options_.background, f.owned,
-                                                   buffers_.gather);
+                                                   buffers_.gather, unowned_);
         });
       }
     };
@@ -387,6 +412,10 @@ class basic_compositor {
   std::vector<int> record_ints_, seen_;
   std::vector<frame_record> records_;
   layout incoming_;
+  // Distributed: the screen's pixels without an owner region that this rank
+  // takes, planned with schedule_ (dsh/unowned.hpp).
+  std::vector<rect> unowned_;
+  unowned_workspace unowned_ws_;
 };
 
 // The compositor with ordered premultiplied over.

@@ -28,7 +28,11 @@ namespace dsh::mpi {
 
 struct frame {
   any_image final_image;       // gather: the whole screen on the root (options.final_format), empty elsewhere
-  std::vector<any_image> owned;  // distributed: this rank's final regions (bounds = region)
+  // distributed: this rank's final regions (bounds = region), background
+  // included; the ranks' regions cover the screen, each pixel once: its
+  // owner regions in the schedule, then the pixels no owner region covers
+  // that it takes (dsh/unowned.hpp)
+  std::vector<any_image> owned;
   frame_stats stats;
 };
 
@@ -86,7 +90,7 @@ struct frame_buffers {
       // the whole plan phase).
       auto reuse_result = [&]<class Accum>(image<Accum>& buffer) {
         constexpr format a = format_of<Accum>();
-        if (root_gathers && o.final_format == a && f.final_image.format() == a &&
+        if (root_gathers && o.final_format == a && f.final_image.format() == a && !f.final_image.elsewhere() &&
             f.final_image.as<Accum>().pixels().size() > buffer.pixels().size())
           std::swap(buffer, f.final_image.as<Accum>());
         buffer.reshape(r);

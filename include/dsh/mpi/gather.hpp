@@ -438,7 +438,7 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Acc
     ws.waited += MPI_Wtime() - t0;
   };
   if (me != root) {
-    out = any_image();
+    out = any_image::held_by(root);
     if (mine.empty()) {
       if (collective) collect(0);
       return 0;
@@ -615,11 +615,13 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Acc
 }
 
 // This rank's owner regions of `buffer`, background composited, as images of
-// format Final (reusing `pieces`' images where it can). Returns the bytes
-// copied (dsh/traffic.hpp).
+// format Final (reusing `pieces`' images where it can), then one piece of the
+// background for each of `unowned` (the pixels no owner region covers that
+// this rank takes, dsh/unowned.hpp). Returns the bytes copied
+// (dsh/traffic.hpp).
 template <pixel_format Final, blend_policy Blend = over_blend, pixel_format Accum = rgba32f>
 std::int64_t keep_owned(const layout& l, const schedule& s, int me, image<Accum>& buffer, const rgba32f& background,
-                std::vector<any_image>& pieces, gather_workspace& ws) {
+                std::vector<any_image>& pieces, gather_workspace& ws, std::span<const rect> unowned = {}) {
   detail::owned_regions_into(ws.mine, s, me);
   const std::vector<rect>& mine = ws.mine;
   // Outside the drawn bounds (and outside this rank's buffer: pixels nobody
@@ -627,13 +629,18 @@ std::int64_t keep_owned(const layout& l, const schedule& s, int me, image<Accum>
   const rect inside = intersect(detail::drawn_bounds(l), buffer.bounds());
   detail::clip_regions_into(ws.sent, mine, inside);
   composite_background<Blend>(buffer.view(), ws.sent, background, detail::background_row_of<Accum>(ws));
-  pieces.resize(mine.size());
+  pieces.resize(mine.size() + unowned.size());
   const Final outside = convert<Final, rgba32f>(background);
   std::int64_t copied = 0;
   for (std::size_t i = 0; i < mine.size(); ++i) {
     image<Final>& piece = pieces[i].emplace<Final>();
     piece.reshape(mine[i]);
     copied += detail::write_region<Final, Accum>(buffer.const_view(), piece.view(), mine[i], inside, outside);
+  }
+  for (std::size_t i = 0; i < unowned.size(); ++i) {
+    image<Final>& piece = pieces[mine.size() + i].emplace<Final>();
+    piece.reshape(unowned[i]);
+    std::fill(piece.pixels().begin(), piece.pixels().end(), outside);
   }
   return copied;
 }

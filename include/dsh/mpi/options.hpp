@@ -8,6 +8,7 @@
 // of them every frame and names the first option that differs).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <optional>
@@ -21,6 +22,7 @@
 #include "dsh/pixel.hpp"
 #include "dsh/plan.hpp"
 #include "dsh/strategy.hpp"
+#include "dsh/tiling.hpp"
 
 namespace dsh::mpi {
 
@@ -67,7 +69,7 @@ inline constexpr int collective_gather_ranks = 512;
 struct options {
   strategy method = dsh::method::dsh_rf;      // a row of dsh::strategies, or your own strategy
   tiles_spec tiles{8, 8};                     // for tiled strategies
-  std::vector<int> k;                         // radix-k factors (empty: default factorization)
+  std::vector<int> k{};                       // radix-k factors (empty: default factorization)
   format wire = format::rgba32f;              // pixel format on the wire (compositing is in float,
                                               // except on the native 8-bit path: native_rgba8)
   dsh::encoding encoding = dsh::encoding::active_runs;  // active-pixel runs where smaller than raw
@@ -130,7 +132,7 @@ struct options {
   // the communicator (dsh/mpi/calibration.hpp) and fitting it to measured
   // frame times (dsh/tile_search.hpp), so that identical runs pick identical
   // tilings. Unset: measured once per compositor, then fitted frame by frame.
-  std::optional<dsh::cost_model> cost_model;
+  std::optional<dsh::cost_model> cost_model{};
 };
 
 // Whether a frame whose partials are in format `in` composites in rgba8
@@ -139,13 +141,29 @@ struct options {
   return o.native_rgba8 && in == format::rgba8 && o.wire == format::rgba8 && o.final_format == format::rgba8;
 }
 
+// A planner's error about one of its plan_options (dsh/strategy.hpp), named
+// as the compositor option it comes from: "tiles" -> "options.tiles".
+[[nodiscard]] inline error as_options_error(const error& e) {
+  for (const char* field : {"tiles", "k", "method"})
+    if (e.field() == field) return error(e.rank(), "options." + e.field(), e.value(), e.problem());
+  return e;
+}
+
 // The problems with options that make compositing impossible, as the error
-// every rank will report (nullopt: fine).
+// every rank will report (nullopt: fine). The options are the same on every
+// rank (the frame records compare them), so the error names no rank.
 [[nodiscard]] inline std::optional<error> check_options(const options& o, int ranks) {
   if (o.method.plan == nullptr) return error(-1, "options.method", std::string(o.method.name), "strategy has no planner");
   if (o.width < 1 || o.height < 1)
     return error(-1, "options.width x height", std::to_string(o.width) + "x" + std::to_string(o.height),
                  "the screen size is required (every rank's view must lie inside it)");
+  if (o.method.tiled && !o.tiles.automatic) {
+    try {
+      (void)tiling(o.width, o.height, std::min(o.tiles.columns, o.width), std::min(o.tiles.rows, o.height));
+    } catch (const error& e) {
+      return as_options_error(e);
+    }
+  }
   if (o.result.gather && (o.result.root < 0 || o.result.root >= ranks))
     return error(-1, "options.result.root", std::to_string(o.result.root), "outside 0.." + std::to_string(ranks - 1));
   if (o.auto_interval < 1) return error(-1, "options.auto_interval", std::to_string(o.auto_interval), "must be >= 1");

@@ -14,6 +14,8 @@
 #include <array>
 #include <bit>
 #include <charconv>
+#include <climits>
+#include <cstddef>
 #include <cstdint>
 #include <cstdio>
 #include <new>
@@ -41,11 +43,15 @@ struct frame_record {
   rect active{};                // bounds of this rank's active pixels
   int tile_rects = 0;           // how many tight per-tile rects it shares next
   std::uint32_t fingerprint = 0;
+  std::int64_t frame_number = no_frame_number;  // the caller's, or none: compared across ranks
 
-  static constexpr int ints = 8;
+  static constexpr std::int64_t no_frame_number = INT64_MIN;
+  static constexpr int ints = 10;
   [[nodiscard]] std::array<int, ints> pack() const noexcept {
+    const auto number = std::bit_cast<std::uint64_t>(frame_number);
     return {failed, visibility_position, active.x0, active.y0, active.x1, active.y1, tile_rects,
-            std::bit_cast<int>(fingerprint)};
+            std::bit_cast<int>(fingerprint), std::bit_cast<int>(std::uint32_t(number)),
+            std::bit_cast<int>(std::uint32_t(number >> 32))};
   }
   [[nodiscard]] static frame_record unpack(const int* v) noexcept {
     frame_record r;
@@ -54,6 +60,8 @@ struct frame_record {
     r.active = rect{v[2], v[3], v[4], v[5]}.empty() ? rect{} : rect{v[2], v[3], v[4], v[5]};
     r.tile_rects = v[6];
     r.fingerprint = std::bit_cast<std::uint32_t>(v[7]);
+    r.frame_number = std::bit_cast<std::int64_t>(std::uint64_t(std::bit_cast<std::uint32_t>(v[8])) |
+                                                 std::uint64_t(std::bit_cast<std::uint32_t>(v[9])) << 32);
     return r;
   }
 };
@@ -74,10 +82,12 @@ struct frame_record {
 template <blend_policy Blend, class In>
 [[nodiscard]] frame_record make_record(const options& o, std::uint32_t fingerprint, const std::optional<error>& options_error,
                                        int me, image_view<const In> view, int visibility_position,
-                                       std::vector<tile_rect>& my_tiles, std::optional<error>& local_error) {
+                                       std::vector<tile_rect>& my_tiles, std::optional<error>& local_error,
+                                       std::int64_t frame_number = frame_record::no_frame_number) {
   frame_record r;
   r.visibility_position = visibility_position;
   r.fingerprint = fingerprint;
+  r.frame_number = frame_number;
   try {
     if (options_error) throw *options_error;
     const rect screen{0, 0, o.width, o.height};
@@ -92,13 +102,51 @@ template <blend_policy Blend, class In>
       r.active = active_bounds<Blend>(view);
     }
   } catch (const error& e) {
-    local_error = error(e.rank() >= 0 ? e.rank() : me, e.field(), e.value(), e.problem());
+    // The options' problems are every rank's (the same options everywhere):
+    // they name no rank.
+    if (options_error) local_error = e;
+    else local_error = error(e.rank() >= 0 ? e.rank() : me, e.field(), e.value(), e.problem());
   } catch (const std::bad_alloc&) {
     local_error = error(me, "bounds", "", "out of memory");
   }
   r.failed = local_error ? 1 : 0;
   r.tile_rects = int(my_tiles.size());
   return r;
+}
+
+// The error when the ranks' frame numbers differ (nullopt: they agree):
+// some rank skipped or repeated a frame. It blames the first rank whose
+// number differs from the one most ranks gave (on a tie the lowest number,
+// and a number before none); every rank has every record, so every rank
+// finds the same.
+[[nodiscard]] inline std::optional<error> frame_number_skew(const std::vector<frame_record>& records) {
+  if (records.empty()) return std::nullopt;
+  bool same = true;
+  for (const frame_record& r : records) same = same && r.frame_number == records[0].frame_number;
+  if (same) return std::nullopt;
+  std::vector<std::int64_t> numbers;
+  numbers.reserve(records.size());
+  for (const frame_record& r : records) numbers.push_back(r.frame_number);
+  std::sort(numbers.begin(), numbers.end());
+  std::int64_t most = numbers[0];
+  std::size_t most_count = 0;
+  for (std::size_t i = 0; i < numbers.size();) {
+    std::size_t j = i;
+    while (j < numbers.size() && numbers[j] == numbers[i]) ++j;
+    if (j - i > most_count || (j - i == most_count && most == frame_record::no_frame_number))
+      most = numbers[i], most_count = j - i;
+    i = j;
+  }
+  auto text = [](std::int64_t v) {
+    return v == frame_record::no_frame_number ? std::string("none") : std::to_string(v);
+  };
+  for (std::size_t q = 0; q < records.size(); ++q)
+    if (records[q].frame_number != most)
+      return error(int(q), "frame_number", text(records[q].frame_number),
+                   "differs from " + text(most) + ", the frame number " + std::to_string(most_count) + " of " +
+                       std::to_string(records.size()) +
+                       " ranks gave (a rank skipped or repeated a frame, or gave no number where others did)");
+  return std::nullopt;
 }
 
 // Every option the ranks must agree on, as (name, canonical text).
