@@ -203,6 +203,42 @@ void bench_kernels(bool quick) {
   bench_spans<dsh::rgba8, dsh::rgba8>("over_into_back rgba8 -> rgba8", n, reps);
 }
 
+// The partial's input pass: active_bounds (scans each row in from both ends)
+// against checked_active_bounds (options.check_pixels: every pixel checked,
+// then the same scan), on a 512x512 view whose middle `fill` of each row is
+// active (the rest transparent), interleaved run by run, with a memcpy of the
+// view for scale.
+template <dsh::pixel_format P>
+void bench_scan(const char* name, double fill, int reps) {
+  const int w = 512, h = 512;
+  dsh::image<P> img(w, h);
+  const auto pixels = random_pixels<P>(std::size_t(w) * std::size_t(h), 5);
+  const int x0 = int(w * (1 - fill) / 2), x1 = w - x0;
+  for (int y = 0; y < h; ++y)
+    for (int x = x0; x < x1; ++x) img.at(x, y) = pixels[std::size_t(y * w + x)];
+  std::vector<P> copy(img.pixels().size());
+  std::vector<double> t_plain, t_checked, t_copy;
+  dsh::rect sink{};
+  for (int r = 0; r < reps; ++r) {
+    t_plain.push_back(seconds_of([&] { sink = dsh::active_bounds(img.const_view()); }));
+    t_checked.push_back(seconds_of([&] { sink = dsh::checked_active_bounds(img.const_view(), 0); }));
+    t_copy.push_back(seconds_of([&] { std::memcpy(copy.data(), img.pixels().data(), img.pixels().size_bytes()); }));
+  }
+  const double tp = median(t_plain), tc = median(t_checked), tm = median(t_copy);
+  std::printf("%-10s %3.0f %% active: bounds %7.1f us, checked bounds %7.1f us (+%6.1f us), memcpy %7.1f us   [%d,%d,%d,%d]\n",
+              name, fill * 100, tp * 1e6, tc * 1e6, (tc - tp) * 1e6, tm * 1e6, sink.x0, sink.y0, sink.x1, sink.y1);
+}
+
+void bench_scans(bool quick) {
+  const int reps = quick ? 11 : 41;
+  std::printf("== the input pass on a 512x512 view: active bounds with and without the pixel check, median of %d runs\n",
+              reps);
+  for (const double fill : {0.25, 0.75, 1.0}) {
+    bench_scan<dsh::rgba32f>("rgba32f", fill, reps);
+    bench_scan<dsh::rgba8>("rgba8", fill, reps);
+  }
+}
+
 // The SIMD instruction sets this build targets (the kernels' paths follow them).
 const char* simd_paths() {
 #if defined(__AVX2__) && defined(__F16C__)
@@ -230,5 +266,6 @@ int main(int argc, char** argv) {
   std::printf("SIMD: %s\n", simd_paths());
   bench_planning(quick);
   bench_kernels(quick);
+  bench_scans(quick);
   return 0;
 }

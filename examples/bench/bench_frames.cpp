@@ -6,6 +6,7 @@
 //
 //   mpiexec -n N dsh-bench-frames --volume CT.npy --scene scene.json --views 24 --reps 1
 //        --configs "dsh-rf,8x8,rgba32f,runs;bswap,-,rgba32f,runs,distributed;dsh-rf,8x8,rgba8,runs,gather,rgba8;..."
+//        (an encoding ending in :unchecked, e.g. runs:unchecked, turns options.check_pixels off)
 //        --csv out.csv [--grids all|BXxBYxBZ] [--early-termination T] [--save-view0 DIR]
 //        [--icet] [--icet-strategies bswap,radixk,radixkr,tree,automatic] [--icet-colors float,ubyte,ubyte-from-float]
 //        [--calibrate FILE.json] [--first-view K] [--no-dup] [--warmup W] [--collective-gather-from N]
@@ -50,6 +51,7 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #ifdef DSH_WITH_ICET
@@ -104,6 +106,7 @@ struct config {
   bool gather = true;  // result::gather(0) (dsh::deliver_to reshapes tiled schedules), or result::distributed()
   dsh::format final_format = dsh::format::rgba32f;
   dsh::format input = dsh::format::rgba32f;  // the partial handed to the compositor: float, or rounded to rgba8 before the timer
+  bool check_pixels = true;                   // options.check_pixels (false: "runs:unchecked")
 };
 
 // The order in which the blocks of a view run (a block: one configuration's
@@ -386,7 +389,12 @@ int main(int argc, char** argv) {
       if (f.size() < 4 || f.size() > 7)
         throw dsh::error(-1, "--configs", c,
                          "expected method,tiles,wire,runs|raw[,gather|distributed[,final format[,input format]]]");
-      if (f[3] != "runs" && f[3] != "raw") throw dsh::error(-1, "--configs", c, "encoding must be runs or raw");
+      // "runs:unchecked": options.check_pixels = false (to measure what the check costs).
+      std::string encoding = f[3];
+      const bool unchecked = encoding.ends_with(":unchecked");
+      if (unchecked) encoding.resize(encoding.size() - std::string_view(":unchecked").size());
+      if (encoding != "runs" && encoding != "raw")
+        throw dsh::error(-1, "--configs", c, "encoding must be runs or raw (either may end in :unchecked)");
       if (f.size() >= 5 && f[4] != "gather" && f[4] != "distributed")
         throw dsh::error(-1, "--configs", c, "result must be gather or distributed");
       std::string tiles = f[1], tightness;
@@ -397,9 +405,9 @@ int main(int argc, char** argv) {
           throw dsh::error(-1, "--configs", c, "tiles may end in :tight or :loose only");
       }
       configs.push_back({c, dsh::find_strategy(f[0], "--configs"), tiles, tightness, dsh::parse_format(f[2], "--configs"),
-                         f[3] == "runs", f.size() == 4 || f[4] == "gather",
+                         encoding == "runs", f.size() == 4 || f[4] == "gather",
                          f.size() >= 6 ? dsh::parse_format(f[5], "--configs") : dsh::format::rgba32f,
-                         f.size() == 7 ? dsh::parse_format(f[6], "--configs") : dsh::format::rgba32f});
+                         f.size() == 7 ? dsh::parse_format(f[6], "--configs") : dsh::format::rgba32f, !unchecked});
       if (configs.back().input == dsh::format::rgba16f)
         throw dsh::error(-1, "--configs", c, "the input format is rgba32f or rgba8");
     }
@@ -414,6 +422,7 @@ int main(int argc, char** argv) {
       o.result = c.gather ? dsh::mpi::result::gather(0) : dsh::mpi::result::distributed();
       o.final_format = c.final_format;
       o.validate = false;
+      o.check_pixels = c.check_pixels;
       o.width = sc.width;
       o.height = sc.height;
       o.duplicate_communicator = duplicate;
@@ -612,7 +621,13 @@ int main(int argc, char** argv) {
             const optional_stats extra = read_optional_stats(s);
             double diff = std::nan("");
             if (configs[c].gather && !ref.empty()) {
-              diff = c == reference ? 0.0 : max_abs_difference(to_float_screen(f.final_image, sc.width, sc.height), ref);
+              // The reference configuration too (its difference is 0): every
+              // recorded frame, dsh's and IceT's, is followed by the same
+              // comparison on rank 0, which leaves its caches alike. Skipped
+              // for the reference alone, it gave that configuration frames
+              // with warm caches: 0.31 ms against 0.59 for the same options
+              // in another configuration (real n = 2, dsh-rf 8x8 rgba32f).
+              diff = max_abs_difference(to_float_screen(f.final_image, sc.width, sc.height), ref);
               worst_diff[c] = std::max(worst_diff[c], diff);
             }
             std::fprintf(out.f, "dsh,%d,%s,%d,%d,%zu,%s,%s,%dx%d,%s,%s,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%.0f,%d,%s,"

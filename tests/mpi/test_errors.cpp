@@ -3,6 +3,7 @@
 // this). Afterwards the compositor still works.
 #include <mpi.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <limits>
@@ -12,6 +13,7 @@
 
 #include "common.hpp"
 #include "dsh/mpi/compositor.hpp"
+#include "dsh/premultiply.hpp"
 
 using dsh_mpi_test::same_error_everywhere;
 
@@ -83,6 +85,92 @@ int main(int argc, char** argv) {
   attempt("NaN pixel", me == bad ? poisoned : good, position, {bad_text, "not a finite number"}, c);
   poisoned.at(s.width / 2, s.height / 2) = {0.5f, 0, 0, 1.5f};
   attempt("alpha > 1", me == bad ? poisoned : good, position, {bad_text, ".a = 1.5", "alpha > 1"}, c);
+  // Bad pixels without .validate (issue 24): checked by default, in the
+  // bounds pass, for float and 8-bit partials; every failing rank's first
+  // bad pixel is in the one message; check_pixels = false skips the check.
+  {
+    dsh::mpi::compositor plain(MPI_COMM_WORLD, {.method = dsh::method::dsh_rf, .tiles = {2, 2}, .width = s.width,
+                                                .height = s.height});
+    const int x = s.width / 2, y = s.height / 2;
+    poisoned = good;
+    poisoned.at(x, y) = {std::numeric_limits<float>::quiet_NaN(), 0, 0, 0.5f};
+    attempt("NaN pixel, validate off", me == bad ? poisoned : good, position,
+            {bad_text, "pixel (" + std::to_string(x) + "," + std::to_string(y) + ").r", "not a finite number"}, plain);
+    poisoned.at(x, y) = {0.75f, 0, 0, 0.5f};
+    attempt("colour > alpha, validate off", me == bad ? poisoned : good, position,
+            {bad_text, "premultiplied channel > alpha"}, plain);
+    poisoned.at(x, y) = {0.25f, 0, 0, 0.0f};  // inactive (alpha 0) but not premultiplied
+    attempt("colour with zero alpha", me == bad ? poisoned : good, position, {bad_text, "> alpha 0"}, plain);
+    if (n >= 3) {  // two ranks with bad pixels: both named, the lowest first
+      dsh::image<dsh::rgba32f> other = good;
+      other.at(0, 0) = {0, 0, 0, 2.0f};
+      attempt("two ranks with bad pixels", me == bad ? poisoned : me == 1 ? other : good, position,
+              {"rank 1: pixel (0,0).a = 2: alpha > 1; also " + bad_text + ": pixel (" + std::to_string(x) + "," +
+               std::to_string(y) + ").r"},
+              plain);
+    }
+    dsh::image<dsh::rgba8> good8(good.bounds()), poisoned8(good.bounds());
+    dsh::copy_pixels(good.const_view(), good8.view());
+    poisoned8 = good8;
+    poisoned8.at(x, y) = {200, 0, 0, 100};
+    dsh::mpi::compositor eight(MPI_COMM_WORLD, {.method = dsh::method::dsh_rf, .tiles = {2, 2}, .wire = dsh::format::rgba8,
+                                                .width = s.width, .height = s.height,
+                                                .final_format = dsh::format::rgba8});
+    std::string msg = "(no error)";
+    try {
+      (void)eight.composite((me == bad ? poisoned8 : good8).const_view(), position);
+    } catch (const dsh::error& e) {
+      msg = e.what();
+    }
+    if (!same_error_everywhere(msg, {bad_text, ".r = 200: premultiplied channel > alpha 100"}, MPI_COMM_WORLD,
+                               "rgba8 colour > alpha"))
+      ++failures;
+    dsh::mpi::compositor unchecked(MPI_COMM_WORLD, {.method = dsh::method::dsh_rf, .tiles = {2, 2}, .width = s.width,
+                                                    .height = s.height, .check_pixels = false});
+    msg = "(no error)";
+    try {
+      (void)unchecked.composite((me == bad ? poisoned : good).const_view(), position);
+    } catch (const dsh::error& e) {
+      msg = e.what();
+    }
+    if (!same_error_everywhere(msg, {"(no error)"}, MPI_COMM_WORLD, "check_pixels = false")) ++failures;
+  }
+  // Straight alpha, premultiplied on read: the same image as premultiplied input.
+  for (const bool eight : {false, true}) {
+    const dsh::rect b = good.bounds();
+    dsh::image<dsh::rgba32f> straight(b), premultiplied(b);
+    dsh::image<dsh::rgba8> straight8(b), premultiplied8(b);
+    for (int y = b.y0; y < b.y1; ++y)
+      for (int x = b.x0; x < b.x1; ++x) {
+        const dsh::rgba32f& p = good.at(x, y);
+        straight.at(x, y) = p.a > 0 ? dsh::rgba32f{std::min(1.0f, p.r / p.a), std::min(1.0f, p.g / p.a),
+                                                   std::min(1.0f, p.b / p.a), p.a}
+                                    : dsh::rgba32f{0.5f, 0.25f, 1.0f, 0.0f};  // colour under zero alpha: fine when straight
+        premultiplied.at(x, y) = dsh::premultiplied(straight.at(x, y));
+        straight8.at(x, y) = dsh::convert<dsh::rgba8>(straight.at(x, y));
+        premultiplied8.at(x, y) = dsh::premultiplied(straight8.at(x, y));
+      }
+    dsh::mpi::options o{.method = dsh::method::dsh_sf, .tiles = {3, 2}, .wire = eight ? dsh::format::rgba8 : dsh::format::rgba32f,
+                        .width = s.width, .height = s.height, .final_format = eight ? dsh::format::rgba8 : dsh::format::rgba32f};
+    dsh::mpi::compositor as_given(MPI_COMM_WORLD, o);
+    o.straight_alpha = true;
+    dsh::mpi::compositor from_straight(MPI_COMM_WORLD, o);
+    dsh::mpi::frame want, got;
+    for (int frame_no = 0; frame_no < 2; ++frame_no) {  // the second frame reuses the buffer
+      if (eight) {
+        want = as_given.composite(premultiplied8.const_view(), position);
+        got = from_straight.composite(straight8.const_view(), position);
+      } else {
+        want = as_given.composite(premultiplied.const_view(), position);
+        got = from_straight.composite(straight.const_view(), position);
+      }
+      if (me == 0 && !(want.final_image == got.final_image)) {
+        std::fprintf(stderr, "straight alpha (%s), frame %d: differs from premultiplied input\n", eight ? "rgba8" : "rgba32f",
+                     frame_no);
+        ++failures;
+      }
+    }
+  }
   {
     dsh::mpi::compositor fixed(MPI_COMM_WORLD, {.method = dsh::method::bswap, .width = s.width, .height = s.height, .validate = true});
     dsh::image<dsh::rgba32f> outside(dsh::rect{s.width - 1, 0, s.width + 2, 1});

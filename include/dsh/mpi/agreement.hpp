@@ -12,11 +12,13 @@
 
 #include <mpi.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <exception>
 #include <new>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "dsh/error.hpp"
 #include "dsh/mpi/error.hpp"
@@ -78,6 +80,48 @@ void attempt(held_failure& f, int me, const char* step, Fn&& fn, int blame = -2)
     detail::check(MPI_Bcast(p.data(), length, MPI_CHAR, offender, comm), "MPI_Bcast");
   }
   throw error(parts[0].empty() ? offender : std::stoi(parts[0]), parts[1], parts[2], parts[3]);
+}
+
+// Collective, every rank with the same `failed` (the ranks holding an error,
+// ascending, not empty): the first one's error thrown on every rank, its
+// problem followed by the other failed ranks' messages ("; also rank 3:
+// pixel (5,2).a = nan: not a finite number"), the first `listed` of them.
+[[noreturn]] inline void throw_every_failure(MPI_Comm comm, const std::vector<int>& failed,
+                                             const std::optional<error>& local, std::size_t listed = 8) {
+  if (failed.size() == 1) throw_everywhere(comm, failed[0], local);
+  int me = 0, n = 1;
+  detail::check(MPI_Comm_rank(comm, &me), "MPI_Comm_rank");
+  detail::check(MPI_Comm_size(comm, &n), "MPI_Comm_size");
+  const bool mine = local && me != failed[0] && std::binary_search(failed.begin(), failed.end(), me);
+  const std::string text = mine ? std::string(local->what()) : std::string();
+  int length = int(text.size());
+  std::vector<int> lengths(static_cast<std::size_t>(n)), displs(static_cast<std::size_t>(n));
+  detail::check(MPI_Allgather(&length, 1, MPI_INT, lengths.data(), 1, MPI_INT, comm), "MPI_Allgather");
+  int total = 0;
+  for (int q = 0; q < n; ++q) {
+    displs[std::size_t(q)] = total;
+    total += lengths[std::size_t(q)];
+  }
+  std::string all(static_cast<std::size_t>(total), '\0');
+  detail::check(MPI_Allgatherv(text.data(), length, MPI_CHAR, all.data(), lengths.data(), displs.data(), MPI_CHAR, comm),
+                "MPI_Allgatherv");
+  try {
+    throw_everywhere(comm, failed[0], local);
+  } catch (const error& e) {
+    // The others' messages, each once (an error every rank shares, such as
+    // bad options, is the first's already).
+    const std::string first = e.what();
+    std::vector<std::string> others;
+    for (std::size_t i = 1; i < failed.size(); ++i) {
+      const int q = failed[i];
+      std::string m = all.substr(std::size_t(displs[std::size_t(q)]), std::size_t(lengths[std::size_t(q)]));
+      if (m != first && std::find(others.begin(), others.end(), m) == others.end()) others.push_back(std::move(m));
+    }
+    std::string also;
+    for (std::size_t i = 0; i < others.size() && i < listed; ++i) also += "; also " + others[i];
+    if (others.size() > listed) also += "; and " + std::to_string(others.size() - listed) + " more";
+    throw error(e.rank(), e.field(), e.value(), e.problem() + also);
+  }
 }
 
 // Collective: after a step that may fail on some ranks only (e.g. an

@@ -32,6 +32,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <new>
 #include <optional>
 #include <string>
 #include <type_traits>
@@ -57,6 +58,7 @@
 #include "dsh/mpi/record.hpp"
 #include "dsh/message_limits.hpp"
 #include "dsh/participation.hpp"
+#include "dsh/premultiply.hpp"
 #include "dsh/schedule.hpp"
 #include "dsh/strategy.hpp"
 #include "dsh/unowned.hpp"
@@ -142,13 +144,18 @@ class basic_compositor {
   void composite_into(image_view<P> local, int visibility_position, frame& f,
                       std::optional<std::int64_t> frame_number = {}) {
     using In = std::remove_const_t<P>;
-    const image_view<const In> view(local);
     try {
       const double t0 = MPI_Wtime();
+      std::optional<error> read_error;
+      const image_view<const In> view = read_partial(image_view<const In>(local), read_error);
       std::vector<tile_rect>& my_tiles = my_tiles_;
       my_tiles.clear();
-      const frame_record mine = local_record(view, visibility_position, my_tiles,
-                                             frame_number.value_or(frame_record::no_frame_number));
+      frame_record mine = local_record(view, visibility_position, my_tiles,
+                                       frame_number.value_or(frame_record::no_frame_number));
+      if (read_error && !local_error_) {
+        local_error_ = std::move(read_error);
+        mine.failed = 1;
+      }
       frame_times times;
       const double m0 = MPI_Wtime();
       exchange_records(comm_->get(), mine, record_ints_, records_);
@@ -186,6 +193,29 @@ class basic_compositor {
   }
 
  private:
+  // Step 0: the partial as the frame reads it: itself, or with
+  // options.straight_alpha premultiplied into a buffer kept between frames.
+  // A problem is held in `problem` (reported with step 1's).
+  template <class In>
+  image_view<const In> read_partial(image_view<const In> given, std::optional<error>& problem) {
+    if (!options_.straight_alpha) return given;
+    if constexpr (is_builtin_format_v<In>) {
+      try {
+        image<In>& out = straight_.emplace<In>();
+        premultiply_into(given, out);
+        return out.const_view();
+      } catch (const std::bad_alloc&) {
+        problem = error(rank(), "straight_alpha buffer", std::to_string(given.bounds().area()) + " pixels",
+                        "out of memory");
+      }
+    } else {
+      problem = error(rank(), "options.straight_alpha", "true",
+                      "premultiplies rgba32f, rgba16f and rgba8 partials only, not " +
+                          std::string(pixel_traits<In>::name));
+    }
+    return image_view<const In>();
+  }
+
   // Step 1: this rank's record; errors are held back until everyone knows.
   template <class In>
   frame_record local_record(image_view<const In> view, int visibility_position, std::vector<tile_rect>& my_tiles,
@@ -200,8 +230,14 @@ class basic_compositor {
     for (const frame_record& r : records)
       if (r.fingerprint != records[0].fingerprint) throw_options_mismatch(comm_->get(), records, options_);
     if (std::optional<error> skew = frame_number_skew(records)) throw *skew;  // every rank finds the same
-    for (int q = 0; q < int(records.size()); ++q)
-      if (records[std::size_t(q)].failed) throw_everywhere(comm_->get(), q, local_error_);
+    bool any_failed = false;
+    for (const frame_record& r : records) any_failed = any_failed || r.failed != 0;
+    if (any_failed) {  // every failing rank's error in one message (the lowest rank's first)
+      std::vector<int> failed;
+      for (int q = 0; q < int(records.size()); ++q)
+        if (records[std::size_t(q)].failed) failed.push_back(q);
+      throw_every_failure(comm_->get(), failed, local_error_);
+    }
   }
 
   // Step 3: the layout and the schedule. With a strategy that plans tile
@@ -416,6 +452,7 @@ class basic_compositor {
   // takes, planned with schedule_ (dsh/unowned.hpp).
   std::vector<rect> unowned_;
   unowned_workspace unowned_ws_;
+  any_image straight_;  // options.straight_alpha: this frame's partial, premultiplied
 };
 
 // The compositor with ordered premultiplied over.

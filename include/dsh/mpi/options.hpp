@@ -88,9 +88,21 @@ struct options {
   // the end, which is the more accurate path (and the one for other inputs).
   bool native_rgba8 = true;
   // Check every frame that the partials are valid premultiplied pixels (no
-  // NaN/Inf, no negative channel, alpha <= 1, channels <= alpha) and validate
-  // the schedule: one pass over the pixels plus the validator. Off by default
-  // (it is the same in every build: no NDEBUG dependence); turn it on while
+  // NaN/Inf, no negative channel, alpha <= 1, channels <= alpha): a bad
+  // pixel on any rank is the same dsh::error on every rank, naming each
+  // failing rank's first bad pixel, before any pixel moves. It reads every
+  // pixel of the view once, in the pass that finds its active bounds
+  // (dsh/validate_pixels.hpp; SSE2 for rgba32f and rgba8). false skips it,
+  // for a renderer trusted to write valid pixels (a bad pixel then
+  // composites to something undefined: a NaN alpha reads as transparent).
+  bool check_pixels = true;
+  // The partials hold straight (not premultiplied) colour, as many GL
+  // readbacks do: each frame they are premultiplied on read into a buffer
+  // the compositor keeps (rgba8: round(c * a / 255)), then checked.
+  bool straight_alpha = false;
+  // Validate the schedule every frame (the exact validator, dsh/validate.hpp)
+  // and check the pixels even with check_pixels off. Off by default (it is
+  // the same in every build: no NDEBUG dependence); turn it on while
   // developing a renderer and in CI.
   bool validate = false;
   // Tiled methods: plan with each rank's tight rect in every tile it

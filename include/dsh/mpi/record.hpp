@@ -76,7 +76,7 @@ struct frame_record {
 }
 
 // Rank me's record for a frame: its view checked against the screen (and its
-// pixels, with options.validate), the bounds of its active pixels — per
+// pixels, unless options.check_pixels is off), the bounds of its active pixels — per
 // fixed tile into my_tiles with fixed tight tiles. A problem is held in
 // local_error (the record says failed) until every rank knows.
 template <blend_policy Blend, class In>
@@ -94,12 +94,15 @@ template <blend_policy Blend, class In>
     if (!view.empty() && !screen.contains(view.bounds()))
       throw error(me, "view bounds", to_string(view.bounds()),
                   "outside the " + std::to_string(o.width) + "x" + std::to_string(o.height) + " screen");
-    if (o.validate) validate_pixels(view, me);
+    // The pixels' check (options.check_pixels, and always with validate) in
+    // the pass that finds the active bounds.
+    const bool check = o.check_pixels || o.validate;
     if (fixed_tight_tiles(o)) {
+      if (check) validate_pixels(view, me);
       my_tiles = active_bounds_per_tile<Blend>(view, fixed_tiling(o));
       for (const tile_rect& tr : my_tiles) r.active = unite(r.active, tr.bounds);
     } else {
-      r.active = active_bounds<Blend>(view);
+      r.active = check ? checked_active_bounds<Blend>(view, me) : active_bounds<Blend>(view);
     }
   } catch (const error& e) {
     // The options' problems are every rank's (the same options everywhere):
@@ -186,7 +189,9 @@ template <blend_policy Blend, class In>
           {"max_message_bytes", std::to_string(o.max_message_bytes)},
           {"collective_gather_from", std::to_string(o.collective_gather_from)},
           {"cost_model", model},
-          {"native_rgba8", yes(o.native_rgba8)}};
+          {"native_rgba8", yes(o.native_rgba8)},
+          {"check_pixels", yes(o.check_pixels)},
+          {"straight_alpha", yes(o.straight_alpha)}};
 }
 
 namespace detail {
