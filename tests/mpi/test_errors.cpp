@@ -212,6 +212,18 @@ int main(int argc, char** argv) {
                                MPI_COMM_WORLD, "duplicate_communicator differs"))
       ++failures;
   }
+  // Reconfigured between frames (issue 24): a rank that gives another screen
+  // size is the same error on every rank at the next frame, and the
+  // compositor works again once the ranks agree.
+  if (n >= 2) {
+    dsh::mpi::compositor r(MPI_COMM_WORLD, {.width = s.width, .height = s.height});
+    r.reconfigure({.width = me == bad ? s.width + 3 : s.width, .height = s.height});
+    attempt("reconfigured differently", good, position, {bad_text, "options.width = " + std::to_string(s.width + 3)}, r);
+    r.reconfigure({.width = s.width, .height = s.height, .duplicate_communicator = false});
+    everyones("duplicate_communicator changed", {"options.duplicate_communicator", "cannot change"}, r);
+    r.reconfigure({.width = s.width, .height = s.height});
+    attempt("reconfigured alike", good, position, {"(no error)"}, r);
+  }
   // The result read where it is not: the message says where it is.
   {
     dsh::mpi::compositor gathered(MPI_COMM_WORLD, {.result = dsh::mpi::result::gather(n - 1), .width = s.width,

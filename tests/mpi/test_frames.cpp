@@ -7,6 +7,7 @@
 // usage: test_frames [seeds]
 #include <mpi.h>
 
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <random>
@@ -315,6 +316,46 @@ int main(int argc, char** argv) {
                       what + ": differs from in-process");
             }
           }
+    }
+
+    // 2d. A window that changes (issue 24): one compositor and one frame
+    // object, reconfigured between frames to another screen size,
+    // background, final format, method and result kind; every frame must be
+    // what a fresh compositor with those options gives, bit for bit.
+    {
+      struct step {
+        int w, h;
+        bool opaque;
+        dsh::format fin;
+        const dsh::strategy* m;
+        bool gather;
+      };
+      const step steps[] = {{40, 30, false, dsh::format::rgba32f, &dsh::method::dsh_rf, true},
+                            {64, 48, true, dsh::format::rgba32f, &dsh::method::dsh_rf, true},
+                            {17, 9, true, dsh::format::rgba8, &dsh::method::dsh_rf, true},
+                            {64, 48, false, dsh::format::rgba8, &dsh::method::bswap, false},
+                            {64, 48, false, dsh::format::rgba8, &dsh::method::bswap, true},
+                            {40, 30, true, dsh::format::rgba16f, &dsh::method::dsh_sf, true},
+                            {40, 30, false, dsh::format::rgba32f, &dsh::method::dsh_sf, false}};
+      dsh::mpi::compositor c(world, {.width = 8, .height = 8});
+      dsh::mpi::frame moving;
+      for (std::size_t k = 0; k < std::size(steps); ++k) {
+        const step& st = steps[k];
+        const scene s = dsh_mpi_test::make_scene(700u + unsigned(k), n, 40, false, -1, st.w, st.h);
+        const dsh::mpi::options o{.method = *st.m, .tiles = {3, 2},
+                                  .result = st.gather ? dsh::mpi::result::gather(root) : dsh::mpi::result::distributed(),
+                                  .width = st.w, .height = st.h, .final_format = st.fin,
+                                  .background = st.opaque ? dsh::rgba32f{0.2f, 0.3f, 0.1f, 1.0f} : dsh::rgba32f{}};
+        c.reconfigure(o);
+        c.composite_into(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)], moving, std::int64_t(k));
+        dsh::mpi::compositor fresh(world, o);
+        const dsh::mpi::frame want = fresh.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
+        const std::string what = "reconfigured frame " + std::to_string(k) + " (" + std::to_string(st.w) + "x" +
+                                 std::to_string(st.h) + " " + std::string(st.m->name) + ")";
+        if (st.gather && me == root) check(moving.final_image == want.final_image, what + ": differs from a fresh compositor's");
+        if (!st.gather) check(moving.owned == want.owned, what + ": owned pieces differ from a fresh compositor's");
+        check(moving.stats.tile_columns == want.stats.tile_columns, what + ": tiling");
+      }
     }
 
     // 3. duplicate_communicator = false: works on the caller's communicator and

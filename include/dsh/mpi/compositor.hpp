@@ -85,7 +85,26 @@ class basic_compositor {
       : comm_(std::make_unique<detail::owned_comm>(comm, o.duplicate_communicator)),
         options_(std::move(o)),
         options_error_(check_options(options_, comm_->size())),
-        fingerprint_(options_fingerprint(options_)) {}
+        fingerprint_(options_fingerprint(options_)),
+        duplicated_(options_.duplicate_communicator) {}
+
+  // Between frames, on every rank alike: the options of the next frames (a
+  // window's new size, another background or final format, another method),
+  // keeping the communicator, the cost model and the buffers, which grow
+  // only when they must. Not collective, and nothing is checked here: bad
+  // options, or options that differ between ranks, are the same dsh::error
+  // on every rank at the next frame, as at construction (the records carry
+  // a fingerprint of the options). duplicate_communicator cannot change.
+  void reconfigure(options o) {
+    options_ = std::move(o);
+    options_error_ = check_options(options_, comm_->size());
+    if (!options_error_ && options_.duplicate_communicator != duplicated_)
+      options_error_ = error(-1, "options.duplicate_communicator", duplicated_ ? "false" : "true",
+                             "cannot change after construction (reconfigure keeps the communicator)");
+    fingerprint_ = options_fingerprint(options_);
+    plan_valid_ = false;
+    auto_.reset();
+  }
 
   [[nodiscard]] int rank() const noexcept { return comm_->rank(); }
   [[nodiscard]] int size() const noexcept { return comm_->size(); }
@@ -433,6 +452,7 @@ class basic_compositor {
   options options_;
   std::optional<error> options_error_;
   std::uint32_t fingerprint_ = 0;
+  bool duplicated_ = true;  // options.duplicate_communicator at construction (reconfigure keeps comm_)
   std::optional<error> local_error_;
   layout layout_;
   schedule schedule_;
