@@ -2,7 +2,8 @@
 # runs, with find_package(dsh), what a user's project does:
 #   tests/cmake/consumer-base  the base package only; checks it sets nothing else
 #   tests/cmake/consumer       COMPONENTS json scene mpi; a plain and an MPI program,
-#                              and every installed header compiled on its own
+#                              a renderer's frame loop (consumer-renderer), and
+#                              every installed header compiled on its own
 #   the standalone examples    01-quickstart, 02-schedule, 03-mpi-minimal
 # WITH_MPI (the tested build has dsh::mpi), MPIEXEC and CXX_ID come from tests/CMakeLists.txt.
 # All of them compile under -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Werror.
@@ -55,6 +56,7 @@ run(${WORK_DIR}/consumer/consumer)
 if(WITH_MPI)
   foreach(np 1 3)
     run(${MPIEXEC} -n ${np} ${WORK_DIR}/consumer/consumer-mpi)
+    run(${MPIEXEC} -n ${np} ${WORK_DIR}/consumer/consumer-renderer)
   endforeach()
 endif()
 run(${WORK_DIR}/quickstart/dsh-quickstart)

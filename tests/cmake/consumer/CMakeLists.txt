@@ -34,6 +34,10 @@ target_compile_definitions(consumer PRIVATE DSH_PACKAGE_VERSION_MAJOR=${dsh_VERS
 if(DSH_CONSUMER_MPI)
   add_executable(consumer-mpi mpi_main.cpp)
   target_link_libraries(consumer-mpi PRIVATE dsh::mpi)
+  # A renderer's frame loop: GL readbacks and bounding-rect float buffers,
+  # a screen and background that change, checked pixel by pixel.
+  add_executable(consumer-renderer renderer_main.cpp)
+  target_link_libraries(consumer-renderer PRIVATE dsh::mpi)
 endif()
 
 # Every installed public header compiled on its own, as a consumer includes it
