@@ -18,7 +18,7 @@ template <pixel_format To, pixel_format From>
 void convert(std::span<const From> src, std::span<To> dst) noexcept {
   assert(src.size() == dst.size());
   if constexpr (std::is_same_v<To, From>) {
-    std::memcpy(dst.data(), src.data(), src.size_bytes());
+    if (!src.empty()) std::memcpy(dst.data(), src.data(), src.size_bytes());  // an empty span's data() may be null
   } else {
     detail::for_each_block(src.data(), dst.data(), src.size(), [](const From* s, To* d) {
       alignas(64) rgba32f tmp[detail::block_pixels];

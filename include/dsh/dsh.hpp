@@ -3,6 +3,7 @@
 #pragma once
 
 #include "dsh/any_image.hpp"
+#include "dsh/bgra8.hpp"
 #include "dsh/blend.hpp"
 #include "dsh/bounds.hpp"
 #include "dsh/byte_buffer.hpp"

@@ -144,7 +144,7 @@ void over_into_front(std::span<Front> front, std::span<const Back> back) noexcep
 template <pixel_format P>
 void over(std::span<const P> front, std::span<const P> back, std::span<P> out) noexcept {
   assert(front.size() == back.size() && back.size() == out.size());
-  std::memcpy(out.data(), back.data(), back.size_bytes());
+  if (!back.empty()) std::memcpy(out.data(), back.data(), back.size_bytes());  // data() of an empty span may be null
   over_into_back<P, P>(front, out);
 }
 

@@ -15,7 +15,8 @@
 //         // for x in [0, 1]: |value(encode(x)) - x| <= encode_rel * x + encode_abs
 //   };
 //
-// and the pixel type must be four channel_type members r, g, b, a in that order.
+// and the pixel type must be four channel_type members named r, g, b and a
+// (stored in any order: user formats are read by name, e.g. dsh/bgra8.hpp).
 #pragma once
 
 #include <bit>

@@ -17,6 +17,7 @@
 
 #include "../support/toys.hpp"
 #include "common.hpp"
+#include "dsh/bgra8.hpp"
 #include "dsh/mpi/compositor.hpp"
 #include "dsh/mpi/frame_plan.hpp"
 
@@ -207,6 +208,30 @@ int main(int argc, char** argv) {
                     std::string(dsh::pixel_traits<In>::name) + " partials, " + std::string(m.name) + ": differs from in-process");
           }
         });
+      }
+    }
+
+    // 2a. BGRA partials (dsh/bgra8.hpp; a GL_BGRA readback) through the float
+    // working buffer: the same image as the same pixels in rgba8 on the float
+    // path (native_rgba8 off), bit for bit, gathered and distributed.
+    {
+      const scene s = dsh_mpi_test::make_scene(37u, n, 48);
+      const dsh::image<dsh::rgba8> mine8 = converted<dsh::rgba8>(s.frames[std::size_t(me)]);
+      dsh::image<dsh::bgra8> bgra(mine8.bounds());
+      for (std::size_t i = 0; i < mine8.pixels().size(); ++i) {
+        const dsh::rgba8 p = mine8.pixels()[i];
+        bgra.pixels()[i] = dsh::bgra8{p.b, p.g, p.r, p.a};
+      }
+      for (const bool gather : {true, false}) {
+        const dsh::mpi::options o{.method = dsh::method::dsh_rf, .tiles = {3, 2}, .wire = dsh::format::rgba8,
+                                  .result = gather ? dsh::mpi::result::gather(root) : dsh::mpi::result::distributed(),
+                                  .width = s.width, .height = s.height, .final_format = dsh::format::rgba8,
+                                  .background = {0.1f, 0.2f, 0.3f, 1.0f}, .native_rgba8 = false};
+        dsh::mpi::compositor a(world, o), b(world, o);
+        const dsh::mpi::frame fa = a.composite(bgra, s.order[std::size_t(me)]);
+        const dsh::mpi::frame fb = b.composite(mine8, s.order[std::size_t(me)]);
+        if (gather && me == root) check(fa.final_image == fb.final_image, "bgra8 partials: differ from rgba8 partials");
+        if (!gather) check(fa.owned == fb.owned, "bgra8 partials, distributed: differ from rgba8 partials");
       }
     }
 
