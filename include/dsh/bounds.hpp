@@ -86,14 +86,17 @@ template <blend_policy Blend, class Q>
 }
 }  // namespace detail
 
-// The smallest rect holding every active pixel of v (empty if none).
-template <blend_policy Blend = over_blend, class P>
-[[nodiscard]] rect active_bounds(image_view<P> v) {
+namespace detail {
+// active_bounds, calling each_row(row, y) on every row before scanning it
+// (dsh/validate_pixels.hpp's checked_active_bounds checks it there).
+template <blend_policy Blend, class P, class EachRow>
+[[nodiscard]] rect active_bounds_with(image_view<P> v, EachRow&& each_row) {
   using Q = std::remove_const_t<P>;
   const rect b = v.bounds();
   int x0 = INT_MAX, y0 = INT_MAX, x1 = INT_MIN, y1 = INT_MIN;
   for (int y = b.y0; y < b.y1; ++y) {
     const auto row = v.row(y);
+    each_row(row, y);
     const int count = int(row.size());
     const int first = detail::first_active<Blend, Q>(row.data(), count);
     if (first == count) continue;
@@ -104,6 +107,13 @@ template <blend_policy Blend = over_blend, class P>
     y1 = y + 1;
   }
   return x0 == INT_MAX ? rect{} : rect{x0, y0, x1, y1};
+}
+}  // namespace detail
+
+// The smallest rect holding every active pixel of v (empty if none).
+template <blend_policy Blend = over_blend, class P>
+[[nodiscard]] rect active_bounds(image_view<P> v) {
+  return detail::active_bounds_with<Blend>(v, [](const auto&, int) {});
 }
 
 // Tight active bounds of v within each tile of t that it touches, as

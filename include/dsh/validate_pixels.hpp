@@ -9,7 +9,6 @@
 // (checked_active_bounds).
 #pragma once
 
-#include <climits>
 #include <cmath>
 #include <string>
 #include <type_traits>
@@ -130,22 +129,12 @@ void validate_pixels(image_view<P> v, int rank = -1) {
 template <blend_policy Blend = over_blend, class P>
 [[nodiscard]] rect checked_active_bounds(image_view<P> v, int rank = -1) {
   using Q = std::remove_const_t<P>;
-  const rect b = v.bounds();
-  int x0 = INT_MAX, y0 = INT_MAX, x1 = INT_MIN, y1 = INT_MIN;
-  for (int y = b.y0; y < b.y1; ++y) {
-    const auto row = v.row(y);
+  const int x0 = v.bounds().x0;
+  return detail::active_bounds_with<Blend>(v, [&](const auto& row, int y) {
     const int count = int(row.size());
     const int bad = detail::first_invalid<Q>(row.data(), count);
-    if (bad < count) detail::check_pixel(row[std::size_t(bad)], b.x0 + bad, y, rank);
-    const int first = detail::first_active<Blend, Q>(row.data(), count);
-    if (first == count) continue;
-    const int last = first + detail::last_active<Blend, Q>(row.data() + first, count - first);
-    x0 = std::min(x0, b.x0 + first);
-    x1 = std::max(x1, b.x0 + last + 1);
-    y0 = std::min(y0, y);
-    y1 = y + 1;
-  }
-  return x0 == INT_MAX ? rect{} : rect{x0, y0, x1, y1};
+    if (bad < count) detail::check_pixel(row[std::size_t(bad)], x0 + bad, y, rank);
+  });
 }
 
 // Checks rank q's partial image against the layout: the view covers the
