@@ -102,6 +102,25 @@ double worst_error_ratio(const scene& s, const dsh::schedule& sched, const dsh::
 
 // Gathers every rank's message to rank 0 and checks they are all equal and
 // contain the expected words; returns true on every rank if so.
+// Collective: every rank's ints, concatenated in rank order, on `root`
+// (empty elsewhere).
+inline std::vector<int> gather_ints(const std::vector<int>& mine, int root, MPI_Comm comm) {
+  int me = 0, n = 1;
+  MPI_Comm_rank(comm, &me);
+  MPI_Comm_size(comm, &n);
+  int count = int(mine.size());
+  std::vector<int> counts(static_cast<std::size_t>(n)), displs(static_cast<std::size_t>(n));
+  MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, root, comm);
+  int total = 0;
+  for (int q = 0; q < n; ++q) {
+    displs[std::size_t(q)] = total;
+    total += counts[std::size_t(q)];
+  }
+  std::vector<int> all(static_cast<std::size_t>(me == root ? total : 0));
+  MPI_Gatherv(mine.data(), count, MPI_INT, all.data(), counts.data(), displs.data(), MPI_INT, root, comm);
+  return all;
+}
+
 inline bool same_error_everywhere(const std::string& msg, const std::vector<std::string>& words, MPI_Comm comm, const char* label) {
   int me = 0, n = 1;
   MPI_Comm_rank(comm, &me);

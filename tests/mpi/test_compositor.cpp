@@ -211,21 +211,12 @@ void every_pixel_owned(checker& check, MPI_Comm comm) {
                 for (int x = b.x0; x < b.x1 && same; ++x) same = p.at(x, y) == want.at(x, y);
             }
             check(same, what + ": a piece differs from the gathered image");
-            int count = int(rects.size());
-            std::vector<int> counts(static_cast<std::size_t>(n)), displs(static_cast<std::size_t>(n));
-            MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
-            int total = 0;
-            for (int q = 0; q < n; ++q) {
-              displs[std::size_t(q)] = total;
-              total += counts[std::size_t(q)];
-            }
-            std::vector<int> all(std::size_t(std::max(total, 1)));
-            MPI_Gatherv(rects.data(), count, MPI_INT, all.data(), counts.data(), displs.data(), MPI_INT, 0, comm);
+            const std::vector<int> all = dsh_mpi_test::gather_ints(rects, 0, comm);
             if (me != 0) continue;
             std::vector<int> owners(std::size_t(s.width) * std::size_t(s.height), 0);
             bool inside = true;
-            for (int e = 0; e + 3 < total; e += 4) {
-              const dsh::rect b{all[std::size_t(e)], all[std::size_t(e + 1)], all[std::size_t(e + 2)], all[std::size_t(e + 3)]};
+            for (std::size_t e = 0; e + 3 < all.size(); e += 4) {
+              const dsh::rect b{all[e], all[e + 1], all[e + 2], all[e + 3]};
               inside = inside && dsh::rect{0, 0, s.width, s.height}.contains(b) && !b.empty();
               if (!inside) break;
               for (int y = b.y0; y < b.y1; ++y)

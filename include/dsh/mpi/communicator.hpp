@@ -44,6 +44,7 @@ class owned_comm {
   [[nodiscard]] MPI_Comm get() const noexcept { return comm_; }
   [[nodiscard]] int rank() const noexcept { return rank_; }
   [[nodiscard]] int size() const noexcept { return size_; }
+  [[nodiscard]] bool duplicated() const noexcept { return owned_; }  // a duplicate of the caller's, or its own
 
  private:
   // MPI_Comm_dup is collective: a rank that duplicates while another does not

@@ -85,8 +85,7 @@ class basic_compositor {
       : comm_(std::make_unique<detail::owned_comm>(comm, o.duplicate_communicator)),
         options_(std::move(o)),
         options_error_(check_options(options_, comm_->size())),
-        fingerprint_(options_fingerprint(options_)),
-        duplicated_(options_.duplicate_communicator) {}
+        fingerprint_(options_fingerprint(options_)) {}
 
   // Between frames, on every rank alike: the options of the next frames (a
   // window's new size, another background or final format, another method),
@@ -98,8 +97,9 @@ class basic_compositor {
   void reconfigure(options o) {
     options_ = std::move(o);
     options_error_ = check_options(options_, comm_->size());
-    if (!options_error_ && options_.duplicate_communicator != duplicated_)
-      options_error_ = error(-1, "options.duplicate_communicator", duplicated_ ? "false" : "true",
+    const bool duplicated = comm_->duplicated();
+    if (!options_error_ && options_.duplicate_communicator != duplicated)
+      options_error_ = error(-1, "options.duplicate_communicator", duplicated ? "false" : "true",
                              "cannot change after construction (reconfigure keeps the communicator)");
     fingerprint_ = options_fingerprint(options_);
     plan_valid_ = false;
@@ -452,7 +452,6 @@ class basic_compositor {
   options options_;
   std::optional<error> options_error_;
   std::uint32_t fingerprint_ = 0;
-  bool duplicated_ = true;  // options.duplicate_communicator at construction (reconfigure keeps comm_)
   std::optional<error> local_error_;
   layout layout_;
   schedule schedule_;
