@@ -127,6 +127,19 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   set_tests_properties("vectorize: over and conversion kernels at -O2 and -O3" PROPERTIES TIMEOUT 300)
 endif()
 
+# --- fuzzing: every libFuzzer target (tests/fuzz) for a short fixed budget,
+# built with Clang in a folder of its own; .ci/fuzz is the longer soak.
+find_program(DSH_FUZZ_CXX NAMES clang++-14 clang++)
+if(DSH_FUZZ_CXX AND TARGET dsh::json AND TARGET dsh::scene AND TARGET dsh::mpi)
+  add_test(NAME "fuzz: every libFuzzer target 10 s (JSON, volume headers, wire and gather messages)"
+           COMMAND ${CMAKE_COMMAND} -E env DSH_FUZZ_CXX=${DSH_FUZZ_CXX}
+                   ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_CURRENT_BINARY_DIR}/fuzz 10)
+  set_tests_properties("fuzz: every libFuzzer target 10 s (JSON, volume headers, wire and gather messages)"
+                       PROPERTIES TIMEOUT 900)
+else()
+  message(STATUS "dsh: fuzz test left out: no clang++ (.ci/setup.sh installs clang-14 and libclang-rt-14-dev)")
+endif()
+
 # --- the installed package works with find_package (and the examples build against it)
 if(TARGET dsh::mpi)
   set(DSH_CONSUMER_WITH_MPI ON)

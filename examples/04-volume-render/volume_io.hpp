@@ -109,9 +109,14 @@ inline npy_header parse_npy_header(const std::string& bytes, const std::string& 
   }
   if (bytes.size() < start + header_len) bad("truncated header");
   const std::string h = bytes.substr(start, header_len);
+  // Compiled once: building a std::regex costs far more than matching a header.
+  static const std::regex has_descr("['\"]descr['\"]\\s*:");
+  static const std::regex descr_value("['\"]descr['\"]\\s*:\\s*['\"]([<>|=]?)([A-Za-z])(\\d*)['\"]");
+  static const std::regex fortran("['\"]fortran_order['\"]\\s*:\\s*True");
+  static const std::regex shape3("['\"]shape['\"]\\s*:\\s*\\(\\s*(\\d+)\\s*,\\s*(\\d+)\\s*,\\s*(\\d+)\\s*,?\\s*\\)");
   std::smatch m;
-  if (!std::regex_search(h, m, std::regex("['\"]descr['\"]\\s*:"))) bad("no dtype ('descr') in the header");
-  if (!std::regex_search(h, m, std::regex("['\"]descr['\"]\\s*:\\s*['\"]([<>|=]?)([A-Za-z])(\\d*)['\"]")))
+  if (!std::regex_search(h, m, has_descr)) bad("no dtype ('descr') in the header");
+  if (!std::regex_search(h, m, descr_value))
     bad("unsupported dtype (structured or nested dtypes are not volumes; save one number per voxel)");
   const std::string order = m[1], size = m[3];
   const char kind = m[2].str()[0];
@@ -126,8 +131,8 @@ inline npy_header parse_npy_header(const std::string& bytes, const std::string& 
   npy_header out;
   out.kind = kind;
   out.itemsize = int(*itemsize);
-  if (std::regex_search(h, m, std::regex("['\"]fortran_order['\"]\\s*:\\s*True"))) bad("Fortran order (save it C-contiguous)");
-  if (!std::regex_search(h, m, std::regex("['\"]shape['\"]\\s*:\\s*\\(\\s*(\\d+)\\s*,\\s*(\\d+)\\s*,\\s*(\\d+)\\s*,?\\s*\\)")))
+  if (std::regex_search(h, m, fortran)) bad("Fortran order (save it C-contiguous)");
+  if (!std::regex_search(h, m, shape3))
     bad("shape is not 3-D");
   const std::string shape_text = "(" + m[1].str() + ", " + m[2].str() + ", " + m[3].str() + ")";
   // The data size in 64 bits, refusing anything past 2^62 bytes (no wrap).
@@ -270,6 +275,59 @@ inline std::string read_npy_head(const std::string& path) {
   return head;
 }
 
+
+// Voxels [lo, hi] of the first volume of a NIfTI image whose header is read,
+// read row by row from its data file (.nii or .nii.gz; gzip streams seek by
+// decompressing): memory follows the voxels of the block really stored, never
+// the sizes the header claims (niftilib's own loader allocates those first).
+// Throws "truncated data" if the file ends before the block does.
+inline block_data read_nifti_block(const nifti_image& im, int itemsize, char kind, const std::array<std::int64_t, 3>& lo,
+                                   const std::array<std::int64_t, 3>& hi, const std::string& path) {
+  struct znz_closer {
+    znzFile f;
+    ~znz_closer() {
+      if (f) znzclose(f);
+    }
+  } in{znzopen(im.iname, "rb", nifti_is_gzfile(im.iname))};
+  if (!in.f) throw dsh::error(-1, "volume", path, "cannot open its data (" + std::string(im.iname ? im.iname : "") + ")");
+  // The shape's size in 64 bits, refusing anything past 2^62 bytes (no wrap
+  // in the offsets below).
+  std::uint64_t total = std::uint64_t(itemsize);
+  for (const std::int64_t n : {im.nx, im.ny, im.nz})
+    if (n < 0 || (n != 0 && total > (std::uint64_t(1) << 62) / std::uint64_t(n)))
+      throw dsh::error(-1, "volume", path,
+                       "shape " + std::to_string(im.nz) + " x " + std::to_string(im.ny) + " x " + std::to_string(im.nx) +
+                           " is too large (more than 2^62 bytes of data)");
+    else
+      total *= std::uint64_t(n);
+  const bool swap = itemsize > 1 && im.byteorder != nifti_short_order();
+  const std::uint64_t item = std::uint64_t(itemsize), row_bytes = std::uint64_t(im.nx) * item;
+  block_data b;
+  b.origin = lo;
+  for (std::size_t a = 0; a < 3; ++a) b.dims[a] = hi[a] - lo[a] + 1;
+  // A row of the block is read in pieces of at most 2^18 voxels.
+  const std::int64_t piece = std::min<std::int64_t>(b.dims[2], std::int64_t(1) << 18);
+  std::vector<unsigned char> bytes(std::size_t(piece) * std::size_t(itemsize));
+  for (std::int64_t z = lo[0]; z <= hi[0]; ++z)
+    for (std::int64_t y = lo[1]; y <= hi[1]; ++y)
+      for (std::int64_t x = lo[2]; x <= hi[2]; x += piece) {
+        const std::int64_t count = std::min(piece, hi[2] + 1 - x);
+        const std::size_t want = std::size_t(count) * std::size_t(itemsize);
+        const std::uint64_t at = (std::uint64_t(z) * std::uint64_t(im.ny) + std::uint64_t(y)) * row_bytes + std::uint64_t(x) * item;
+        if (znzseek(in.f, znz_off_t(std::uint64_t(im.iname_offset) + at), SEEK_SET) < 0 ||
+            znzread(bytes.data(), 1, want, in.f) != want)
+          throw dsh::error(-1, "volume", path,
+                           "truncated data: the header claims " + std::to_string(im.nz) + " x " + std::to_string(im.ny) +
+                               " x " + std::to_string(im.nx) + " voxels of " + std::to_string(itemsize) +
+                               " bytes, but the data ends before voxel (z " + std::to_string(z) + ", y " + std::to_string(y) +
+                               ", x " + std::to_string(x) + ")");
+        if (swap) nifti_swap_Nbytes(count, itemsize, bytes.data());
+        for (std::size_t i = 0; i < std::size_t(count); ++i)
+          b.values.push_back(convert_one(bytes.data() + i * std::size_t(itemsize), kind, itemsize));
+      }
+  return b;
+}
+
 }  // namespace detail
 
 inline volume_info read_info(const std::string& path) {
@@ -319,13 +377,12 @@ inline block_data read_block(const std::string& path, const std::array<std::int6
   }
   detail::quiet_nifti();
   detail::nifti_handle h;
-  h.image = nifti_image_read(path.c_str(), 1);
-  if (!h.image || !h.image->data) throw dsh::error(-1, "volume", path, "cannot read as NIfTI");
+  h.image = nifti_image_read(path.c_str(), 0);  // the header only: niftilib would allocate what it claims
+  if (!h.image) throw dsh::error(-1, "volume", path, "cannot read as NIfTI");
   char kind;
   int itemsize;
   detail::nifti_kind(h.image->datatype, kind, itemsize, path);
-  block_data b = detail::crop(static_cast<const unsigned char*>(h.image->data), {h.image->nz, h.image->ny, h.image->nx},
-                              kind, itemsize, lo, hi);
+  block_data b = detail::read_nifti_block(*h.image, itemsize, kind, lo, hi, path);
   if (h.image->scl_slope != 0 && (h.image->scl_slope != 1 || h.image->scl_inter != 0))
     for (float& v : b.values) v = float(double(v) * h.image->scl_slope + h.image->scl_inter);
   return b;

@@ -7,6 +7,7 @@ scenes and volumes. Each run ends in a result or one "dsh-render: error: ..."
 line, never a signal, a hang, niftilib's messages or gigabytes of memory.
 See hostile_cli.py for the seeds and the soak.
 """
+import gzip
 import json
 import os
 import random
@@ -108,6 +109,24 @@ def test_render_bad_npz_claims_no_memory(volume, tmp_path):
         z.writestr("volume.npy", npy_bytes("<f4", "(1000, 1000, 1000)", b"\0" * 128))
     r = render(tmp_path / "v.npz", volume / "good.json", tmp_path / "out", n=2, memory=GIB)
     expect_error(r, "dsh-render", "truncated data", "4000000000 bytes")
+
+
+@needs_render
+@pytest.mark.parametrize("name", ["claims.nii", "claims.nii.gz"])
+def test_render_bad_nifti_claims_no_memory(volume, tmp_path, name):
+    # Found by fuzz_nifti (tests/fuzz): a header claiming 1000^3 float voxels
+    # over 128 bytes of data. Before: niftilib's loader allocated the 4 GB the
+    # header claims before reading (under this 1 GiB limit: "cannot read as
+    # NIfTI"; the fuzzer's: an out-of-memory crash).
+    nib = pytest.importorskip("nibabel")
+    hdr = nib.Nifti1Header()
+    hdr.set_data_shape((1000, 1000, 1000))
+    hdr.set_data_dtype(np.float32)
+    hdr["vox_offset"] = 352
+    content = hdr.binaryblock + b"\0" * 4 + b"\0" * 128
+    (tmp_path / name).write_bytes(gzip.compress(content) if name.endswith(".gz") else content)
+    r = render(tmp_path / name, volume / "good.json", tmp_path / "out", n=2, memory=GIB)
+    expect_error(r, "dsh-render", "truncated data", "1000 x 1000 x 1000 voxels of 4 bytes")
 
 
 @needs_render

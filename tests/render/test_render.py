@@ -152,11 +152,25 @@ def test_volume_formats_give_the_same_image(synthetic, tmp_path):
     nib = pytest.importorskip("nibabel")
     vol = synthetic["data"]
     np.savez_compressed(tmp_path / "v.npz", volume=vol)
-    nib.save(nib.Nifti1Image(np.transpose(vol, (2, 1, 0)), np.diag([1.0, 0.9, 1.5, 1.0])), str(tmp_path / "v.nii.gz"))
+    affine = np.diag([1.0, 0.9, 1.5, 1.0])
+    nib.save(nib.Nifti1Image(np.transpose(vol, (2, 1, 0)), affine), str(tmp_path / "v.nii.gz"))
+    # Uncompressed and big-endian (read row by row, swapped); below, int16
+    # with a scale against the same values as float32.
+    nib.save(nib.Nifti1Image(np.transpose(vol, (2, 1, 0)), affine), str(tmp_path / "v.nii"))
+    big = nib.Nifti1Image(np.transpose(vol, (2, 1, 0)).astype(">f4"), affine, header=nib.Nifti1Header(endianness=">"))
+    nib.save(big, str(tmp_path / "big.nii.gz"))
     base, _ = rendered(synthetic["volume"], synthetic["scene"], tmp_path / "npy", 2)
-    for name in ("v.npz", "v.nii.gz"):
+    for name in ("v.npz", "v.nii.gz", "v.nii", "big.nii.gz"):
         img, _ = rendered(tmp_path / name, synthetic["scene"], tmp_path / name.replace(".", "_"), 2)
         assert np.array_equal(img, base), name
+    halves = np.round(vol * 2)
+    np.save(tmp_path / "halves.npy", (halves / 2).astype(np.float32))
+    scaled = nib.Nifti1Image(np.transpose(halves, (2, 1, 0)).astype(np.int16), affine)
+    scaled.header.set_slope_inter(0.5, 0.0)
+    nib.save(scaled, str(tmp_path / "scaled.nii"))
+    a, _ = rendered(tmp_path / "halves.npy", synthetic["scene"], tmp_path / "halves", 2)
+    b, _ = rendered(tmp_path / "scaled.nii", synthetic["scene"], tmp_path / "scaled", 2)
+    assert np.array_equal(a, b)
 
 
 def test_nan_volume_is_a_clear_error(synthetic, tmp_path):
