@@ -177,6 +177,12 @@ if(TARGET dsh-render)
     TIMEOUT 1800 ENVIRONMENT "DSH_RENDER=$<TARGET_FILE:dsh-render>;MPIEXEC=${MPIEXEC_EXECUTABLE};DSH_TEST_DATA=${DSH_TEST_DATA}")
 endif()
 
+if(TARGET dsh-mpi-minimal)
+  add_test(NAME "examples: dsh-mpi-minimal (padded frame buffer, bounding-rect view) gives the right image at n = 3"
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/mpi/check_mpi_minimal.py ${MPIEXEC_EXECUTABLE}
+                   $<TARGET_FILE:dsh-mpi-minimal>)
+endif()
+
 # --- the README's usage example is the quickstart example, verbatim, and runs
 add_test(NAME "readme: usage example is examples/01-quickstart/main.cpp"
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/readme/check_readme.py

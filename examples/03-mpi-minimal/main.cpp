@@ -1,12 +1,17 @@
-// The smallest complete sort-last program: every rank makes a partial image
-// (a translucent square of its own colour, rank 0 in front) and one call
-// composites them over a white background into an 8-bit image (rounded
-// once, to nearest); rank 0 writes composite.ppm and prints the statistics.
+// The smallest complete sort-last program: every rank renders a partial
+// image (a translucent square of its own colour, rank 0 in front) into its
+// own frame buffer, as a renderer would: rows padded to a pitch wider than
+// the screen, and only the square, its bounding rect, handed to dsh (a view
+// of the buffer, no copy; dsh reads nothing outside it). One call composites
+// them over a white background into an 8-bit image (rounded once, to
+// nearest); rank 0 writes composite.ppm and prints the statistics.
 // Run: mpiexec -n 4 build/bin/dsh-mpi-minimal
 #include <mpi.h>
 
+#include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <vector>
 
 #include "dsh/mpi/compositor.hpp"
 
@@ -17,12 +22,20 @@ int main(int argc, char** argv) {
   MPI_Comm_size(MPI_COMM_WORLD, &size);
   try {
     const int width = 256, height = 256;
-    // This rank's partial image, premultiplied RGBA: a square offset by rank.
-    dsh::image<dsh::rgba32f> partial(width, height);
+    // This rank's frame buffer, premultiplied RGBA floats, rows padded to
+    // 320 pixels (5 KiB: a GPU surface's or an aligned allocation's pitch);
+    // dsh::rgba32f is four floats, so a float buffer of 4 per pixel is the same.
+    const std::ptrdiff_t pitch = 320;
+    std::vector<dsh::rgba32f> framebuffer(std::size_t(pitch) * height);
     const int x0 = 20 + 160 * rank / size, y0 = 30 + 120 * rank / size;
     const float alpha = 0.6f, red = float(rank % 3 == 0), green = float(rank % 3 == 1), blue = float(rank % 3 == 2);
     for (int y = y0; y < y0 + 100; ++y)
-      for (int x = x0; x < x0 + 100; ++x) partial.at(x, y) = {alpha * red, alpha * green, alpha * blue, alpha};
+      for (int x = x0; x < x0 + 100; ++x)
+        framebuffer[std::size_t(y * pitch + x)] = {alpha * red, alpha * green, alpha * blue, alpha};
+    // Only what this rank drew: its bounding rect {x0, y0, x1, y1} on the
+    // screen, from the buffer's pixel at (x0, y0), a pitch between rows.
+    const dsh::rect drawn{x0, y0, x0 + 100, y0 + 100};
+    const dsh::image_view<const dsh::rgba32f> partial(&framebuffer[std::size_t(y0 * pitch + x0)], drawn, pitch);
 
     dsh::mpi::compositor compositor(MPI_COMM_WORLD, {.method = dsh::method::dsh_rf, .tiles = {8, 8},
                                                      .wire = dsh::wire::rgba16f, .result = dsh::mpi::result::gather(0),
