@@ -4,7 +4,11 @@ set(DSH_MPI_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_
 
 add_executable(dsh-test-mpi-compositor test_compositor.cpp)
 add_executable(dsh-test-mpi-errors test_errors.cpp)
-add_executable(dsh-test-mpi-frames test_frames.cpp)
+# The frames test calls the compositor through its instances compiled once
+# (DSH_EXTERN_COMPOSITOR, compositor_instances.cpp), as a renderer of many
+# files would: every frame, format and error it checks goes through them.
+add_executable(dsh-test-mpi-frames test_frames.cpp compositor_instances.cpp)
+target_compile_definitions(dsh-test-mpi-frames PRIVATE DSH_EXTERN_COMPOSITOR)
 foreach(t dsh-test-mpi-compositor dsh-test-mpi-errors dsh-test-mpi-frames)
   target_link_libraries(${t} PRIVATE dsh::mpi dsh_warnings)
 endforeach()

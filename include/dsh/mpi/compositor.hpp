@@ -159,52 +159,11 @@ class basic_compositor {
   // only where last frame's image may not hold it (outside last frame's
   // drawn bounds it does): a caller that draws into f.final_image between
   // frames must empty it (f.final_image = {}) before passing f again.
+  // (Defined after the class, not inline, so that DSH_EXTERN_COMPOSITOR can
+  // keep it from being compiled in every file that calls it; see the end.)
   template <class P>
   void composite_into(image_view<P> local, int visibility_position, frame& f,
-                      std::optional<std::int64_t> frame_number = {}) {
-    using In = std::remove_const_t<P>;
-    try {
-      const double t0 = MPI_Wtime();
-      std::optional<error> read_error;
-      const image_view<const In> view = read_partial(image_view<const In>(local), read_error);
-      std::vector<tile_rect>& my_tiles = my_tiles_;
-      my_tiles.clear();
-      frame_record mine = local_record(view, visibility_position, my_tiles,
-                                       frame_number.value_or(frame_record::no_frame_number));
-      if (read_error && !local_error_) {
-        local_error_ = std::move(read_error);
-        mine.failed = 1;
-      }
-      frame_times times;
-      const double m0 = MPI_Wtime();
-      exchange_records(comm_->get(), mine, record_ints_, records_);
-      const std::vector<frame_record>& records = records_;
-      times.metadata = MPI_Wtime() - m0;
-      times.metadata_bytes = std::int64_t(frame_record::ints * sizeof(int)) * size();  // sent 1, received n - 1
-      agree_on_records(records);
-      held_failure failure;  // local failures from here on, agreed in steps 4 and 7
-      plan_frame(view, records, my_tiles, failure, times);
-      prepare<In>(f, failure, times);
-      const double t1 = MPI_Wtime();
-      traffic t = run_exchange(view, failure);
-      const double t2 = MPI_Wtime();
-      t.note_copied(finish(f, failure, native_rgba8_frame<In>()));
-      const double t3 = MPI_Wtime();
-      // Compute: the frame less what this rank spent blocked in MPI (the
-      // metadata's collectives, the agreement, waiting for messages).
-      const double waited = times.metadata + times.agreement + buffers_.exchange.waited +
-                            (options_.result.gather ? buffers_.gather.waited : 0.0);
-      f.stats = frame_statistics(t, t1 - t0, t2 - t1, t3 - t2, t3 - t0, std::max(0.0, (t3 - t0) - waited), times, failure);
-      // Automatic tiles learn from this frame's time (reduced: the same on every rank).
-      if (options_.method.tiled && options_.tiles.automatic) auto_.observe(f.stats.composite.max);
-    } catch (...) {
-      // Every rank gets here alike (the errors above are collective): the
-      // next frame estimates tilings afresh on every rank, and plans afresh.
-      auto_.reset();
-      plan_valid_ = false;
-      throw;
-    }
-  }
+                      std::optional<std::int64_t> frame_number = {});
   template <pixel_format P>
   void composite_into(const image<P>& local, int visibility_position, frame& f,
                       std::optional<std::int64_t> frame_number = {}) {
@@ -474,7 +433,80 @@ class basic_compositor {
   any_image straight_;  // options.straight_alpha: this frame's partial, premultiplied
 };
 
+template <blend_policy Blend>
+template <class P>
+void basic_compositor<Blend>::composite_into(image_view<P> local, int visibility_position, frame& f,
+                                             std::optional<std::int64_t> frame_number) {
+  using In = std::remove_const_t<P>;
+  try {
+    const double t0 = MPI_Wtime();
+    std::optional<error> read_error;
+    const image_view<const In> view = read_partial(image_view<const In>(local), read_error);
+    std::vector<tile_rect>& my_tiles = my_tiles_;
+    my_tiles.clear();
+    frame_record mine = local_record(view, visibility_position, my_tiles,
+                                     frame_number.value_or(frame_record::no_frame_number));
+    if (read_error && !local_error_) {
+      local_error_ = std::move(read_error);
+      mine.failed = 1;
+    }
+    frame_times times;
+    const double m0 = MPI_Wtime();
+    exchange_records(comm_->get(), mine, record_ints_, records_);
+    const std::vector<frame_record>& records = records_;
+    times.metadata = MPI_Wtime() - m0;
+    times.metadata_bytes = std::int64_t(frame_record::ints * sizeof(int)) * size();  // sent 1, received n - 1
+    agree_on_records(records);
+    held_failure failure;  // local failures from here on, agreed in steps 4 and 7
+    plan_frame(view, records, my_tiles, failure, times);
+    prepare<In>(f, failure, times);
+    const double t1 = MPI_Wtime();
+    traffic t = run_exchange(view, failure);
+    const double t2 = MPI_Wtime();
+    t.note_copied(finish(f, failure, native_rgba8_frame<In>()));
+    const double t3 = MPI_Wtime();
+    // Compute: the frame less what this rank spent blocked in MPI (the
+    // metadata's collectives, the agreement, waiting for messages).
+    const double waited = times.metadata + times.agreement + buffers_.exchange.waited +
+                          (options_.result.gather ? buffers_.gather.waited : 0.0);
+    f.stats = frame_statistics(t, t1 - t0, t2 - t1, t3 - t2, t3 - t0, std::max(0.0, (t3 - t0) - waited), times, failure);
+    // Automatic tiles learn from this frame's time (reduced: the same on every rank).
+    if (options_.method.tiled && options_.tiles.automatic) auto_.observe(f.stats.composite.max);
+  } catch (...) {
+    // Every rank gets here alike (the errors above are collective): the
+    // next frame estimates tilings afresh on every rank, and plans afresh.
+    auto_.reset();
+    plan_valid_ = false;
+    throw;
+  }
+}
+
 // The compositor with ordered premultiplied over.
 using compositor = basic_compositor<over_blend>;
+
+// The frame (composite_into, all that a frame runs) for rgba32f, rgba16f and
+// rgba8 partials with over, compiled once in a program instead of in every
+// file that calls composite() (about 16 s each at -O2, whatever the wire
+// and final formats: examples/bench/compile_time.py): define
+// DSH_EXTERN_COMPOSITOR for every file (or the whole target) and include
+// dsh/mpi/compositor_instances.hpp in exactly one file, which compiles them.
+// Other partial formats and blend policies are compiled where they are
+// used, as without the macro.
+#define DSH_DETAIL_COMPOSITOR_INSTANCES(kind)                                                                        \
+  kind template void basic_compositor<over_blend>::composite_into<rgba32f>(image_view<rgba32f>, int, frame&,        \
+                                                                           std::optional<std::int64_t>);           \
+  kind template void basic_compositor<over_blend>::composite_into<const rgba32f>(image_view<const rgba32f>, int,    \
+                                                                                 frame&, std::optional<std::int64_t>); \
+  kind template void basic_compositor<over_blend>::composite_into<rgba16f>(image_view<rgba16f>, int, frame&,        \
+                                                                           std::optional<std::int64_t>);           \
+  kind template void basic_compositor<over_blend>::composite_into<const rgba16f>(image_view<const rgba16f>, int,    \
+                                                                                 frame&, std::optional<std::int64_t>); \
+  kind template void basic_compositor<over_blend>::composite_into<rgba8>(image_view<rgba8>, int, frame&,            \
+                                                                         std::optional<std::int64_t>);             \
+  kind template void basic_compositor<over_blend>::composite_into<const rgba8>(image_view<const rgba8>, int, frame&, \
+                                                                               std::optional<std::int64_t>);
+#if defined(DSH_EXTERN_COMPOSITOR)
+DSH_DETAIL_COMPOSITOR_INSTANCES(extern)
+#endif
 
 }  // namespace dsh::mpi
