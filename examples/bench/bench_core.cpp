@@ -207,7 +207,8 @@ void bench_kernels(bool quick) {
 // against checked_active_bounds (options.check_pixels: every pixel checked,
 // then the same scan), on a 512x512 view whose middle `fill` of each row is
 // active (the rest transparent), interleaved run by run, with a memcpy of the
-// view for scale.
+// view for scale; and what the check would cost fused into the pass that
+// reads the active pixels anyway (a row copy, checked or not).
 template <dsh::pixel_format P>
 void bench_scan(const char* name, double fill, int reps) {
   const int w = 512, h = 512;
@@ -217,16 +218,33 @@ void bench_scan(const char* name, double fill, int reps) {
   for (int y = 0; y < h; ++y)
     for (int x = x0; x < x1; ++x) img.at(x, y) = pixels[std::size_t(y * w + x)];
   std::vector<P> copy(img.pixels().size());
-  std::vector<double> t_plain, t_checked, t_copy;
+  std::vector<double> t_plain, t_checked, t_copy, t_rows, t_checked_rows;
   dsh::rect sink{};
+  int bad = 0;
+  const dsh::image_view<const P> v = img.const_view();
+  // The active part of each row copied out, as the engine's fill and encode
+  // read it; and the same with each row checked first, while it is in L1
+  // (the check fused into the pass that reads the pixels anyway).
+  auto copy_rows = [&](bool check) {
+    for (int y = 0; y < h; ++y) {
+      const auto row = v.row(y, x0, x1);
+      if (check) bad += dsh::detail::first_invalid<P>(row.data(), int(row.size())) < int(row.size());
+      std::memcpy(copy.data() + std::size_t(y) * std::size_t(w), row.data(), row.size_bytes());
+    }
+  };
   for (int r = 0; r < reps; ++r) {
     t_plain.push_back(seconds_of([&] { sink = dsh::active_bounds(img.const_view()); }));
     t_checked.push_back(seconds_of([&] { sink = dsh::checked_active_bounds(img.const_view(), 0); }));
     t_copy.push_back(seconds_of([&] { std::memcpy(copy.data(), img.pixels().data(), img.pixels().size_bytes()); }));
+    t_rows.push_back(seconds_of([&] { copy_rows(false); }));
+    t_checked_rows.push_back(seconds_of([&] { copy_rows(true); }));
   }
   const double tp = median(t_plain), tc = median(t_checked), tm = median(t_copy);
+  const double tr = median(t_rows), tcr = median(t_checked_rows);
   std::printf("%-10s %3.0f %% active: bounds %7.1f us, checked bounds %7.1f us (+%6.1f us), memcpy %7.1f us   [%d,%d,%d,%d]\n",
               name, fill * 100, tp * 1e6, tc * 1e6, (tc - tp) * 1e6, tm * 1e6, sink.x0, sink.y0, sink.x1, sink.y1);
+  std::printf("%-10s %3.0f %% active: row copy %7.1f us, checked row copy %7.1f us (+%6.1f us: the check fused)%s\n", name,
+              fill * 100, tr * 1e6, tcr * 1e6, (tcr - tr) * 1e6, bad ? "  (bad pixels!)" : "");
 }
 
 void bench_scans(bool quick) {

@@ -2,8 +2,9 @@
 //
 // Compositing assumes premultiplied pixels with 0 <= r, g, b <= a <= 1, all
 // finite. These checks name the rank, the pixel, the channel and the value,
-// and cost one read of the pixels: rgba32f and rgba8 rows are checked four
-// pixels at a time (SSE2), other formats pixel by pixel. The MPI compositor
+// and cost one read of the pixels: rgba32f and rgba8 rows are checked 16 or
+// 32 pixels at a time with AVX2 where the CPU has it (asked at run time),
+// else four (SSE2), other formats pixel by pixel. The MPI compositor
 // runs them on every frame by default (options.check_pixels), in the same
 // row-by-row pass that finds the partial's active bounds
 // (checked_active_bounds).
@@ -22,6 +23,13 @@
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
+#endif
+// AVX2 scans where the CPU has AVX2, chosen at run time (GCC and Clang on
+// x86), so that a build for any x86-64 gets them; or always, when the build
+// targets AVX2 itself.
+#if (defined(__x86_64__) || defined(__i386__)) && defined(__GNUC__)
+#define DSH_DETAIL_AVX2_SCAN 1
+#include <immintrin.h>
 #endif
 
 namespace dsh {
@@ -57,12 +65,70 @@ template <class Q>
   return p.a >= 0 && p.a <= 1 && p.r >= 0 && p.r <= p.a && p.g >= 0 && p.g <= p.a && p.b >= 0 && p.b <= p.a;
 }
 
+#if defined(DSH_DETAIL_AVX2_SCAN)
+// Whether the scans may use AVX2 (asked of the CPU once).
+[[nodiscard]] inline bool avx2_scan() noexcept {
+#if defined(__AVX2__)
+  return true;
+#else
+  static const bool has = __builtin_cpu_supports("avx2") != 0;
+  return has;
+#endif
+}
+
+// How many leading pixels of row[0, n) are valid, counted in whole blocks
+// of 16 (rgba32f) or 32 (rgba8) pixels: the block holding the first invalid
+// pixel is left to the loops of first_invalid, which find that pixel. Two
+// rgba32f pixels or eight rgba8 pixels per 256-bit register, else the same
+// tests as the SSE2 loops below.
+[[gnu::target("avx2")]] inline int valid_blocks_avx2(const rgba32f* row, int n) noexcept {
+  const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
+  int i = 0;
+  for (; i + 16 <= n; i += 16) {
+    const float* f = &row[i].r;
+    __m256 all = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
+    for (int k = 0; k < 8; ++k) {
+      const __m256 v = _mm256_loadu_ps(f + 8 * k);
+      const __m256 a = _mm256_permute_ps(v, _MM_SHUFFLE(3, 3, 3, 3));  // each pixel's alpha, in its 128-bit lane
+      // 0 <= c, c <= a (for alpha: false only for NaN), a <= 1; NaN fails all (ordered compares).
+      all = _mm256_and_ps(all, _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(v, zero, _CMP_GE_OQ), _mm256_cmp_ps(v, a, _CMP_LE_OQ)),
+                                             _mm256_cmp_ps(a, one, _CMP_LE_OQ)));
+    }
+    if (_mm256_movemask_ps(all) != 0xFF) break;
+  }
+  return i;
+}
+[[gnu::target("avx2")]] inline int valid_blocks_avx2(const rgba8* row, int n) noexcept {
+  const __m256i zero = _mm256_setzero_si256();
+  int i = 0;
+  for (; i + 32 <= n; i += 32) {
+    __m256i e = zero;
+    for (int k = 0; k < 4; ++k) {
+      // r, g, b <= a: each byte less its pixel's alpha (saturating) is zero.
+      const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + i + 8 * k));
+      __m256i a = _mm256_srli_epi32(v, 24);
+      a = _mm256_or_si256(a, _mm256_slli_epi32(a, 8));
+      a = _mm256_or_si256(a, _mm256_slli_epi32(a, 16));
+      e = _mm256_or_si256(e, _mm256_subs_epu8(v, a));
+    }
+    if (_mm256_movemask_epi8(_mm256_cmpeq_epi8(e, zero)) != -1) break;
+  }
+  return i;
+}
+#endif
+
 // The first invalid pixel of row[0, n), or n when all are valid. rgba32f and
-// rgba8 rows go four pixels at a time (SSE2); the same answer as the scalar
-// loop for every input.
+// rgba8 rows go sixteen or thirty-two pixels at a time with AVX2 where the
+// CPU has it, then four at a time (SSE2); the same answer as the scalar loop
+// for every input.
 template <class Q>
 [[nodiscard]] int first_invalid(const Q* row, int n) noexcept {
   int i = 0;
+#if defined(DSH_DETAIL_AVX2_SCAN)
+  if constexpr (std::is_same_v<Q, rgba32f> || std::is_same_v<Q, rgba8>) {
+    if (avx2_scan()) i = valid_blocks_avx2(row, n);
+  }
+#endif
 #if defined(__SSE2__)
   if constexpr (std::is_same_v<Q, rgba32f>) {
     const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);

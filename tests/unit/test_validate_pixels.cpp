@@ -61,8 +61,13 @@ TEST_CASE("the SSE2 validity scans find the scalar loop's first invalid pixel", 
   const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
   const float specials[] = {nan, inf, -inf, -0.0f, -std::numeric_limits<float>::denorm_min(), std::nextafter(1.0f, 2.0f),
                             0.0f, 1.0f};
-  for (int trial = 0; trial < 2000; ++trial) {
-    const int n = uniform(0, 37);
+  // Lengths up to 37 end in the SSE2 and scalar loops; up to 150 cross the
+  // AVX2 blocks (16 and 32 pixels) too, where the CPU has AVX2.
+#if defined(DSH_DETAIL_AVX2_SCAN)
+  INFO("AVX2 scans: " << (dsh::detail::avx2_scan() ? "yes" : "no (this CPU lacks AVX2)"));
+#endif
+  for (int trial = 0; trial < 4000; ++trial) {
+    const int n = trial % 2 == 0 ? uniform(0, 37) : uniform(0, 150);
     std::vector<dsh::rgba32f> f(static_cast<std::size_t>(n));
     std::vector<dsh::rgba8> b(static_cast<std::size_t>(n));
     for (int i = 0; i < n; ++i) {
