@@ -275,7 +275,6 @@ inline std::string read_npy_head(const std::string& path) {
   return head;
 }
 
-
 // Voxels [lo, hi] of the first volume of a NIfTI image whose header is read,
 // read row by row from its data file (.nii or .nii.gz; gzip streams seek by
 // decompressing): memory follows the voxels of the block really stored, never
