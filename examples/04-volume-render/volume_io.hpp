@@ -304,6 +304,11 @@ inline block_data read_nifti_block(const nifti_image& im, int itemsize, char kin
   block_data b;
   b.origin = lo;
   for (std::size_t a = 0; a < 3; ++a) b.dims[a] = hi[a] - lo[a] + 1;
+  // Room for the block up front (a real block is read without reallocating),
+  // but no more than 2^24 voxels before any is read: past that, memory grows
+  // with the voxels the file really holds.
+  b.values.reserve(std::size_t(std::min<std::uint64_t>(
+      std::uint64_t(b.dims[0]) * std::uint64_t(b.dims[1]) * std::uint64_t(b.dims[2]), std::uint64_t(1) << 24)));
   // A row of the block is read in pieces of at most 2^18 voxels.
   const std::int64_t piece = std::min<std::int64_t>(b.dims[2], std::int64_t(1) << 18);
   std::vector<unsigned char> bytes(std::size_t(piece) * std::size_t(itemsize));
