@@ -9,6 +9,8 @@ include(CMakePackageConfigHelpers)
 
 option(DSH_BUILD_TESTS "Build the dsh tests" ${PROJECT_IS_TOP_LEVEL})
 option(DSH_BUILD_EXAMPLES "Build the dsh examples and tools (dsh-plan, benchmarks)" ${PROJECT_IS_TOP_LEVEL})
+option(DSH_BUILD_TOOLS "Build and install dsh-plan and dsh-check (examples/02-schedule; needs nlohmann_json, GLM, CLI11)"
+       ${PROJECT_IS_TOP_LEVEL})
 option(DSH_WITH_MPI "Provide dsh::mpi when MPI is found" ON)
 option(DSH_WITH_SCENE "Provide dsh::scene (cameras, block grids) when GLM is found" ON)
 # SimGrid build: configure with -DDSH_SMPI=ON -DCMAKE_CXX_COMPILER=smpicxx in a
@@ -55,6 +57,19 @@ if(nlohmann_json_FOUND)
   add_library(dsh::json ALIAS dsh_json)
   target_link_libraries(dsh_json INTERFACE dsh::dsh nlohmann_json::nlohmann_json)
   set_target_properties(dsh_json PROPERTIES EXPORT_NAME json)
+endif()
+
+# --- dsh::testing: rapidcheck generators and compositor properties
+# (dsh/testing.hpp, dsh/testing/*) for anyone's compositor; needs rapidcheck
+# and dsh::scene (block grids seen by a camera). Nothing else depends on it.
+if(TARGET dsh::scene AND NOT DSH_SMPI)
+  find_package(rapidcheck CONFIG QUIET)
+  if(rapidcheck_FOUND)
+    add_library(dsh_testing INTERFACE)
+    add_library(dsh::testing ALIAS dsh_testing)
+    target_link_libraries(dsh_testing INTERFACE dsh::scene rapidcheck)
+    set_target_properties(dsh_testing PROPERTIES EXPORT_NAME testing)
+  endif()
 endif()
 
 # --- dsh::mpi: the MPI exchange engine and compositor (dsh/mpi/*).
@@ -121,6 +136,10 @@ if(TARGET dsh_scene)
   install(TARGETS dsh_scene EXPORT dshSceneTargets)
   install(EXPORT dshSceneTargets NAMESPACE dsh:: DESTINATION ${DSH_CMAKE_DIR})
 endif()
+if(TARGET dsh_testing)
+  install(TARGETS dsh_testing EXPORT dshTestingTargets)
+  install(EXPORT dshTestingTargets NAMESPACE dsh:: DESTINATION ${DSH_CMAKE_DIR})
+endif()
 configure_package_config_file(cmake/dshConfig.cmake.in ${PROJECT_BINARY_DIR}/dshConfig.cmake
   INSTALL_DESTINATION ${DSH_CMAKE_DIR})
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/dshConfigVersion.cmake
@@ -128,10 +147,20 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/dshConfigVersion.cmake
 install(FILES ${PROJECT_BINARY_DIR}/dshConfig.cmake ${PROJECT_BINARY_DIR}/dshConfigVersion.cmake
   DESTINATION ${DSH_CMAKE_DIR})
 
+if(DSH_BUILD_TESTS)
+  enable_testing()  # before the examples: examples/06-property-ci registers its own tests
+endif()
 if(DSH_BUILD_EXAMPLES)
   add_subdirectory(examples)
+elseif(DSH_BUILD_TOOLS AND TARGET dsh::json AND TARGET dsh::scene)
+  # The tools alone (installed into bin/), without the other examples and benchmarks.
+  find_package(CLI11 CONFIG QUIET)
+  if(CLI11_FOUND)
+    add_subdirectory(examples/02-schedule)
+  else()
+    message(STATUS "dsh: CLI11 not found, so dsh-plan and dsh-check are not built (DSH_BUILD_TOOLS)")
+  endif()
 endif()
 if(DSH_BUILD_TESTS)
-  enable_testing()
   add_subdirectory(tests)
 endif()

@@ -6,9 +6,9 @@ set -euo pipefail
 APT_PACKAGES=(cmake ninja-build g++ pkg-config python3 python3-pip libglm-dev catch2 librapidcheck-dev
               nlohmann-json3-dev libcli11-dev libgmp-dev libopenmpi-dev openmpi-bin libsimgrid-dev
               libzip-dev libnifti2-dev libpng-dev zlib1g-dev
-              clang-14 libclang-rt-14-dev)
+              clang-14 libclang-rt-14-dev chromium chromium-driver)
 # import name:PyPI name
-PY_MODULES=(pytest:pytest numpy:numpy PIL:pillow nibabel:nibabel matplotlib:matplotlib)
+PY_MODULES=(pytest:pytest numpy:numpy PIL:pillow nibabel:nibabel matplotlib:matplotlib selenium:selenium jsonschema:jsonschema)
 
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi

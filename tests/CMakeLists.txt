@@ -36,7 +36,7 @@ catch_discover_tests(dsh-unit TEST_PREFIX "unit: " PROPERTIES TIMEOUT 300)
 
 # --- property tests (rapidcheck; seeds printed on failure, RC_PARAMS="seed=..." reproduces)
 add_executable(dsh-property property/test_properties.cpp $<TARGET_OBJECTS:dsh_catch_main>)
-target_link_libraries(dsh-property PRIVATE dsh_test_support rapidcheck_catch rapidcheck)
+target_link_libraries(dsh-property PRIVATE dsh_test_support dsh::testing rapidcheck_catch rapidcheck)
 catch_discover_tests(dsh-property TEST_PREFIX "property: " PROPERTIES TIMEOUT 600 ENVIRONMENT "RC_PARAMS=max_success=1000")
 
 # --- with F16C (x86 -mf16c) the rgba16f block conversions use hardware
@@ -74,7 +74,7 @@ endfunction()
 
 file(GLOB_RECURSE DSH_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include CONFIGURE_DEPENDS
      ${PROJECT_SOURCE_DIR}/include/dsh/*.hpp)
-list(FILTER DSH_PUBLIC_HEADERS EXCLUDE REGEX "^dsh/(mpi|detail)/")
+list(FILTER DSH_PUBLIC_HEADERS EXCLUDE REGEX "^dsh/(mpi|detail|testing)/|^dsh/testing\\.hpp$")
 list(APPEND DSH_PUBLIC_HEADERS dsh/version.hpp)  # generated into the build tree
 set(DSH_SCENE_HEADERS ${DSH_PUBLIC_HEADERS})
 list(FILTER DSH_SCENE_HEADERS INCLUDE REGEX "^dsh/scene(/|\\.hpp$)")
@@ -100,6 +100,26 @@ target_link_libraries(dsh-scene-header-check PRIVATE dsh::scene dsh_warnings)
 add_test(NAME "headers: every dsh/scene header compiles alone with GLM, without MPI"
          COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target dsh-scene-header-check)
 set_tests_properties("headers: every dsh/scene header compiles alone with GLM, without MPI" PROPERTIES TIMEOUT 600)
+
+# dsh/testing.hpp and dsh/testing/* (dsh::testing): with rapidcheck and GLM; only
+# dsh/testing/mpi.hpp may pull in MPI.
+if(TARGET dsh::testing)
+  file(GLOB DSH_TESTING_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include CONFIGURE_DEPENDS
+       ${PROJECT_SOURCE_DIR}/include/dsh/testing/*.hpp)
+  list(FILTER DSH_TESTING_HEADERS EXCLUDE REGEX "mpi\\.hpp$")
+  dsh_add_header_check(dsh-testing-header-check HEADERS dsh/testing.hpp ${DSH_TESTING_HEADERS} FORBID OMPI_MPI_H:MPI)
+  target_include_directories(dsh-testing-header-check BEFORE PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/headers/poison)
+  target_link_libraries(dsh-testing-header-check PRIVATE dsh::testing dsh_warnings)
+  if(TARGET dsh::mpi)
+    dsh_add_header_check(dsh-testing-mpi-header-check HEADERS dsh/testing/mpi.hpp)
+    target_link_libraries(dsh-testing-mpi-header-check PRIVATE dsh::testing dsh::mpi dsh_warnings)
+    set(dsh_testing_mpi_check --target dsh-testing-mpi-header-check)
+  endif()
+  add_test(NAME "headers: every dsh/testing header compiles alone (rapidcheck, GLM; MPI only in testing/mpi.hpp)"
+           COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target dsh-testing-header-check ${dsh_testing_mpi_check})
+  set_tests_properties("headers: every dsh/testing header compiles alone (rapidcheck, GLM; MPI only in testing/mpi.hpp)"
+    PROPERTIES TIMEOUT 600)
+endif()
 
 # --- MPI: the exchange engine and compositor over real Open MPI, and every
 # MPI header compiles on its own.
@@ -155,11 +175,22 @@ set_tests_properties("cmake: find_package(dsh) consumer builds and runs" PROPERT
 
 # --- dsh-plan from the command line, and its DSH schedules against the Python rules
 if(TARGET dsh-plan)
-  add_test(NAME "cli: dsh-plan (errors, JSON, SVG, DSH rules vs reference/dsh_plan.py)"
+  add_test(NAME "cli: dsh-plan and dsh-check (errors, JSON and its schemas, SVG, explain, DSH rules vs reference/dsh_plan.py)"
            COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/cli
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties("cli: dsh-plan (errors, JSON, SVG, DSH rules vs reference/dsh_plan.py)" PROPERTIES
-    TIMEOUT 600 ENVIRONMENT "DSH_PLAN=$<TARGET_FILE:dsh-plan>")
+  set_tests_properties("cli: dsh-plan and dsh-check (errors, JSON and its schemas, SVG, explain, DSH rules vs reference/dsh_plan.py)" PROPERTIES
+    TIMEOUT 600 ENVIRONMENT "DSH_PLAN=$<TARGET_FILE:dsh-plan>;DSH_CHECK=$<TARGET_FILE:dsh-check>")
+endif()
+
+# --- the explorer page (dsh-plan --html) in headless Chromium: the walkthrough's
+# three pages, and n = 1024; screenshots land in tests/artefacts
+if(TARGET dsh-plan)
+  add_test(NAME "browser: dsh-plan --html explorer in headless Chromium (slider, pixel and rank clicks vs explain_pixel)"
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -s -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/browser
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties("browser: dsh-plan --html explorer in headless Chromium (slider, pixel and rank clicks vs explain_pixel)"
+    PROPERTIES TIMEOUT 600
+    ENVIRONMENT "DSH_PLAN=$<TARGET_FILE:dsh-plan>;DSH_ARTEFACTS=${CMAKE_CURRENT_BINARY_DIR}/artefacts")
 endif()
 
 # --- the NumPy oracle, and dsh-render against it (pixel-exact tests)

@@ -1,12 +1,15 @@
 // dsh-plan — plans a compositing schedule for a layout, checks it, prints its
-// statistics, and writes it as JSON and as an SVG figure.
+// statistics, and writes it as JSON, as an SVG figure and as an interactive
+// explorer page.
 //
 //   dsh-plan --layout FILE.json --method dsh-rf --tiles 8x8 [--out s.json] [--svg s.svg]
 //   dsh-plan --grid 4x4x4 --volume 512,512,269 --screen 512x512 --azimuth 30 [--elevation 20] ...
+//   dsh-plan ... --html explorer.html [--compare bswap]   (open the file in a browser)
+//   dsh-plan ... --explain 100,80 [--explain-json p.json]  (one pixel's account)
 //
 // Shows: building a layout from a block grid and a camera, make_plan(),
-// validate(), compute_stats(), to_json() and schedule_svg(). Bad input is
-// reported on one line ("dsh-plan: error: ...") with exit status 2.
+// validate(), explain_pixel(), compute_stats(), to_json() and schedule_svg().
+// Bad input is reported on one line ("dsh-plan: error: ...") with exit status 2.
 #include <algorithm>
 #include <charconv>
 #include <climits>
@@ -24,6 +27,7 @@
 #include "dsh/dsh.hpp"
 #include "dsh/json.hpp"
 #include "dsh/scene.hpp"
+#include "explorer_page.hpp"
 
 namespace {
 
@@ -78,6 +82,22 @@ void write_file(const std::string& path, const std::string& text) {
   if (!f) throw dsh::error(-1, "file", path, "write failed");
 }
 
+// The explorer page with the layout and schedules in it. The JSON sits in a
+// <script> element, so "</" is written "<\/" (the same JSON) to keep the
+// element from ending early.
+std::string explorer_html(const dsh::layout& l, const std::vector<dsh::schedule>& schedules) {
+  nlohmann::json data;
+  data["layout"] = dsh::to_json(l);
+  data["schedules"] = nlohmann::json::array();
+  for (const dsh::schedule& s : schedules) data["schedules"].push_back(dsh::to_json(s));
+  std::string text = data.dump();
+  for (std::size_t at = 0; (at = text.find("</", at)) != std::string::npos; at += 3) text.replace(at, 2, "<\\/");
+  std::string page = explorer_page;
+  const std::string slot = "/*@DSH_DATA@*/";
+  page.replace(page.find(slot), slot.size(), text);
+  return page;
+}
+
 std::string summary_line(const char* what, const dsh::summary& s) {
   char buf[128];
   std::snprintf(buf, sizeof buf, "  %-22s max %10.0f   mean %12.1f\n", what, s.max, s.mean);
@@ -87,7 +107,7 @@ std::string summary_line(const char* what, const dsh::summary& s) {
 int run(int argc, char** argv) {
   CLI::App app{"dsh-plan: plan, check and draw a sort-last compositing schedule"};
   std::string layout_file, grid, volume = "1,1,1", screen = "512x512", method_name = "dsh-rf", tiles = "1x1", k_text;
-  std::string out_file, svg_file, layout_out;
+  std::string out_file, svg_file, layout_out, html_file, compare_name, explain_text, explain_json;
   double azimuth = 0, elevation = 0, zoom = 1, fov = 30;
   bool perspective = false;
   int print_tasks = 40;
@@ -106,6 +126,10 @@ int run(int argc, char** argv) {
   app.add_option("--out", out_file, "write the schedule (with statistics) as JSON");
   app.add_option("--svg", svg_file, "write an SVG figure of the layout and every stage");
   app.add_option("--layout-out", layout_out, "write the layout used as JSON");
+  app.add_option("--html", html_file, "write an interactive explorer page (one self-contained HTML file)");
+  app.add_option("--compare", compare_name, "plan a second method too: its statistics, beside the first in --html");
+  app.add_option("--explain", explain_text, "X,Y: print what the schedule does to pixel (X, Y), step by step");
+  app.add_option("--explain-json", explain_json, "write --explain's account as JSON");
   app.add_option("--print-tasks", print_tasks, "print at most this many tasks (-1: all)")->capture_default_str();
   try {
     app.parse(argc, argv);
@@ -150,6 +174,26 @@ int run(int argc, char** argv) {
   const dsh::schedule s = dsh::make_plan(m, l, po);
   dsh::validate(l, s);  // a planner bug would stop here, never print a wrong schedule
   const dsh::schedule_stats st = dsh::compute_stats(s);
+  std::vector<dsh::schedule> schedules{s};
+  if (!compare_name.empty()) {
+    const dsh::strategy& c = dsh::find_strategy(compare_name, "--compare");
+    dsh::plan_options co = po;
+    co.tile_columns = c.tiled ? t[0] : 1;
+    co.tile_rows = c.tiled ? t[1] : 1;
+    schedules.push_back(dsh::make_plan(c, l, co));
+    dsh::validate(l, schedules.back());
+  }
+  int explain_x = -1, explain_y = -1;
+  if (!explain_text.empty()) {
+    const auto p = parse_ints(explain_text, "--explain", 2, ',');
+    if (p[0] < 0 || p[1] < 0 || p[0] >= l.width || p[1] >= l.height)
+      throw dsh::error(-1, "--explain", explain_text,
+                       "pixel outside the " + std::to_string(l.width) + "x" + std::to_string(l.height) + " screen");
+    explain_x = p[0];
+    explain_y = p[1];
+  } else if (!explain_json.empty()) {
+    throw dsh::error(-1, "--explain-json", explain_json, "needs --explain X,Y");
+  }
 
   std::ostringstream o;
   o << "dsh-plan: " << m.name << ", " << l.size() << " ranks, " << l.width << "x" << l.height << " screen, "
@@ -183,7 +227,32 @@ int run(int argc, char** argv) {
     o << "  " << task.tile << ' ' << task.stage << ' ' << task.src << " -> " << task.dst << ' ' << task.region
       << (task.src_in_front ? " front\n" : " back\n");
   }
+  for (std::size_t i = 1; i < schedules.size(); ++i) {
+    const dsh::schedule_stats cs = dsh::compute_stats(schedules[i]);
+    o << "compare: " << schedules[i].method << " (" << schedules[i].tile_columns << "x" << schedules[i].tile_rows
+      << " tiles" << (schedules[i].parameters.empty() || schedules[i].tile_columns * schedules[i].tile_rows > 1 ? "" : ", " + schedules[i].parameters)
+      << "), valid: " << cs.stages << " stages, " << cs.messages << " messages, " << cs.total_pixels
+      << " pixels sent, busiest rank receives " << static_cast<long long>(cs.pixels_received_summary.max) << " pixels (this: "
+      << static_cast<long long>(st.pixels_received_summary.max) << ")\n";
+  }
+  nlohmann::json explained = nlohmann::json::array();
+  if (explain_x >= 0)
+    for (const dsh::schedule& e : schedules) {
+      const dsh::pixel_explanation px = dsh::explain_pixel(l, e, explain_x, explain_y);
+      o << e.method << ", " << dsh::to_text(px);
+      nlohmann::json j = dsh::to_json(px);
+      j["method"] = e.method;
+      explained.push_back(std::move(j));
+    }
   std::cout << o.str();
+  if (!explain_json.empty()) {
+    write_file(explain_json, explained.dump(1) + "\n");
+    std::cout << "wrote " << explain_json << "\n";
+  }
+  if (!html_file.empty()) {
+    write_file(html_file, explorer_html(l, schedules));
+    std::cout << "wrote " << html_file << "\n";
+  }
   if (!out_file.empty()) {
     write_file(out_file, dsh::to_json(s).dump(1) + "\n");
     std::cout << "wrote " << out_file << "\n";

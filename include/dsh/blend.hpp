@@ -9,9 +9,9 @@
 //   * identity<P>(): the pixel buffers start from outside every rank's rect;
 //   * into_back(front, back) / into_front(front, back): combine two spans,
 //     overwriting the one the name says; FRONT always comes first.
-// over_blend is ordered premultiplied over, the operator of every method
-// today. A depth-compositing operator (z-buffer, depth-ordered blend) is a
-// new policy type with a pixel format carrying depth; no engine changes.
+// over_blend is ordered premultiplied over, the volume renderer's operator;
+// zbuffer_blend (dsh/zbuffer.hpp) composites colour + depth pixels
+// (dsh/depth_pixel.hpp) by depth, with no order: the engines run either.
 #pragma once
 
 #include <concepts>
@@ -19,6 +19,7 @@
 #include <span>
 #include <string_view>
 
+#include "dsh/depth_pixel.hpp"
 #include "dsh/over.hpp"
 #include "dsh/pixel.hpp"
 
@@ -26,6 +27,7 @@ namespace dsh {
 
 struct over_blend {
   static constexpr std::string_view name = "over";
+  static constexpr bool ordered = true;  // front-to-back order matters
 
   // Alpha > 0. Valid premultiplied pixels with alpha 0 are all zero.
   template <pixel_format P>
@@ -57,16 +59,29 @@ struct over_blend {
   }
 };
 
-// What the engines need of a policy (checked on the built-in formats).
-template <class B>
-concept blend_policy = requires(const rgba32f& p, std::span<const rgba32f> c, std::span<rgba32f> m) {
+// What the engines need of a policy for pixels P.
+template <class B, class P>
+concept blend_policy_for = requires(const P& p, std::span<const P> c, std::span<P> m) {
   { B::name } -> std::convertible_to<std::string_view>;
-  { B::template is_active<rgba32f>(p) } -> std::same_as<bool>;
-  { B::template is_identity<rgba32f>(p) } -> std::same_as<bool>;
-  { B::template identity<rgba32f>() } -> std::same_as<rgba32f>;
-  B::template into_back<rgba32f, rgba32f>(c, m);
-  B::template into_front<rgba32f, rgba32f>(m, c);
+  { B::template is_active<P>(p) } -> std::same_as<bool>;
+  { B::template is_identity<P>(p) } -> std::same_as<bool>;
+  { B::template identity<P>() } -> std::same_as<P>;
+  B::template into_back<P, P>(c, m);
+  B::template into_front<P, P>(m, c);
 };
+
+// A policy for premultiplied RGBA (checked on rgba32f) or for colour +
+// depth pixels (checked on rgbz32f).
+template <class B>
+concept blend_policy = blend_policy_for<B, rgba32f> || blend_policy_for<B, rgbz32f>;
+
+// Whether schedules for policy B must keep visibility order (validate()'s
+// ordered rule; schedule.ordered): B::ordered where B says, else true.
+template <class B>
+inline constexpr bool ordered_blend_v = [] {
+  if constexpr (requires { B::ordered; }) return bool(B::ordered);
+  else return true;
+}();
 
 static_assert(blend_policy<over_blend>);
 

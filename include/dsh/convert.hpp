@@ -9,12 +9,15 @@
 #include <type_traits>
 
 #include "dsh/detail/blocks.hpp"
+#include "dsh/compositing_pixel.hpp"
 #include "dsh/pixel.hpp"
 
 namespace dsh {
 
 // dst[i] = convert<To>(src[i]) (round to nearest); spans must not overlap.
-template <pixel_format To, pixel_format From>
+// A colour + depth format converts only to itself (a copy).
+template <compositing_pixel To, compositing_pixel From>
+  requires convertible_pixels_v<To, From>
 void convert(std::span<const From> src, std::span<To> dst) noexcept {
   assert(src.size() == dst.size());
   if constexpr (std::is_same_v<To, From>) {

@@ -62,6 +62,17 @@ class parse_error : public error {
 class schedule_error : public error {
  public:
   using error::error;
+  // A broken rule at pixel (x, y): explain_pixel (dsh/explain.hpp) gives its account.
+  schedule_error(int rank, std::string field, std::string value, const std::string& problem, int x, int y)
+      : error(rank, std::move(field), std::move(value), problem), x_(x), y_(y) {}
+
+  // Whether the error is about one pixel (a rule of validate()), not the schedule's form.
+  [[nodiscard]] bool has_pixel() const noexcept { return x_ >= 0; }
+  [[nodiscard]] int pixel_x() const noexcept { return x_; }
+  [[nodiscard]] int pixel_y() const noexcept { return y_; }
+
+ private:
+  int x_ = -1, y_ = -1;
 };
 
 namespace detail {

@@ -59,7 +59,7 @@ struct executor_options {
   bool wire_in_stage_order = true;
 };
 
-template <pixel_format Wire, pixel_format Accum, blend_policy Blend, exchange_transport Transport, class Failures>
+template <compositing_pixel Wire, compositing_pixel Accum, blend_policy Blend, exchange_transport Transport, class Failures>
 class exchange_run {
  public:
   // One run of p (compiled for s in Wire) on `buffer`, with st reserved for

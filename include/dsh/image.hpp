@@ -18,6 +18,7 @@
 
 #include "dsh/error.hpp"
 #include "dsh/convert.hpp"
+#include "dsh/compositing_pixel.hpp"
 #include "dsh/pixel.hpp"
 #include "dsh/rect.hpp"
 
@@ -33,7 +34,7 @@ inline std::uint64_t next_storage_id() noexcept {
 
 // P may be const-qualified (image_view<const rgba32f> is a read-only view).
 template <class P>
-  requires pixel_format<std::remove_const_t<P>>
+  requires compositing_pixel<std::remove_const_t<P>>
 class image_view {
  public:
   using pixel_type = std::remove_const_t<P>;
@@ -104,7 +105,7 @@ using const_image_view = image_view<const P>;
 
 // An image that owns its pixels, placed at bounds() on the screen; new pixels
 // are transparent.
-template <pixel_format P>
+template <compositing_pixel P>
 class image {
   static_assert(std::is_trivially_copyable_v<P> && std::is_trivially_destructible_v<P>,
                 "pixels are plain values (reshape leaves them unwritten)");

@@ -5,6 +5,7 @@
 //           rank id = array index, rect half-open, null = empty. Optional tight
 //           rects: "tight_tiles":[tx,ty] and per rank "tile_rects":[{"tile":d,"rect":[...]}, ...].
 // Schedule: {"method":..., "parameters":"k=8,8", "ranks":n, "screen":[W,H], "tiles":[tx,ty],
+//           "ordered":false (only for a commutative operator; absent: true),
 //           "tasks":[{"tile":d,"stage":s,"src":i,"dst":j,"rect":[...],"src_in_front":b}, ...],
 //           "owners":[{"rect":[...],"owner":j}, ...], "stats":{...}}
 // Malformed input throws dsh::parse_error naming the field and the value.
@@ -22,6 +23,7 @@
 #include <nlohmann/json.hpp>
 
 #include "dsh/error.hpp"
+#include "dsh/explain.hpp"
 #include "dsh/layout.hpp"
 #include "dsh/rect.hpp"
 #include "dsh/schedule.hpp"
@@ -249,14 +251,22 @@ inline constexpr int max_json_depth = 64;
   return parse_json_text(text.str(), path);
 }
 
-[[nodiscard]] inline layout read_layout(const std::string& path) {
+namespace detail {
+// parse(read_json_file(path)), its errors naming the file (and `what` when
+// they name no field).
+template <class F>
+[[nodiscard]] auto read_as(const std::string& path, const char* what, F parse) {
   const nlohmann::json j = read_json_file(path);
   try {
-    return layout_from_json(j);
+    return parse(j);
   } catch (const error& e) {
-    throw parse_error(e.rank(), path + ": " + (e.field().empty() ? std::string("layout") : e.field()), e.value(),
-                      e.problem());
+    throw parse_error(e.rank(), path + ": " + (e.field().empty() ? std::string(what) : e.field()), e.value(), e.problem());
   }
+}
+}  // namespace detail
+
+[[nodiscard]] inline layout read_layout(const std::string& path) {
+  return detail::read_as(path, "layout", [](const nlohmann::json& j) { return layout_from_json(j); });
 }
 
 [[nodiscard]] inline nlohmann::json to_json(const layout& l) {
@@ -306,6 +316,7 @@ inline constexpr int max_json_depth = 64;
   j["ranks"] = s.ranks;
   j["screen"] = {s.width, s.height};
   j["tiles"] = {s.tile_columns, s.tile_rows};
+  if (!s.ordered) j["ordered"] = false;  // written only when not the default
   j["tasks"] = nlohmann::json::array();
   for (const task& t : s.tasks)
     j["tasks"].push_back({{"tile", t.tile},
@@ -317,6 +328,39 @@ inline constexpr int max_json_depth = 64;
   j["owners"] = nlohmann::json::array();
   for (const owner_region& o : s.owners) j["owners"].push_back({{"rect", detail::rect_json(o.region)}, {"owner", o.owner}});
   j["stats"] = to_json(compute_stats(s));
+  return j;
+}
+
+// What the schedule does to one pixel (dsh/explain.hpp); ranges are [lo, hi]
+// pairs, null when empty; an unordered schedule's sets are lists.
+[[nodiscard]] inline nlohmann::json to_json(const pixel_explanation& e) {
+  auto range = [](int lo, int hi) { return hi < lo ? nlohmann::json(nullptr) : nlohmann::json::array({lo, hi}); };
+  nlohmann::json j;
+  j["pixel"] = {e.x, e.y};
+  j["contributors"] = nlohmann::json::array();
+  for (const pixel_contributor& c : e.contributors)
+    j["contributors"].push_back({{"rank", c.rank}, {"position", c.position}, {"reaches_owner_stage", c.reaches_owner_stage}});
+  j["steps"] = nlohmann::json::array();
+  for (const pixel_step& p : e.steps)
+    j["steps"].push_back({{"stage", p.stage},
+                          {"task", p.task},
+                          {"src", p.src},
+                          {"dst", p.dst},
+                          {"src_in_front", p.src_in_front},
+                          {"sent", range(p.sent_lo, p.sent_hi)},
+                          {"held", range(p.held_lo, p.held_hi)}});
+  if (!e.ordered) {  // the sets themselves (sent/held are then their least and greatest members)
+    j["ordered"] = false;
+    for (std::size_t i = 0; i < e.steps.size(); ++i) {
+      j["steps"][i]["sent_set"] = e.steps[i].sent_set;
+      j["steps"][i]["held_set"] = e.steps[i].held_set;
+    }
+    j["owner_set"] = e.owner_set;
+  }
+  j["owner"] = e.owner < 0 ? nlohmann::json(nullptr) : nlohmann::json(e.owner);
+  j["owner_holds"] = range(e.owner_lo, e.owner_hi);
+  j["valid"] = e.valid();
+  j["violation"] = e.violation;
   return j;
 }
 
@@ -334,6 +378,11 @@ inline constexpr int max_json_depth = 64;
   s.ranks = detail::integer(detail::member(j, "ranks", "schedule"), "ranks");
   std::tie(s.width, s.height) = detail::pair_from(detail::member(j, "screen", "schedule"), "screen");
   std::tie(s.tile_columns, s.tile_rows) = detail::pair_from(detail::member(j, "tiles", "schedule"), "tiles");
+  if (j.contains("ordered")) {
+    const nlohmann::json& o = j["ordered"];
+    if (!o.is_boolean()) throw parse_error(-1, "ordered", detail::shown(o), "expected true or false");
+    s.ordered = o.get<bool>();
+  }
   const nlohmann::json& tasks = detail::member(j, "tasks", "schedule");
   if (!tasks.is_array()) throw parse_error(-1, "tasks", detail::shown(tasks), "expected an array");
   for (std::size_t i = 0; i < tasks.size(); ++i) {
@@ -355,6 +404,12 @@ inline constexpr int max_json_depth = 64;
                                     detail::integer(detail::member(owners[i], "owner", f), f + ".owner")});
   }
   return s;
+}
+
+// Reads a schedule file; errors name the file. Only its form is checked here:
+// validate(layout, schedule) checks it against a layout.
+[[nodiscard]] inline schedule read_schedule(const std::string& path) {
+  return detail::read_as(path, "schedule", [](const nlohmann::json& j) { return schedule_from_json(j); });
 }
 
 }  // namespace dsh

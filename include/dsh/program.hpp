@@ -36,7 +36,7 @@ inline constexpr int exchange_tag_period = 16000;
 // Where a rank's outgoing pieces come from when its buffer holds only
 // plan_fill's regions: the tasks the fill plan marks are read from `partial`,
 // the rank's own image restricted to its layout rect.
-template <pixel_format Accum>
+template <compositing_pixel Accum>
 struct partial_source {
   image_view<const Accum> partial;
   const fill_plan* fill = nullptr;
@@ -66,7 +66,7 @@ inline std::int64_t pixels_of(std::span<const rect> regions) {
 // What building a message of these regions may take: its raw size, plus
 // what active runs can pass raw by within one row of a piece before the
 // writer falls back to raw (dsh/wire.hpp).
-template <pixel_format Wire>
+template <compositing_pixel Wire>
 [[nodiscard]] std::size_t message_capacity(std::span<const rect> regions) {
   int widest = 0;
   for (const rect& r : regions) widest = std::max(widest, r.width());
@@ -76,7 +76,7 @@ template <pixel_format Wire>
 
 // Rank me's part of s in wire format Wire, with the tag period of the
 // transport it will run over.
-template <pixel_format Wire>
+template <compositing_pixel Wire>
 void compile_exchange(exchange_program& p, const layout& l, const schedule& s, int me,
                       int tag_period = exchange_tag_period) {
   p.flow = dsh::detail::plan_flow(s, l.order, me, tag_period);
@@ -133,17 +133,22 @@ struct exchange_state {
   std::vector<rgba32f> scratch32;
   std::vector<rgba16f> scratch16;
   std::vector<rgba8> scratch8;
+  std::vector<rgbz32f> scratchz32;
+  std::vector<rgb8z32f> scratchz8;
 
-  template <pixel_format Wire>
+  template <compositing_pixel Wire>
+    requires(is_builtin_format_v<Wire> || std::is_same_v<Wire, rgbz32f> || std::is_same_v<Wire, rgb8z32f>)
   [[nodiscard]] std::vector<Wire>& scratch() noexcept {
     if constexpr (std::is_same_v<Wire, rgba8>) return scratch8;
     else if constexpr (std::is_same_v<Wire, rgba16f>) return scratch16;
+    else if constexpr (std::is_same_v<Wire, rgbz32f>) return scratchz32;
+    else if constexpr (std::is_same_v<Wire, rgb8z32f>) return scratchz8;
     else return scratch32;
   }
 
   // Room for every run of p (in wire format Wire) without allocating, but
   // for a message that needs more than its bound (none does) or an error.
-  template <pixel_format Wire>
+  template <compositing_pixel Wire>
   void reserve(const exchange_program& p) {
     const std::size_t n_in = p.flow.in.size(), n_out = p.flow.out.size(), n_pieces = p.flow.pieces.size();
     if (in.size() < n_in) in.resize(n_in);

@@ -26,7 +26,7 @@ namespace detail {
 // x1) for skipped (all-zero) pixels, including those after the last run, and
 // pixels(y, x0, x1, px) for run pixels px[0 .. x1 - x0). Throws dsh::error if
 // a run header is cut short or a run leaves the region or the payload.
-template <pixel_format Wire, class Gap, class Pixels>
+template <compositing_pixel Wire, class Gap, class Pixels>
 void for_each_run_span(const piece_view& p, Gap&& gap, Pixels&& pixels) {
   const rect& r = p.region;
   const std::size_t n = std::size_t(r.area()), width = std::size_t(r.width());
@@ -62,7 +62,7 @@ void for_each_run_span(const piece_view& p, Gap&& gap, Pixels&& pixels) {
 
 // Composites a piece into buf (which covers its region), in front of buf's
 // pixels if in_front, else behind; runs skip their identity pixels.
-template <pixel_format Accum, pixel_format Wire, blend_policy Blend = over_blend>
+template <compositing_pixel Accum, compositing_pixel Wire, blend_policy Blend = over_blend>
 void composite_piece(image_view<Accum> buf, const piece_view& p, bool in_front) {
   const rect& r = p.region;
   if (p.kind == encoding::raw) {
@@ -86,7 +86,7 @@ void composite_piece(image_view<Accum> buf, const piece_view& p, bool in_front) 
 // piece's, skipped run pixels become the identity (every pixel of the region
 // is written once). The same as compositing the piece into identity pixels,
 // without the arithmetic.
-template <pixel_format Accum, pixel_format Wire, blend_policy Blend = over_blend>
+template <compositing_pixel Accum, compositing_pixel Wire, blend_policy Blend = over_blend>
 void copy_piece(image_view<Accum> buf, const piece_view& p) {
   const rect& r = p.region;
   if (p.kind == encoding::raw) {

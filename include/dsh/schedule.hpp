@@ -17,6 +17,10 @@
 //    must not contribute them again (validate() catches double use).
 //  * At the end, owner entry (region, owner) says rank `owner` holds the final
 //    composite of `region`; owner regions do not overlap.
+//  * ordered = false: the schedule is for a commutative operator (the z-buffer,
+//    dsh/zbuffer.hpp), so a rank may combine any contributions it does not
+//    hold yet, whatever their visibility positions and src_in_front say;
+//    every contribution must still reach its owner exactly once.
 #pragma once
 
 #include <algorithm>
@@ -52,6 +56,7 @@ struct schedule {
   int height = 0;
   int tile_columns = 1;   // the tiling task.tile refers to: tx x ty tiles
   int tile_rows = 1;      // (1 x 1: the whole screen is tile 0)
+  bool ordered = true;    // false: for a commutative operator (no visibility order)
   std::vector<task> tasks{};
   std::vector<owner_region> owners{};
 

@@ -4,9 +4,14 @@
 // rect coloured by visibility position, front = red ... back = blue), one
 // panel per stage (each transfer's region filled in the sender's colour with
 // an arrow to the receiver), and the final ownership of the screen.
+// Labels (rank numbers, "src→dst") are drawn only where they fit: inside
+// their rect, and clear of every label already in the panel, so a 1024-rank
+// stage stays legible (its heading gives the counts; dsh-plan --html is the
+// interactive view). Text width is estimated as 0.6 em per character.
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -77,11 +82,27 @@ inline std::string colour(int position, int n) {
     return "<text x=\"" + detail::fmt(x) + "\" y=\"" + detail::fmt(y) + "\" font-size=\"" + detail::fmt(size) +
            "\" text-anchor=\"middle\" dominant-baseline=\"central\"" + extra + ">" + t + "</text>\n";
   };
+  // The labels placed in the current panel, as boxes [x0, y0, x1, y1].
+  std::vector<std::array<double, 4>> placed;
+  // Draws label t (`chars` characters wide) centred in rect r, if it fits
+  // there and overlaps no label placed before it in the panel.
+  auto label_in = [&](double ox, double oy, const rect& r, const std::string& t, int chars, double size,
+                      const std::string& extra = "") {
+    const double w = 0.6 * size * chars + 1, h = size + 1;
+    if (w > r.width() * scale || h > r.height() * scale) return;
+    const double cx = ox + 0.5 * (r.x0 + r.x1) * scale, cy = oy + 0.5 * (r.y0 + r.y1) * scale;
+    const std::array<double, 4> b{cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2};
+    for (const auto& p : placed)
+      if (b[0] < p[2] && p[0] < b[2] && b[1] < p[3] && p[1] < b[3]) return;
+    placed.push_back(b);
+    out += text_el(cx, cy, t, size, extra);
+  };
   auto panel = [&](int index, const std::string& heading, auto&& body) {
     const double ox = gap + (index % columns) * cell_w;
     const double oy = 30 + gap + (index / columns) * cell_h + title;
     out += "<g>\n<text x=\"" + detail::fmt(ox) + "\" y=\"" + detail::fmt(oy - 10) + "\" font-size=\"12\">" + heading +
            "</text>\n";
+    placed.clear();
     out += rect_el(ox, oy, l.screen(), "#f7f7f7", "#444", 1.0, 1.0);
     for (int d = 0; d < tiles.count(); ++d) out += rect_el(ox, oy, tiles.tile(d), "none", "#bbb", 0.0, 0.5);
     body(ox, oy);
@@ -99,8 +120,8 @@ inline std::string colour(int position, int n) {
       if (r.empty()) continue;
       out += rect_el(ox, oy, r, detail::colour(k, n), detail::colour(k, n), 0.12, 1.2);
       if (o.labels) {
-        const auto [cx, cy] = centre(ox, oy, r);
-        out += text_el(cx, cy, std::to_string(q), 9, " fill=\"" + detail::colour(k, n) + "\"");
+        const std::string t = std::to_string(q);
+        label_in(ox, oy, r, t, int(t.size()), 9, " fill=\"" + detail::colour(k, n) + "\"");
       }
     }
   });
@@ -129,8 +150,10 @@ inline std::string colour(int position, int n) {
               }
               out += "<line x1=\"" + detail::fmt(x0) + "\" y1=\"" + detail::fmt(y0) + "\" x2=\"" + detail::fmt(x1) +
                      "\" y2=\"" + detail::fmt(y1) + "\" stroke=\"#222\" stroke-width=\"0.8\" marker-end=\"url(#arrow)\"/>\n";
-              if (o.labels)
-                out += text_el(x0, y0, std::to_string(t.src) + "&#8594;" + std::to_string(t.dst), 7);
+              if (o.labels) {
+                const std::string a = std::to_string(t.src), b = std::to_string(t.dst);
+                label_in(ox, oy, t.region, a + "&#8594;" + b, int(a.size() + 1 + b.size()), 7);
+              }
             }
           });
   }
@@ -140,8 +163,8 @@ inline std::string colour(int position, int n) {
             const int k = l.order[std::size_t(ow.owner)];
             out += rect_el(ox, oy, ow.region, detail::colour(k, n), "#444", 0.45, 0.5);
             if (o.labels) {
-              const auto [cx, cy] = centre(ox, oy, ow.region);
-              out += text_el(cx, cy, std::to_string(ow.owner), 8);
+              const std::string t = std::to_string(ow.owner);
+              label_in(ox, oy, ow.region, t, int(t.size()), 8);
             }
           }
         });

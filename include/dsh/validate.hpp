@@ -12,6 +12,13 @@
 // same pixel in one stage. At the end every pixel with contributors has
 // exactly one owner, holding the full range 0..m-1.
 //
+// An unordered schedule (schedule.ordered false: the z-buffer's commutative
+// operator) has the unordered rule instead: a rank holds a set of
+// contributions, any set may join any disjoint one (a shared contribution
+// would be used twice), and the owner must end with all m; src_in_front and
+// the visibility order play no part. Every ordered schedule that is valid is
+// valid under the unordered rule too.
+//
 // Cost: the check is exact per pixel but never visits pixels one by one. It
 // sweeps the distinct row intervals between rect edges (contribution, task
 // and owner rects) and, inside each, the column cells between the edges of
@@ -24,6 +31,7 @@
 #pragma once
 
 #include <algorithm>
+#include <bit>
 #include <climits>
 #include <cstddef>
 #include <cstdint>
@@ -33,6 +41,7 @@
 #include <vector>
 
 #include "dsh/detail/execution.hpp"
+#include "dsh/detail/merge_rule.hpp"
 #include "dsh/error.hpp"
 #include "dsh/layout.hpp"
 #include "dsh/schedule.hpp"
@@ -50,15 +59,11 @@ inline std::string describe(const task& t, std::size_t index) {
 
 inline std::string pixel_text(int x, int y) { return "pixel (" + std::to_string(x) + "," + std::to_string(y) + ")"; }
 
-inline std::string range_text(int lo, int hi) {
-  if (hi < lo) return "nothing";
-  return lo == hi ? "contribution " + std::to_string(lo) : "contributions " + std::to_string(lo) + ".." + std::to_string(hi);
-}
-
 }  // namespace detail
 
 // Throws dsh::schedule_error naming the task, pixel and ranks of the first
 // violation found; returns normally if the schedule is valid for the layout.
+// A broken rule carries its pixel (has_pixel()), for explain_pixel().
 inline void validate(const layout& l, const schedule& s) {
   validate(l);
   const int n = l.size();
@@ -149,6 +154,12 @@ inline void validate(const layout& l, const schedule& s) {
   std::vector<std::ptrdiff_t> base(static_cast<std::size_t>(n), 0);
   std::vector<int> ranks_in_band;
   std::vector<int> lo, hi, sent, total, owner_of;
+  // The unordered rule: per rank and cell the set of held contributions, as
+  // `words` 64-bit words (bit i: contribution i).
+  const bool ordered = s.ordered;
+  std::vector<std::uint64_t> held;
+  std::size_t words = 1;
+  auto held_at = [&](std::size_t a) { return held.data() + a * words; };
   struct cells {
     int first, last;  // [first, last)
   };
@@ -213,6 +224,21 @@ inline void validate(const layout& l, const schedule& s) {
       const cells cs = cells_of(c.r);
       for (int x = cs.first; x < cs.last; ++x) lo[at(c.rank, x)] = hi[at(c.rank, x)] = total[std::size_t(x)]++;
     }
+    if (!ordered) {
+      const int most = total.empty() ? 0 : *std::max_element(total.begin(), total.end());
+      words = std::size_t(std::max(1, (most + 63) / 64));
+      held.assign(std::size_t(cursor) * words, 0);
+      for (std::size_t a = 0; a < std::size_t(cursor); ++a)
+        if (hi[a] >= lo[a]) held_at(a)[std::size_t(lo[a]) / 64] |= std::uint64_t(1) << (unsigned(lo[a]) % 64);
+    }
+    // The contributions in set a (unordered rule), as the messages give them.
+    auto set_text = [&](std::size_t a) {
+      std::vector<int> members;
+      for (std::size_t w = 0; w < words; ++w)
+        for (std::uint64_t bits = held_at(a)[w]; bits != 0; bits &= bits - 1)
+          members.push_back(int(w * 64) + std::countr_zero(bits));
+      return detail::set_text(members);
+    };
 
     for (auto g = live_tasks.begin(); g != live_tasks.end();) {
       const int token = stage_of[std::size_t(*g)];
@@ -232,35 +258,26 @@ inline void validate(const layout& l, const schedule& s) {
           const std::size_t b = at(t.dst, x);
           auto fail = [&](const std::string& why) {
             throw schedule_error(t.dst, detail::describe(t, std::size_t(ti)), "",
-                                 detail::pixel_text(xs[std::size_t(x)], y) + ": " + why);
+                                 detail::pixel_text(xs[std::size_t(x)], y) + ": " + why, xs[std::size_t(x)], y);
           };
           if (sent[b] == token)
             fail("rank " + std::to_string(t.dst) + " both sends and receives this pixel in stage " + std::to_string(t.stage));
-          const int slo = lo[a], shi = hi[a];
-          if (shi < slo) continue;  // transparent here: nothing to combine
-          int& dlo = lo[b];
-          int& dhi = hi[b];
-          if (dhi < dlo) {
-            dlo = slo;
-            dhi = shi;
+          if (!ordered) {
+            std::uint64_t* from = held_at(a);
+            std::uint64_t* into = held_at(b);
+            for (std::size_t w = 0; w < words; ++w)
+              if ((from[w] & into[w]) != 0)
+                fail("rank " + std::to_string(t.src) + " sends " + set_text(a) + " of " + std::to_string(total[std::size_t(x)]) +
+                     ", rank " + std::to_string(t.dst) + " holds " + set_text(b) + ": " +
+                     detail::fault_text(detail::merge_fault::used_twice));
+            for (std::size_t w = 0; w < words; ++w) into[w] |= from[w];
             continue;
           }
-          // Built only on failure.
-          auto what = [&] {
-            return "rank " + std::to_string(t.src) + " sends " + detail::range_text(slo, shi) + " of " +
-                   std::to_string(total[std::size_t(x)]) + ", rank " + std::to_string(t.dst) + " holds " +
-                   detail::range_text(dlo, dhi);
-          };
-          if (slo <= dhi && dlo <= shi) fail(what() + ": a contribution would be used twice");
-          if (t.src_in_front) {
-            if (slo > dhi) fail(what() + ": src_in_front, but the sent pixels lie behind the receiver's");
-            if (shi + 1 != dlo) fail(what() + ": not adjacent, contributions in between would be skipped");
-            dlo = slo;
-          } else {
-            if (shi < dlo) fail(what() + ": src behind, but the sent pixels lie in front of the receiver's");
-            if (dhi + 1 != slo) fail(what() + ": not adjacent, contributions in between would be skipped");
-            dhi = shi;
-          }
+          const int slo = lo[a], shi = hi[a];
+          // The message is built only on failure (the held range is then unchanged).
+          if (const detail::merge_fault f = detail::merge_range(slo, shi, lo[b], hi[b], t.src_in_front);
+              f != detail::merge_fault::none)
+            fail(detail::merge_text(t.src, slo, shi, total[std::size_t(x)], t.dst, lo[b], hi[b]) + ": " + detail::fault_text(f));
         }
       }
       g = stage_end;
@@ -274,18 +291,23 @@ inline void validate(const layout& l, const schedule& s) {
         if (owner_of[std::size_t(x)] >= 0)
           throw schedule_error(o.owner, "owners[" + std::to_string(i) + "]", to_string(o.region),
                                detail::pixel_text(xs[std::size_t(x)], y) + " is also owned by rank " +
-                                   std::to_string(owner_of[std::size_t(x)]));
+                                   std::to_string(owner_of[std::size_t(x)]),
+                               xs[std::size_t(x)], y);
         owner_of[std::size_t(x)] = o.owner;
       }
     }
-    // The ranks whose contributions to cell x lie outside [lo, hi], front to back.
-    auto lost_ranks = [&](int x, int held_lo, int held_hi) {
+    // The ranks whose contributions to cell x the owner o does not hold
+    // (outside [held_lo, held_hi], or not in its set), front to back.
+    auto lost_ranks = [&](int x, int o, int held_lo, int held_hi) {
       std::string names;
       int index = 0;
       for (int ci : live_contributions) {
         const contribution& c = contributions[std::size_t(ci)];
         if (c.r.x0 > xs[std::size_t(x)] || c.r.x1 <= xs[std::size_t(x)]) continue;
-        if (index < held_lo || index > held_hi) names += (names.empty() ? "" : ", ") + std::to_string(c.rank);
+        const bool kept = ordered ? index >= held_lo && index <= held_hi
+                                  : o >= 0 && has(o, x) &&
+                                        (held_at(at(o, x))[std::size_t(index) / 64] >> (unsigned(index) % 64) & 1) != 0;
+        if (!kept) names += (names.empty() ? "" : ", ") + std::to_string(c.rank);
         ++index;
       }
       return names;
@@ -297,13 +319,25 @@ inline void validate(const layout& l, const schedule& s) {
       const std::string where = detail::pixel_text(xs[std::size_t(x)], y);
       if (o < 0)
         throw schedule_error(-1, "owners", "", where + " has " + std::to_string(m) + " contributions but no owner (lost: ranks " +
-                                                   lost_ranks(x, 0, -1) + ")");
+                                                   lost_ranks(x, -1, 0, -1) + ")", xs[std::size_t(x)], y);
+      if (!ordered) {
+        int count = 0;
+        if (has(o, x))
+          for (std::size_t w = 0; w < words; ++w) count += std::popcount(held_at(at(o, x))[w]);
+        if (count != m)
+          throw schedule_error(o, "owners", "rank " + std::to_string(o),
+                               where + ": the owner holds " + (has(o, x) ? set_text(at(o, x)) : std::string("nothing")) +
+                                   " of " + std::to_string(m) + " (lost: ranks " + lost_ranks(x, o, 0, -1) + ")",
+                               xs[std::size_t(x)], y);
+        continue;
+      }
       const int held_lo = has(o, x) ? lo[at(o, x)] : 0;
       const int held_hi = has(o, x) ? hi[at(o, x)] : -1;
       if (held_lo != 0 || held_hi != m - 1)
         throw schedule_error(o, "owners", "rank " + std::to_string(o),
                              where + ": the owner holds " + detail::range_text(held_lo, held_hi) + " of " +
-                                 std::to_string(m) + " (lost: ranks " + lost_ranks(x, held_lo, held_hi) + ")");
+                                 std::to_string(m) + " (lost: ranks " + lost_ranks(x, o, held_lo, held_hi) + ")",
+                             xs[std::size_t(x)], y);
     }
   }
 }

@@ -74,7 +74,7 @@ inline std::uint32_t checked_u32(T v, const char* what) {
 }
 
 // Upper bound on the bytes of a message with these regions.
-template <pixel_format Wire>
+template <compositing_pixel Wire>
 [[nodiscard]] std::size_t max_message_bytes(std::span<const rect> regions) noexcept {
   std::int64_t pixels = 0;
   for (const rect& r : regions) pixels += r.area();
@@ -88,7 +88,7 @@ template <pixel_format Wire>
 // With flush_source (buf is a caller's float image, not an engine buffer),
 // float subnormals are flushed to zero on the way, as the engines do when
 // they load a partial into their buffer (dsh/detail/denormals.hpp).
-template <pixel_format Wire, pixel_format Accum, blend_policy Blend = over_blend>
+template <compositing_pixel Wire, compositing_pixel Accum, blend_policy Blend = over_blend>
 std::size_t append_piece(byte_buffer& out, image_view<const Accum> buf, const rect& region, encoding allowed,
                          std::vector<Wire>& scratch, bool flush_source = false) {
   const std::size_t n = std::size_t(region.area());
@@ -190,7 +190,7 @@ inline void start_message(byte_buffer& out, std::size_t pieces, std::size_t rese
 }
 
 // Builds a whole message for these regions of buf.
-template <pixel_format Wire, pixel_format Accum, blend_policy Blend = over_blend>
+template <compositing_pixel Wire, compositing_pixel Accum, blend_policy Blend = over_blend>
 void build_message(byte_buffer& out, image_view<const Accum> buf, std::span<const rect> regions, encoding allowed,
                    std::vector<Wire>& scratch) {
   start_message(out, regions.size(), max_message_bytes<Wire>(regions));
@@ -199,7 +199,7 @@ void build_message(byte_buffer& out, image_view<const Accum> buf, std::span<cons
 
 // The same message, but region i is read from `partial` (a rank's own float
 // image, subnormals flushed on the way) where from_partial[i], else from buf.
-template <pixel_format Wire, pixel_format Accum, blend_policy Blend = over_blend>
+template <compositing_pixel Wire, compositing_pixel Accum, blend_policy Blend = over_blend>
 void build_message(byte_buffer& out, image_view<const Accum> buf, image_view<const Accum> partial,
                    std::span<const rect> regions, std::span<const char> from_partial, encoding allowed,
                    std::vector<Wire>& scratch) {
@@ -213,7 +213,7 @@ void build_message(byte_buffer& out, image_view<const Accum> buf, image_view<con
 // Splits a received message into its pieces; the receiver knows the regions
 // from the schedule. Throws dsh::error if the message does not match them.
 // Into `pieces` (cleared first; its allocation is reused).
-template <pixel_format Wire>
+template <compositing_pixel Wire>
 void parse_message_into(std::vector<piece_view>& pieces, std::span<const std::byte> msg, std::span<const rect> regions,
                         int src = -1) {
   auto bad = [&](const std::string& why) { throw error(src, "message", std::to_string(msg.size()) + " bytes", why); };
@@ -238,7 +238,7 @@ void parse_message_into(std::vector<piece_view>& pieces, std::span<const std::by
   }
   if (at != msg.size()) bad("trailing bytes after the last piece");
 }
-template <pixel_format Wire>
+template <compositing_pixel Wire>
 [[nodiscard]] std::vector<piece_view> parse_message(std::span<const std::byte> msg, std::span<const rect> regions,
                                                     int src = -1) {
   std::vector<piece_view> pieces;

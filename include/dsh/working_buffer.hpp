@@ -105,7 +105,7 @@ namespace detail {
 
 // Writes `area` of a working buffer: the partial inside r, identity elsewhere.
 // Returns the bytes copied from the partial (sizeof(Accum) per pixel).
-template <pixel_format Accum, class In, blend_policy Blend>
+template <compositing_pixel Accum, class In, blend_policy Blend>
 std::int64_t fill_buffer_area(image_view<Accum> v, const rect& r, const rect& area, image_view<const In> partial) {
   using P = std::remove_const_t<In>;
   const Accum none = Blend::template identity<Accum>();
@@ -139,7 +139,7 @@ void check_partial_covers(const layout& l, int q, image_view<const In> partial) 
 // Fills b as rank q's working buffer over `hull`: q's partial inside its
 // rect, the identity elsewhere. Reuses b's allocation; writes every pixel
 // once. Returns the bytes copied from the partial (dsh/traffic.hpp).
-template <pixel_format Accum, class In, blend_policy Blend = over_blend>
+template <compositing_pixel Accum, class In, blend_policy Blend = over_blend>
 std::int64_t fill_working_buffer(image<Accum>& b, const layout& l, const rect& hull, int q, image_view<const In> partial) {
   check_partial_covers(l, q, partial);
   b.reshape(hull);
@@ -149,7 +149,7 @@ std::int64_t fill_working_buffer(image<Accum>& b, const layout& l, const rect& h
 
 // The same buffer shape, but only `areas` (plan_fill(l, s, q).regions) are
 // written; the rest keeps whatever b held, for engines that never read it.
-template <pixel_format Accum, class In, blend_policy Blend = over_blend>
+template <compositing_pixel Accum, class In, blend_policy Blend = over_blend>
 std::int64_t fill_working_buffer(image<Accum>& b, const layout& l, const rect& hull, int q, image_view<const In> partial,
                                  std::span<const rect> areas) {
   check_partial_covers(l, q, partial);

@@ -147,3 +147,65 @@ def test_dsh_matches_the_reference_rules_on_block_grids(tmp_path, seed):
         got = json.loads(out.read_text())
         tasks, owners = dsh_plan.plan(layout, tx, ty, scheme)
         assert got["tasks"] == tasks and got["owners"] == owners
+
+
+def svg_label_boxes(svg):
+    """Per panel (<g>), the boxes of its labels as dsh/svg.hpp sizes them (0.6 em a character)."""
+    ns = "{http://www.w3.org/2000/svg}"
+    panels = []
+    for g in ET.parse(svg).getroot().iter(ns + "g"):
+        boxes = []
+        for t in g.iter(ns + "text"):
+            if t.get("text-anchor") != "middle":
+                continue  # the panel's heading
+            size, x, y = float(t.get("font-size")), float(t.get("x")), float(t.get("y"))
+            w, h = 0.6 * size * len(t.text) + 1, size + 1
+            boxes.append((x - w / 2, y - h / 2, x + w / 2, y + h / 2))
+        panels.append(boxes)
+    return panels
+
+
+def test_svg_labels_only_where_they_fit(tmp_path):
+    # n = 1024: labels are few and never overlap; n = 3 (large rects): every rank is labelled.
+    svg = tmp_path / "big.svg"
+    r = run("--grid", "16x8x8", "--volume", "512,512,269", "--screen", "512x512", "--azimuth", "30", "--elevation", "20",
+            "--method", "dsh-rf", "--tiles", "8x8", "--svg", svg, "--print-tasks", "0")
+    assert r.returncode == 0, r.stderr
+    panels = svg_label_boxes(svg)
+    assert len(panels) == 2 + 9  # layout, 9 stages, owners
+    for boxes in panels:
+        for i, a in enumerate(boxes):
+            for b in boxes[:i]:
+                assert not (a[0] < b[2] - 1e-6 and b[0] < a[2] - 1e-6 and a[1] < b[3] - 1e-6 and b[1] < a[3] - 1e-6), (a, b)
+    assert 0 < len(panels[0]) < 1024
+    small = tmp_path / "small.svg"
+    r = run("--layout", write(tmp_path, GOOD), "--method", "dsh-rf", "--svg", small)
+    assert r.returncode == 0, r.stderr
+    layout_panel = [t.text for t in ET.parse(small).getroot().iter("{http://www.w3.org/2000/svg}text")
+                    if t.get("text-anchor") == "middle"]
+    assert "0" in layout_panel and "1" in layout_panel
+
+
+def test_explain_compare_and_html(tmp_path):
+    lay = write(tmp_path, GOOD)
+    f, html = tmp_path / "e.json", tmp_path / "x.html"
+    r = run("--layout", lay, "--method", "dsh-rf", "--compare", "bswap", "--explain", "5,3", "--explain-json", f,
+            "--html", html)
+    assert r.returncode == 0, r.stderr
+    assert "compare: bswap (1x1 tiles), valid:" in r.stdout
+    assert "dsh-rf, pixel (5,3): 2 contributors, front to back:" in r.stdout
+    assert "contribution 0: rank 1 (visibility position 0)" in r.stdout
+    e = json.loads(f.read_text())
+    assert [x["method"] for x in e] == ["dsh-rf", "bswap"]
+    for x in e:
+        assert x["pixel"] == [5, 3] and x["valid"] and x["owner_holds"] == [0, 1]
+        assert [c["rank"] for c in x["contributors"]] == [1, 0]
+    page = html.read_text()
+    data = page.split('<script id="dsh-data" type="application/json">')[1].split("</script>")[0]
+    d = json.loads(data)
+    assert [s["method"] for s in d["schedules"]] == ["dsh-rf", "bswap"] and d["layout"]["screen"] == [16, 8]
+    assert "http://" not in page.replace("http://www.w3.org", "") and "https://" not in page  # nothing fetched
+    expect_error(run("--layout", lay, "--explain", "16,0"), "--explain = 16,0", "outside the 16x8 screen")
+    expect_error(run("--layout", lay, "--explain", "1;2"), "--explain = 1;2", "expected 2 integers")
+    expect_error(run("--layout", lay, "--explain-json", f), "--explain-json", "needs --explain X,Y")
+    expect_error(run("--layout", lay, "--compare", "nosuch"), "--compare = nosuch")

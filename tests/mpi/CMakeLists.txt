@@ -50,6 +50,28 @@ else()
     set_tests_properties("mpi: a steady-state frame allocates nothing n=${np}" PROPERTIES TIMEOUT 120
                          ENVIRONMENT "${DSH_MPI_ENV}")
   endforeach()
+  # The z-buffer (colour + depth pixels, unordered schedules) through the MPI exchange engine.
+  add_executable(dsh-test-mpi-zbuffer test_zbuffer.cpp)
+  target_link_libraries(dsh-test-mpi-zbuffer PRIVATE dsh::mpi dsh_warnings)
+  foreach(np 1 2 3 4 5)
+    add_test(NAME "mpi: z-buffer exchange, every method and an unordered pairing, n=${np}"
+             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS}
+                     $<TARGET_FILE:dsh-test-mpi-zbuffer> ${MPIEXEC_POSTFLAGS})
+    set_tests_properties("mpi: z-buffer exchange, every method and an unordered pairing, n=${np}" PROPERTIES TIMEOUT 300
+                         ENVIRONMENT "${DSH_MPI_ENV}")
+  endforeach()
+  # dsh's compositor under dsh::testing's MPI property (as another project would check theirs).
+  if(TARGET dsh::testing)
+    add_executable(dsh-test-mpi-property test_property.cpp)
+    target_link_libraries(dsh-test-mpi-property PRIVATE dsh::mpi dsh::testing dsh_warnings)
+    foreach(np 1 2 3 5 8)
+      add_test(NAME "mpi: dsh::testing's MPI property on dsh's compositor, every method, n=${np}"
+               COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS}
+                       $<TARGET_FILE:dsh-test-mpi-property> ${MPIEXEC_POSTFLAGS})
+      set_tests_properties("mpi: dsh::testing's MPI property on dsh's compositor, every method, n=${np}" PROPERTIES
+                           TIMEOUT 600 ENVIRONMENT "${DSH_MPI_ENV};RC_PARAMS=max_success=40")
+    endforeach()
+  endif()
   foreach(np 1 2 3 4 5 6 7 8)
     add_test(NAME "mpi: compositor n=${np}"
              COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS}

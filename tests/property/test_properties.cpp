@@ -1,20 +1,24 @@
 // Property tests (rapidcheck): over's algebra within its bounds, every
 // planner's schedules valid on random layouts, DSH stage bounds, the engine
-// against exact arithmetic, and visibility order against ray casting.
+// against exact arithmetic, visibility order against ray casting, and dsh's
+// own engine through dsh::testing::check_compositor (as another project would).
 // Reproduce a failure with RC_PARAMS="seed=<printed seed>".
 #include <catch2/catch.hpp>
 #include <rapidcheck/catch.h>
 
 #include <cmath>
+#include <cstring>
+#include <iostream>
 #include <limits>
+#include <sstream>
 
 #include "dsh/dsh.hpp"
 #include "dsh/scene.hpp"
 #include "support/exact.hpp"
-#include "support/generators.hpp"
+#include "dsh/testing.hpp"  // the generators and properties anyone can use (dsh::testing)
 
-using dsh_test::gen_layout;
-using dsh_test::gen_pixel;
+using dsh::testing::gen_layout;
+using dsh::testing::gen_pixel;
 
 namespace {
 
@@ -135,20 +139,20 @@ TEST_CASE("over: associativity, identity and absorption", "[property][over]") {
 TEST_CASE("every planner's schedule passes validate on random layouts", "[property][plan]") {
   rc::prop("random rect layouts, n 1..256, odd screens, 1..32 tiles per side", [] {
     const dsh::layout l = *gen_layout(256, 97);
-    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const auto [tx, ty] = *dsh::testing::gen_tiles(l);
     all_planners_valid(l, tx, ty);
   });
   rc::prop("block-grid layouts from random cameras", [] {
-    const dsh::layout l = *dsh_test::gen_block_layout(5, 80);
-    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const dsh::layout l = *dsh::testing::gen_block_layout(5, 80);
+    const auto [tx, ty] = *dsh::testing::gen_tiles(l);
     all_planners_valid(l, tx, ty);
   });
 }
 
 TEST_CASE("DSH stages per tile: ceil(log2 m) <= stages <= f(m)", "[property][dsh]") {
   rc::prop("per-tile stage bounds, RF and SF", [] {
-    const dsh::layout l = *rc::gen::weightedOneOf<dsh::layout>({{1, gen_layout(256, 97)}, {1, dsh_test::gen_block_layout(6, 120)}});
-    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const dsh::layout l = *rc::gen::weightedOneOf<dsh::layout>({{1, gen_layout(256, 97)}, {1, dsh::testing::gen_block_layout(6, 120)}});
+    const auto [tx, ty] = *dsh::testing::gen_tiles(l);
     const dsh::tiling t(l.width, l.height, tx, ty);
     const dsh::tile_participants p = dsh::participants(l, t);
     for (auto scheme : {dsh::plan::dsh_scheme::receiver_first, dsh::plan::dsh_scheme::sender_first}) {
@@ -172,7 +176,7 @@ TEST_CASE("DSH stages per tile: ceil(log2 m) <= stages <= f(m)", "[property][dsh
 TEST_CASE("the in-process engine equals the exact composite within the bound", "[property][execute]") {
   rc::prop("every method, float accumulation, wire rgba32f / rgba16f / rgba8", [] {
     const dsh::layout l = *gen_layout(24, 33);
-    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const auto [tx, ty] = *dsh::testing::gen_tiles(l);
     const auto partials = random_partials<dsh::rgba32f>(l);
     const dsh::strategy m = *rc::gen::elementOf(std::vector<dsh::strategy>(std::begin(dsh::strategies), std::end(dsh::strategies)));
     const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
@@ -182,7 +186,7 @@ TEST_CASE("the in-process engine equals the exact composite within the bound", "
   });
   rc::prop("16-bit and 8-bit accumulation", [] {
     const dsh::layout l = *gen_layout(12, 25);
-    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const auto [tx, ty] = *dsh::testing::gen_tiles(l);
     const dsh::strategy m = *rc::gen::elementOf(std::vector<dsh::strategy>(std::begin(dsh::strategies), std::end(dsh::strategies)));
     const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
     engine_matches_exact<dsh::rgba16f, dsh::rgba16f>(l, s, random_partials<dsh::rgba16f>(l));
@@ -193,7 +197,7 @@ TEST_CASE("the in-process engine equals the exact composite within the bound", "
 TEST_CASE("deliver_to: the root receives its tiles' last transfers; same image, valid schedule", "[property][deliver]") {
   rc::prop("tiled methods, random root", [] {
     const dsh::layout l = *gen_layout(24, 33);
-    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const auto [tx, ty] = *dsh::testing::gen_tiles(l);
     const auto partials = random_partials<dsh::rgba32f>(l);
     const dsh::strategy m = *rc::gen::elementOf(std::vector<dsh::strategy>{dsh::method::dsh_rf, dsh::method::dsh_sf, dsh::method::direct});
     const int root = *rc::gen::inRange(0, l.size());
@@ -300,7 +304,7 @@ TEST_CASE("partial fill: buffers hold only plan_fill's regions, sends read the p
           "[property][fill]") {
   rc::prop("every method, every wire, raw and runs, with deliver_to", [] {
     const dsh::layout l = *gen_layout(24, 33);
-    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const auto [tx, ty] = *dsh::testing::gen_tiles(l);
     const dsh::strategy m = *rc::gen::elementOf(std::vector<dsh::strategy>(std::begin(dsh::strategies), std::end(dsh::strategies)));
     dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
     if (*rc::gen::arbitrary<bool>()) s = dsh::deliver_to(l, std::move(s), *rc::gen::inRange(0, l.size()));
@@ -341,7 +345,7 @@ TEST_CASE("partial fill: buffers hold only plan_fill's regions, sends read the p
 TEST_CASE("tight per-tile rects from real images give valid, exact schedules", "[property][bounds]") {
   rc::prop("active_bounds_per_tile -> layout.tight -> dsh / direct", [] {
     dsh::layout l = *gen_layout(16, 40);
-    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const auto [tx, ty] = *dsh::testing::gen_tiles(l);
     const dsh::tiling t(l.width, l.height, tx, ty);
     auto partials = random_partials<dsh::rgba32f>(l);
     l.tight_columns = tx;
@@ -478,7 +482,7 @@ void per_rank_plans_match(const dsh::layout& l, const dsh::strategy& m, int tx, 
 TEST_CASE("per-rank plans of their own tiles: their union is the whole screen's plan", "[property][participation]") {
   rc::prop("dsh-rf, dsh-sf, direct; with and without tight rects; with deliver_to", [] {
     dsh::layout l = *gen_layout(40, 48);
-    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const auto [tx, ty] = *dsh::testing::gen_tiles(l);
     if (*rc::gen::arbitrary<bool>()) {
       const dsh::tiling t(l.width, l.height, tx, ty);
       const auto partials = random_partials<dsh::rgba32f>(l);
@@ -493,8 +497,8 @@ TEST_CASE("per-rank plans of their own tiles: their union is the whole screen's 
     per_rank_plans_match(l, m, tx, ty, *rc::gen::inRange(0, l.size()));
   });
   rc::prop("block-grid layouts from random cameras", [] {
-    const dsh::layout l = *dsh_test::gen_block_layout(5, 80);
-    const auto [tx, ty] = *dsh_test::gen_tiles(l);
+    const dsh::layout l = *dsh::testing::gen_block_layout(5, 80);
+    const auto [tx, ty] = *dsh::testing::gen_tiles(l);
     const dsh::strategy m = *rc::gen::elementOf(std::vector<dsh::strategy>{dsh::method::dsh_rf, dsh::method::direct});
     per_rank_plans_match(l, m, tx, ty, *rc::gen::inRange(0, l.size()));
   });
@@ -536,5 +540,365 @@ TEST_CASE("visibility order never puts a block in front of one that occludes it"
         RC_ASSERT(position[std::size_t(hits[k - 1].second)] < position[std::size_t(hits[k].second)]);
       }
     }
+  });
+}
+
+// explain_pixel walks one pixel by the rules validate() checks for all of them:
+// on valid schedules every pixel's owner holds all its contributions; after a
+// random mutation, the pixel validate() names is one explain_pixel() rejects.
+TEST_CASE("explain_pixel agrees with validate", "[property][explain]") {
+  rc::prop("valid schedules: random pixels are composited right; mutated ones: the named pixel is explained as broken", [] {
+    const dsh::layout l = *rc::gen::weightedOneOf<dsh::layout>({{1, gen_layout(64, 61)}, {1, dsh::testing::gen_block_layout(4, 60)}});
+    const auto [tx, ty] = *dsh::testing::gen_tiles(l);
+    const dsh::strategy m = *rc::gen::elementOf(std::vector<dsh::strategy>(std::begin(dsh::strategies), std::end(dsh::strategies)));
+    dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
+    for (int k = 0; k < 8; ++k) {
+      const int x = *rc::gen::inRange(0, l.width), y = *rc::gen::inRange(0, l.height);
+      const dsh::pixel_explanation e = dsh::explain_pixel(l, s, x, y);
+      RC_ASSERT(e.valid());
+      int covering = 0;
+      for (const dsh::rect& r : l.rects) covering += r.contains(dsh::rect{x, y, x + 1, y + 1}) ? 1 : 0;
+      RC_ASSERT(int(e.contributors.size()) == covering);
+      for (std::size_t i = 1; i < e.contributors.size(); ++i) RC_ASSERT(e.contributors[i - 1].position < e.contributors[i].position);
+    }
+    if (s.tasks.empty()) return;
+    const std::size_t i = std::size_t(*rc::gen::inRange(0, int(s.tasks.size())));
+    switch (*rc::gen::inRange(0, 3)) {
+      case 0: s.tasks.erase(s.tasks.begin() + std::ptrdiff_t(i)); break;
+      case 1: s.tasks[i].src_in_front = !s.tasks[i].src_in_front; break;
+      default: std::swap(s.tasks[i].src, s.tasks[i].dst); break;
+    }
+    try {
+      dsh::validate(l, s);
+      RC_TAG("mutation harmless");
+    } catch (const dsh::schedule_error& err) {
+      RC_TAG("mutation caught");
+      RC_ASSERT(err.has_pixel());
+      const dsh::pixel_explanation e = dsh::explain_pixel(l, s, err.pixel_x(), err.pixel_y());
+      RC_ASSERT(!e.valid());
+    }
+  });
+}
+
+// f() with what rapidcheck prints (on stdout and stderr) captured into text.
+template <class F>
+bool captured(std::string& text, F f) {
+  std::ostringstream out;
+  auto* old_out = std::cout.rdbuf(out.rdbuf());
+  auto* old_err = std::cerr.rdbuf(out.rdbuf());
+  const bool ok = f();
+  std::cout.rdbuf(old_out);
+  std::cerr.rdbuf(old_err);
+  text = out.str();
+  return ok;
+}
+
+// dsh's in-process engine as a user's compositor would be checked
+// (dsh/testing/check_compositor.hpp), and the property's own power: a
+// compositor with its order swapped at one step fails, with a report.
+TEST_CASE("dsh::testing::check_compositor on dsh's engine, and on a broken one", "[property][testing]") {
+  for (const dsh::strategy& m : dsh::strategies) {
+    const bool ok = dsh::testing::check_compositor<dsh::rgba32f>(
+        "dsh's in-process engine, " + std::string(m.name),
+        [&m](const dsh::layout& l, const std::vector<dsh::image<dsh::rgba32f>>& partials) {
+          const auto [tx, ty] = std::pair<int, int>{std::min(4, l.width), std::min(3, l.height)};
+          const dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
+          return dsh::serial::composite(l, s, partials);
+        },
+        {.max_ranks = 12, .max_side = 32, .tolerance = {}, .hard_cases = true, .deep_stacks = m.name == std::string_view("dsh-rf"),
+         .max_deep_ranks = 2000});
+    CHECK(ok);
+  }
+  CHECK(dsh::testing::check_compositor<dsh::rgba8>(
+      "dsh's in-process engine, dsh-rf, 8-bit throughout",
+      [](const dsh::layout& l, const std::vector<dsh::image<dsh::rgba8>>& partials) {
+        const dsh::schedule s = dsh::make_plan(dsh::method::dsh_rf, l, {.tile_columns = 1, .tile_rows = 1, .k = {}});
+        return dsh::serial::composite<dsh::rgba8, dsh::rgba8>(l, s, partials);
+      }));
+  // Back to front instead of front to back: wrong wherever two layers meet.
+  std::string report;
+  const bool broken = captured(report, [] {
+    return dsh::testing::check_compositor<dsh::rgba32f>(
+      "a compositor that blends back to front",
+      [](const dsh::layout& l, const std::vector<dsh::image<dsh::rgba32f>>& partials) {
+        dsh::layout reversed = l;
+        for (int& k : reversed.order) k = l.size() - 1 - k;
+        return dsh::serial::composite_front_to_back(reversed, partials);
+      },
+      {.max_ranks = 6, .max_side = 8, .tolerance = {}, .hard_cases = false, .deep_stacks = false, .max_deep_ranks = 0});
+  });
+  INFO(report);
+  CHECK_FALSE(broken);
+  CHECK(report.find("differs from the front-to-back composite") != std::string::npos);
+  CHECK(report.find("contributors front to back:") != std::string::npos);
+  CHECK(report.find("layout: screen ") != std::string::npos);
+}
+
+// dsh/testing/check_planner.hpp: dsh's planners pass; one whose last task is
+// on the wrong side is rejected, with the pixel's account in the report.
+TEST_CASE("dsh::testing::check_planner on dsh's planners, and on a broken one", "[property][testing]") {
+  for (const dsh::strategy& m : dsh::strategies)
+    CHECK(dsh::testing::check_planner("dsh's planner " + std::string(m.name), [&m](const dsh::layout& l) {
+      return dsh::make_plan(m, l, {.tile_columns = std::min(3, l.width), .tile_rows = std::min(2, l.height), .k = {}});
+    }));
+  std::string report;
+  const bool broken = captured(report, [] {
+    return dsh::testing::check_planner("dsh-rf with its last task flipped", [](const dsh::layout& l) {
+      dsh::schedule s = dsh::make_plan(dsh::method::dsh_rf, l, {.tile_columns = 1, .tile_rows = 1, .k = {}});
+      if (!s.tasks.empty()) s.tasks.back().src_in_front = !s.tasks.back().src_in_front;
+      return s;
+    });
+  });
+  INFO(report);
+  CHECK_FALSE(broken);
+  CHECK(report.find("invalid schedule: ") != std::string::npos);
+  CHECK(report.find("rule broken: ") != std::string::npos);
+  CHECK(report.find("contribution 0: rank ") != std::string::npos);
+}
+
+// --- the z-buffer (dsh/zbuffer.hpp) and the unordered rule
+
+namespace {
+
+template <dsh::depth_pixel_format P>
+bool same_bits(const P& a, const P& b) {
+  return std::memcmp(&a, &b, sizeof(P)) == 0;
+}
+
+template <dsh::depth_pixel_format P>
+void zbuffer_algebra() {
+  const std::string name(dsh::depth_traits<P>::name);
+  rc::prop("zmin is commutative, associative and idempotent, bit for bit: " + name, [] {
+    const P a = *dsh::testing::gen_depth_pixel<P>(), b = *dsh::testing::gen_depth_pixel<P>(),
+            c = *dsh::testing::gen_depth_pixel<P>();
+    RC_ASSERT(same_bits(dsh::zmin(a, b), dsh::zmin(b, a)));
+    RC_ASSERT(same_bits(dsh::zmin(dsh::zmin(a, b), c), dsh::zmin(a, dsh::zmin(b, c))));
+    RC_ASSERT(same_bits(dsh::zmin(a, a), a));
+    // The winner is one of the two, and no farther than the other.
+    const P w = dsh::zmin(a, b);
+    RC_ASSERT(same_bits(w, a) || same_bits(w, b));
+    RC_ASSERT(!(w.z > a.z) && !(w.z > b.z));
+  });
+  rc::prop("the far pixel is the identity and the only inactive pixel: " + name, [] {
+    const P a = *dsh::testing::gen_depth_pixel<P>();
+    const P far = dsh::zbuffer_blend::identity<P>();
+    RC_ASSERT(same_bits(dsh::zmin(far, a), a));
+    RC_ASSERT(same_bits(dsh::zmin(a, far), a));
+    RC_ASSERT(dsh::zbuffer_blend::is_active(a) == !same_bits(a, far));
+    dsh::check_depth_pixel(a, 0, 0, 0);  // the generator draws valid input only
+  });
+}
+
+// A random pairing of the ranks of l (the z-buffer needs no visibility
+// order): each stage pairs the ranks still holding pixels at random, the
+// one of each pair that receives chosen at random; the sender sends the
+// bounding rect of what it holds. One tile; the last holder owns its rect.
+dsh::schedule random_pairing(const dsh::layout& l) {
+  dsh::schedule s;
+  s.method = "random-pairing";
+  s.ranks = l.size();
+  s.width = l.width;
+  s.height = l.height;
+  s.ordered = false;
+  std::vector<int> holders;
+  std::vector<dsh::rect> holds(l.rects.begin(), l.rects.end());
+  for (int q = 0; q < l.size(); ++q)
+    if (!holds[std::size_t(q)].empty()) holders.push_back(q);
+  for (int stage = 0; holders.size() > 1; ++stage) {
+    for (std::size_t i = holders.size(); i > 1; --i)  // Fisher-Yates, drawn through rapidcheck (shrinks)
+      std::swap(holders[i - 1], holders[std::size_t(*rc::gen::inRange(0, int(i)))]);
+    std::vector<int> next;
+    for (std::size_t i = 0; i + 1 < holders.size(); i += 2) {
+      int src = holders[i], dst = holders[i + 1];
+      if (*rc::gen::arbitrary<bool>()) std::swap(src, dst);
+      s.tasks.push_back({0, stage, src, dst, holds[std::size_t(src)], *rc::gen::arbitrary<bool>()});
+      holds[std::size_t(dst)] = dsh::unite(holds[std::size_t(dst)], holds[std::size_t(src)]);
+      next.push_back(dst);
+    }
+    if (holders.size() % 2 == 1) next.push_back(holders.back());
+    holders = next;
+  }
+  if (!holders.empty()) s.owners.push_back({holds[std::size_t(holders[0])], holders[0]});
+  return s;
+}
+
+// Runs schedule s on whole-screen z-buffers, one per rank (an independent
+// little executor: stages in order, every sender's pixels as they were at
+// the stage's start), and returns the screen as the owners hold it (the far
+// pixel where no owner is).
+template <dsh::depth_pixel_format P>
+std::vector<P> run_zbuffer(const dsh::layout& l, const dsh::schedule& s, const std::vector<std::vector<P>>& partials) {
+  const std::size_t W = std::size_t(l.width), H = std::size_t(l.height);
+  std::vector<std::vector<P>> buf(std::size_t(l.size()), std::vector<P>(W * H, dsh::far_pixel<P>()));
+  for (int q = 0; q < l.size(); ++q) {
+    const dsh::rect& r = l.rects[std::size_t(q)];
+    for (int y = r.y0; y < r.y1; ++y)
+      for (int x = r.x0; x < r.x1; ++x)
+        buf[std::size_t(q)][std::size_t(y) * W + std::size_t(x)] =
+            partials[std::size_t(q)][std::size_t(y - r.y0) * std::size_t(r.width()) + std::size_t(x - r.x0)];
+  }
+  for (int stage = 0; stage < s.stage_count(); ++stage) {
+    const std::vector<std::vector<P>> start = buf;
+    for (const dsh::task& t : s.tasks)
+      if (t.stage == stage)
+        for (int y = t.region.y0; y < t.region.y1; ++y)
+          for (int x = t.region.x0; x < t.region.x1; ++x) {
+            P& d = buf[std::size_t(t.dst)][std::size_t(y) * W + std::size_t(x)];
+            d = dsh::zmin(start[std::size_t(t.src)][std::size_t(y) * W + std::size_t(x)], d);
+          }
+  }
+  std::vector<P> out(W * H, dsh::far_pixel<P>());
+  for (const dsh::owner_region& o : s.owners)
+    for (int y = o.region.y0; y < o.region.y1; ++y)
+      for (int x = o.region.x0; x < o.region.x1; ++x)
+        out[std::size_t(y) * W + std::size_t(x)] = buf[std::size_t(o.owner)][std::size_t(y) * W + std::size_t(x)];
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("z-buffer: commutativity, associativity and the far pixel's identity", "[property][zbuffer]") {
+  zbuffer_algebra<dsh::rgbz32f>();
+  zbuffer_algebra<dsh::rgb8z32f>();
+}
+
+TEST_CASE("the unordered rule: planners' schedules, random pairings, and their mutations", "[property][zbuffer][validate]") {
+  rc::prop("every planner's (ordered) schedule is valid under the unordered rule too", [] {
+    const dsh::layout l = *rc::gen::weightedOneOf<dsh::layout>({{2, gen_layout(128, 97)}, {1, dsh::testing::gen_block_layout(4, 80)}});
+    const auto [tx, ty] = *dsh::testing::gen_tiles(l);
+    for (const dsh::strategy& m : dsh::strategies) {
+      dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
+      s.ordered = false;
+      try {
+        dsh::validate(l, s);
+      } catch (const dsh::schedule_error& e) {
+        RC_FAIL(std::string(m.name) + ", unordered: " + e.what());
+      }
+    }
+  });
+  rc::prop("a random pairing is valid unordered, and composites the same z-buffer as a direct fold", [] {
+    const dsh::layout l = *gen_layout(24, 23);
+    const dsh::schedule s = random_pairing(l);
+    dsh::validate(l, s);
+    std::vector<std::vector<dsh::rgbz32f>> partials;
+    for (const dsh::rect& r : l.rects)
+      partials.push_back(*rc::gen::container<std::vector<dsh::rgbz32f>>(std::size_t(r.area()), dsh::testing::gen_depth_pixel<dsh::rgbz32f>()));
+    const std::vector<dsh::rgbz32f> got = run_zbuffer(l, s, partials);
+    // The direct fold, in rank order.
+    for (int y = 0; y < l.height; ++y)
+      for (int x = 0; x < l.width; ++x) {
+        dsh::rgbz32f want = dsh::far_pixel<dsh::rgbz32f>();
+        for (int q = 0; q < l.size(); ++q) {
+          const dsh::rect& r = l.rects[std::size_t(q)];
+          if (x >= r.x0 && x < r.x1 && y >= r.y0 && y < r.y1)
+            want = dsh::zmin(want, partials[std::size_t(q)][std::size_t(y - r.y0) * std::size_t(r.width()) + std::size_t(x - r.x0)]);
+        }
+        RC_ASSERT(same_bits(got[std::size_t(y) * std::size_t(l.width) + std::size_t(x)], want));
+      }
+    // The same as an ordered schedule is usually wrong: it pairs non-neighbours.
+    dsh::schedule as_ordered = s;
+    as_ordered.ordered = true;
+    try {
+      dsh::validate(l, as_ordered);
+      RC_TAG("valid ordered too");
+    } catch (const dsh::schedule_error&) {
+      RC_TAG("needs the unordered rule");
+    }
+  });
+  rc::prop("a pairing with a task repeated or dropped is rejected, and explain_pixel agrees at the named pixel", [] {
+    const dsh::layout l = *gen_layout(24, 23);
+    dsh::schedule s = random_pairing(l);
+    RC_PRE(!s.tasks.empty());
+    const std::size_t i = std::size_t(*rc::gen::inRange(0, int(s.tasks.size())));
+    if (*rc::gen::arbitrary<bool>()) {
+      dsh::task again = s.tasks[i];
+      again.stage = s.stage_count();
+      s.tasks.push_back(again);  // src's pixels reach dst a second time
+    } else {
+      s.tasks.erase(s.tasks.begin() + std::ptrdiff_t(i));  // src's pixels never reach the owner
+    }
+    try {
+      dsh::validate(l, s);
+      RC_FAIL("a repeated or dropped task was not caught");
+    } catch (const dsh::schedule_error& err) {
+      RC_ASSERT(err.has_pixel());
+      const dsh::pixel_explanation e = dsh::explain_pixel(l, s, err.pixel_x(), err.pixel_y());
+      RC_ASSERT(!e.valid());
+      RC_ASSERT(!e.ordered);
+    }
+  });
+}
+
+namespace {
+
+// The in-process engine (the one executor over a loopback) with the
+// z-buffer: every pixel equals the direct fold of its contributors, bit for
+// bit, whatever the schedule's pairing, encoding or arrival order.
+template <dsh::depth_pixel_format P>
+void zbuffer_engine_exact(const dsh::layout& l, const dsh::schedule& s, const std::vector<dsh::image<P>>& parts) {
+  std::vector<dsh::image_view<const P>> views;
+  for (const dsh::image<P>& p : parts) views.push_back(p.view());
+  dsh::engine_options eo;
+  eo.encoding = *rc::gen::element(dsh::encoding::raw, dsh::encoding::active_runs);
+  eo.progress_seed = *rc::gen::inRange(0u, 1000u);
+  eo.wire_in_stage_order = *rc::gen::arbitrary<bool>();
+  const dsh::image<P> got = dsh::serial::composite<P, P, P, dsh::zbuffer_blend>(l, s, std::span<const dsh::image_view<const P>>(views), eo);
+  for (int y = 0; y < l.height; ++y)
+    for (int x = 0; x < l.width; ++x) {
+      P want = dsh::far_pixel<P>();
+      for (int q = 0; q < l.size(); ++q)
+        if (l.rects[std::size_t(q)].contains(dsh::rect{x, y, x + 1, y + 1})) want = dsh::zmin(want, parts[std::size_t(q)].at(x, y));
+      RC_ASSERT(same_bits(got.at(x, y), want));
+    }
+}
+
+template <dsh::depth_pixel_format P>
+std::vector<dsh::image<P>> gen_depth_partials(const dsh::layout& l) {
+  std::vector<dsh::image<P>> parts;
+  for (const dsh::rect& r : l.rects) {
+    dsh::image<P> im(r);
+    for (P& p : im.pixels()) p = *dsh::testing::gen_depth_pixel<P>();
+    parts.push_back(std::move(im));
+  }
+  return parts;
+}
+
+}  // namespace
+
+TEST_CASE("the in-process engine composites the z-buffer exactly with every schedule", "[property][zbuffer][execute]") {
+  rc::prop("every method's schedule as an unordered one, rgbz32f and rgb8z32f, raw and runs, any arrival order", [] {
+    const dsh::layout l = *rc::gen::weightedOneOf<dsh::layout>({{2, gen_layout(16, 29)}, {1, dsh::testing::gen_block_layout(3, 30)}});
+    const auto [tx, ty] = *dsh::testing::gen_tiles(l);
+    const dsh::strategy m = *rc::gen::elementOf(std::vector<dsh::strategy>(std::begin(dsh::strategies), std::end(dsh::strategies)));
+    dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
+    s.ordered = false;
+    if (*rc::gen::arbitrary<bool>())
+      zbuffer_engine_exact(l, s, gen_depth_partials<dsh::rgbz32f>(l));
+    else
+      zbuffer_engine_exact(l, s, gen_depth_partials<dsh::rgb8z32f>(l));
+  });
+  rc::prop("random pairings (valid only unordered, most of them)", [] {
+    const dsh::layout l = *gen_layout(16, 23);
+    const dsh::schedule s = random_pairing(l);
+    zbuffer_engine_exact(l, s, gen_depth_partials<dsh::rgbz32f>(l));
+  });
+  rc::prop("tight rects from active_bounds of depth partials (far pixels are inactive)", [] {
+    dsh::layout l = *gen_layout(12, 23);
+    std::vector<dsh::image<dsh::rgbz32f>> parts = gen_depth_partials<dsh::rgbz32f>(l);
+    for (std::size_t q = 0; q < parts.size(); ++q) {
+      const dsh::rect tight = dsh::active_bounds<dsh::zbuffer_blend>(parts[q].view());
+      for (int y = parts[q].bounds().y0; y < parts[q].bounds().y1; ++y)
+        for (int x = parts[q].bounds().x0; x < parts[q].bounds().x1; ++x)
+          if (!tight.contains(dsh::rect{x, y, x + 1, y + 1})) RC_ASSERT(dsh::zbuffer_blend::is_identity(parts[q].at(x, y)));
+      dsh::image<dsh::rgbz32f> cut(tight);
+      if (!tight.empty()) dsh::copy_pixels(parts[q].view().subview(tight), cut.view());
+      parts[q] = std::move(cut);
+      l.rects[q] = tight;
+    }
+    const dsh::strategy m = *rc::gen::elementOf(std::vector<dsh::strategy>(std::begin(dsh::strategies), std::end(dsh::strategies)));
+    const auto [tx, ty] = *dsh::testing::gen_tiles(l);
+    dsh::schedule s = dsh::make_plan(m, l, {.tile_columns = tx, .tile_rows = ty, .k = {}});
+    s.ordered = false;
+    zbuffer_engine_exact(l, s, parts);
   });
 }

@@ -6,9 +6,12 @@
 #include "dsh/scene/order.hpp"
 #include "dsh/plan.hpp"
 #include "dsh/validate.hpp"
+#include "support/hand_schedule.hpp"
 
 using dsh::rect;
 using dsh::task;
+
+using dsh_test::schedule_of;
 
 namespace {
 
@@ -17,16 +20,6 @@ dsh::layout stacked() {
   return dsh::layout{.width = 4, .height = 4, .order = {0, 1, 2}, .rects = {{0, 0, 4, 4}, {0, 0, 4, 4}, {0, 0, 4, 4}}};
 }
 
-dsh::schedule schedule_of(const dsh::layout& l, std::vector<task> tasks, std::vector<dsh::owner_region> owners) {
-  dsh::schedule s;
-  s.method = "tree";
-  s.ranks = l.size();
-  s.width = l.width;
-  s.height = l.height;
-  s.tasks = std::move(tasks);
-  s.owners = std::move(owners);
-  return s;
-}
 
 void expect_invalid(const dsh::layout& l, const dsh::schedule& s, const std::string& words) {
   try {
@@ -128,4 +121,52 @@ TEST_CASE("mutating any task of a real DSH schedule is caught", "[validate]") {
   }
   CHECK(caught > 0);
   INFO("flips that change no pixel: " << harmless);
+}
+
+TEST_CASE("the unordered rule: any disjoint sets may join, each contribution once, the owner holds all", "[validate][unordered]") {
+  const dsh::layout l = stacked();
+  auto unordered = [&](std::vector<task> tasks, std::vector<dsh::owner_region> owners) {
+    dsh::schedule s = schedule_of(l, std::move(tasks), std::move(owners));
+    s.ordered = false;
+    return s;
+  };
+  // 0 and 2 are not neighbours in visibility order: wrong for over, right for the z-buffer.
+  const std::vector<task> skip = {{0, 0, 0, 2, all, true}, {0, 1, 2, 1, all, false}};
+  expect_invalid(l, schedule_of(l, skip, {{all, 1}}), "not adjacent");
+  CHECK_NOTHROW(dsh::validate(l, unordered(skip, {{all, 1}})));
+  // src_in_front plays no part.
+  CHECK_NOTHROW(dsh::validate(l, unordered({{0, 0, 2, 0, all, true}, {0, 1, 1, 0, all, true}}, {{all, 0}})));
+  // A contribution used twice, named as sets.
+  expect_invalid(l, unordered({{0, 0, 0, 1, all, true}, {0, 1, 0, 1, all, true}, {0, 2, 2, 1, all, true}}, {{all, 1}}),
+                 "pixel (0,0): rank 0 sends contribution 0 of 3, rank 1 holds contributions {0, 1}: a contribution would be used twice");
+  expect_invalid(l, unordered({{0, 0, 0, 2, all, true}, {0, 1, 2, 1, all, true}, {0, 2, 1, 0, all, true}}, {{all, 0}}),
+                 "rank 1 sends contributions {0, 1, 2} of 3, rank 0 holds contribution 0");
+  // A contribution lost.
+  expect_invalid(l, unordered({{0, 0, 0, 2, all, true}}, {{all, 2}}),
+                 "the owner holds contributions {0, 2} of 3 (lost: ranks 1)");
+  // The stage rule stands: no rank sends and receives a pixel in one stage.
+  expect_invalid(l, unordered({{0, 0, 0, 1, all, true}, {0, 0, 1, 2, all, true}}, {{all, 2}}),
+                 "both sends and receives this pixel in stage 0");
+}
+
+TEST_CASE("the unordered rule past 64 contributions a pixel", "[validate][unordered]") {
+  // 130 ranks stacked on one 2x1 screen; a chain 129 -> 128 -> ... -> 0 in
+  // one task per stage, then a broken copy that sends 64's set twice.
+  const int n = 130;
+  dsh::layout l{.width = 2, .height = 1, .order = {}, .rects = {}};
+  for (int q = 0; q < n; ++q) {
+    l.order.push_back((q * 7) % n);  // a permutation (7 and 130 are coprime)
+    l.rects.push_back({0, 0, 2, 1});
+  }
+  const rect screen{0, 0, 2, 1};
+  std::vector<task> chain;
+  for (int q = n - 1; q > 0; --q) chain.push_back({0, n - 1 - q, q, q - 1, screen, true});
+  dsh::schedule s = schedule_of(l, chain, {{screen, 0}});
+  s.ordered = false;
+  CHECK_NOTHROW(dsh::validate(l, s));
+  s.tasks.push_back({0, n, 64, 0, screen, true});
+  expect_invalid(l, s, "a contribution would be used twice");
+  s.tasks.pop_back();
+  s.tasks.erase(s.tasks.begin() + 60);  // 69 -> 68 dropped: 69..129 never reach rank 0
+  expect_invalid(l, s, "(lost: ranks ");
 }

@@ -17,7 +17,7 @@ namespace dsh::detail {
 
 // out = region of buf in row-major order, converted to Wire; pixels of the
 // region outside buf are the identity. out.size() == region.area().
-template <pixel_format Wire, pixel_format Accum, blend_policy Blend = over_blend>
+template <compositing_pixel Wire, compositing_pixel Accum, blend_policy Blend = over_blend>
 void pack_region(image_view<const Accum> buf, const rect& region, std::span<Wire> out) noexcept {
   assert(out.size() == std::size_t(region.area()));
   const rect inside = intersect(buf.bounds(), region);
@@ -37,7 +37,7 @@ void pack_region(image_view<const Accum> buf, const rect& region, std::span<Wire
 
 // Composites a received piece (region, row-major, Wire) into buf, which must
 // cover region: in front of buf's pixels if piece_in_front, else behind.
-template <pixel_format Accum, pixel_format Wire, blend_policy Blend = over_blend>
+template <compositing_pixel Accum, compositing_pixel Wire, blend_policy Blend = over_blend>
 void composite_piece(image_view<Accum> buf, const rect& region, std::span<const Wire> piece,
                      bool piece_in_front) noexcept {
   assert(buf.bounds().contains(region) && piece.size() == std::size_t(region.area()));

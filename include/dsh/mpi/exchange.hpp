@@ -108,7 +108,7 @@ struct held_failures {
 // more than one chunk, or an error), so running out of memory can happen
 // here, where the ranks agree on it (the compositor together with its
 // working buffer), not halfway. A compositor calls it only when the plan changes.
-template <pixel_format Wire>
+template <compositing_pixel Wire>
 void reserve_exchange(exchange_workspace& ws, const layout& l, const schedule& s, int me) {
   compile_exchange<Wire>(ws.program, l, s, me, detail::tag_period);
   ws.state.template reserve<Wire>(ws.program);
@@ -129,7 +129,7 @@ void reserve_exchange(exchange_workspace& ws, const layout& l, const schedule& s
 // rank's sends of earlier stages have left); a piece is composited as soon
 // as its message has arrived and the sends and pieces before it on its
 // pixels are done. A rank waits only when nothing it holds is ready.
-template <pixel_format Wire, pixel_format Accum, blend_policy Blend = over_blend>
+template <compositing_pixel Wire, compositing_pixel Accum, blend_policy Blend = over_blend>
 traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>& buffer, const exchange_options& o,
                  exchange_workspace& ws, const partial_source<Accum>* source, held_failure& failure) {
   (void)l;  // compiled into ws.program
@@ -155,7 +155,7 @@ traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>
 // a message that does not parse — is thrown as the same dsh::error on every
 // rank (two one-int MPI_Allreduce per call: before the first message and
 // after the last). Returns this rank's traffic.
-template <pixel_format Wire, pixel_format Accum, blend_policy Blend = over_blend>
+template <compositing_pixel Wire, compositing_pixel Accum, blend_policy Blend = over_blend>
 traffic exchange(MPI_Comm comm, const layout& l, const schedule& s, image<Accum>& buffer,
                  const exchange_options& o = {}, exchange_workspace* workspace = nullptr,
                  const partial_source<Accum>* source = nullptr) {

@@ -82,7 +82,7 @@ struct throwing_failures {
 // Runs s and returns every rank's working buffer after the last stage.
 // partials[q] must cover layout rect q; only pixels inside it are used.
 // If per_rank is given it receives every rank's traffic.
-template <pixel_format Accum = rgba32f, pixel_format Wire = Accum, class In, blend_policy Blend = over_blend>
+template <compositing_pixel Accum = rgba32f, compositing_pixel Wire = Accum, class In, blend_policy Blend = over_blend>
 [[nodiscard]] std::vector<image<Accum>> run(const layout& l, const schedule& s,
                                             std::span<const image_view<const In>> partials,
                                             const engine_options& options = {}, std::vector<traffic>* per_rank = nullptr) {
@@ -179,7 +179,7 @@ template <pixel_format Accum = rgba32f, pixel_format Wire = Accum, class In, ble
 
 // The final image: each owner region copied from its owner's buffer;
 // pixels no owner covers (empty tiles) are the identity (transparent).
-template <pixel_format Accum, blend_policy Blend = over_blend>
+template <compositing_pixel Accum, blend_policy Blend = over_blend>
 [[nodiscard]] image<Accum> assemble(const schedule& s, const std::vector<image<Accum>>& buffers) {
   image<Accum> out(s.width, s.height);
   std::fill(out.pixels().begin(), out.pixels().end(), Blend::template identity<Accum>());
@@ -192,13 +192,13 @@ template <pixel_format Accum, blend_policy Blend = over_blend>
 }
 
 // run() then assemble().
-template <pixel_format Accum = rgba32f, pixel_format Wire = Accum, class In, blend_policy Blend = over_blend>
+template <compositing_pixel Accum = rgba32f, compositing_pixel Wire = Accum, class In, blend_policy Blend = over_blend>
 [[nodiscard]] image<Accum> composite(const layout& l, const schedule& s, std::span<const image_view<const In>> partials,
                                      const engine_options& options = {}) {
   return assemble<Accum, Blend>(s, run<Accum, Wire, In, Blend>(l, s, partials, options));
 }
 
-template <pixel_format Accum = rgba32f, pixel_format Wire = Accum, pixel_format In, blend_policy Blend = over_blend>
+template <compositing_pixel Accum = rgba32f, compositing_pixel Wire = Accum, compositing_pixel In, blend_policy Blend = over_blend>
 [[nodiscard]] image<Accum> composite(const layout& l, const schedule& s, const std::vector<image<In>>& partials,
                                      const engine_options& options = {}) {
   std::vector<image_view<const In>> views;

@@ -1,11 +1,12 @@
-# A user's project: finds the installed dsh with its components and builds a
-# program on dsh::dsh, dsh::json and dsh::scene, and (DSH_CONSUMER_MPI, when
+# A user's project: finds the installed dsh with its components (dsh::testing's
+# headers among the ones compiled alone) and builds a program on dsh::dsh,
+# dsh::json and dsh::scene, and (DSH_CONSUMER_MPI, when
 # the tested build has dsh::mpi) an MPI program on dsh::mpi.
 cmake_minimum_required(VERSION 3.21)
 project(dsh-consumer LANGUAGES CXX)
 option(DSH_CONSUMER_MPI "Ask for the mpi component and build consumer-mpi" ON)
 
-set(components json scene)
+set(components json scene testing)  # testing: the installed headers include dsh/testing/*
 if(DSH_CONSUMER_MPI)
   list(APPEND components mpi)
 endif()

@@ -1,0 +1,151 @@
+// The z-buffer over real MPI: dsh::mpi::exchange runs every method's
+// schedule (as an unordered one) and a pairing only the unordered rule
+// allows with colour + depth pixels (dsh/zbuffer.hpp); every rank's working
+// buffer equals the in-process engine's bit for bit, and every owned pixel
+// equals the direct fold of its contributors (the nearest wins).
+// usage: test_zbuffer [seeds]   (ctest runs n = 1..5)
+#include <mpi.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "common.hpp"
+#include "dsh/dsh.hpp"
+#include "dsh/mpi/exchange.hpp"
+
+using dsh_mpi_test::checker;
+
+namespace {
+
+// The same scene on every rank (drawn from seed): n rects that overlap, in
+// a random visibility order (which the z-buffer ignores), and each rank's
+// colour + depth partial over its rect; a quarter of the pixels far, depths
+// drawn from few values so that ties (broken by the colour) are common.
+template <class P>
+struct zscene {
+  dsh::layout l;
+  std::vector<dsh::image<P>> partials;
+};
+
+template <class P>
+zscene<P> make_zscene(unsigned seed, int n) {
+  std::mt19937 rng(seed);
+  const int w = 8 + int(rng() % 40), h = 4 + int(rng() % 30);
+  zscene<P> s;
+  s.l = dsh::layout{.width = w, .height = h, .order = {}, .rects = {}};
+  for (int q = 0; q < n; ++q) {
+    s.l.order.push_back(q);
+    const int x0 = int(rng() % unsigned(w)), y0 = int(rng() % unsigned(h));
+    const int x1 = x0 + 1 + int(rng() % unsigned(w - x0)), y1 = y0 + 1 + int(rng() % unsigned(h - y0));
+    s.l.rects.push_back(rng() % 8 == 0 ? dsh::rect{} : dsh::rect{x0, y0, x1, y1});
+  }
+  std::shuffle(s.l.order.begin(), s.l.order.end(), rng);
+  for (const dsh::rect& r : s.l.rects) {
+    dsh::image<P> img(r);
+    for (P& p : img.pixels()) {
+      if (rng() % 4 == 0) continue;  // the far pixel
+      p.z = float(rng() % 6) / 8.0f;
+      if constexpr (std::is_same_v<P, dsh::rgbz32f>) {
+        p.r = float(rng() % 3) / 2.0f, p.g = float(rng() % 5) / 4.0f, p.b = float(rng() % 256) / 255.0f;
+      } else {
+        p.r = std::uint8_t(rng() % 3), p.g = std::uint8_t(rng() % 256), p.b = std::uint8_t(rng() % 256);
+      }
+    }
+    s.partials.push_back(std::move(img));
+  }
+  return s;
+}
+
+// A pairing that ignores visibility order: stage k sends rank q + 2^k to
+// rank q for q a multiple of 2^(k+1) (a binary tree over rank ids, not over
+// visibility positions), each sender its whole screen; rank 0 owns it.
+dsh::schedule rank_tree(const dsh::layout& l) {
+  dsh::schedule s;
+  s.method = "rank-tree";
+  s.ranks = l.size();
+  s.width = l.width;
+  s.height = l.height;
+  s.ordered = false;
+  const dsh::rect screen{0, 0, l.width, l.height};
+  for (int k = 0; (1 << k) < l.size(); ++k)
+    for (int q = 0; q + (1 << k) < l.size(); q += 2 << k) s.tasks.push_back({0, k, q + (1 << k), q, screen, false});
+  s.owners.push_back({screen, 0});
+  return s;
+}
+
+template <class P>
+void run_zscene(const zscene<P>& zs, checker& check, MPI_Comm comm, const std::string& name) {
+  int me = 0;
+  MPI_Comm_rank(comm, &me);
+  std::vector<dsh::image_view<const P>> views;
+  for (const dsh::image<P>& p : zs.partials) views.push_back(p.view());
+  std::vector<dsh::schedule> schedules;
+  for (const dsh::strategy& m : dsh::strategies) {
+    schedules.push_back(dsh::make_plan(m, zs.l, {.tile_columns = 3, .tile_rows = 2, .k = {}}));
+    schedules.back().ordered = false;
+  }
+  schedules.push_back(rank_tree(zs.l));
+  for (const dsh::schedule& s : schedules) {
+    const std::string what = name + " " + std::string(dsh::depth_traits<P>::name) + " " + s.method;
+    try {
+      dsh::validate(zs.l, s);
+    } catch (const dsh::error& e) {
+      check(false, what + ": " + e.what());
+      continue;
+    }
+    for (const dsh::encoding enc : {dsh::encoding::raw, dsh::encoding::active_runs})
+      for (const std::size_t chunk : {dsh::mpi::min_max_message_bytes, dsh::mpi::default_max_message_bytes}) {
+        const std::string how = what + (enc == dsh::encoding::raw ? " raw" : " runs") + " chunk " + std::to_string(chunk);
+        dsh::image<P> buffer;
+        dsh::fill_working_buffer<P, P, dsh::zbuffer_blend>(buffer, zs.l, dsh::buffer_hulls(zs.l, s)[std::size_t(me)], me,
+                                                           zs.partials[std::size_t(me)].view());
+        const dsh::traffic t = dsh::mpi::exchange<P, P, dsh::zbuffer_blend>(comm, zs.l, s, buffer, {enc, 7000, chunk, true});
+        std::vector<dsh::traffic> per_rank;
+        const std::vector<dsh::image<P>> want = dsh::serial::run<P, P, P, dsh::zbuffer_blend>(
+            zs.l, s, std::span<const dsh::image_view<const P>>(views), {.encoding = enc}, &per_rank);
+        check(buffer == want[std::size_t(me)], how + ": buffer differs from the in-process engine's");
+        check(t == per_rank[std::size_t(me)], how + ": traffic differs from the in-process engine's");
+        // Owned pixels against the direct fold.
+        int wrong = 0;
+        for (const dsh::owner_region& o : s.owners) {
+          if (o.owner != me) continue;
+          for (int y = o.region.y0; y < o.region.y1; ++y)
+            for (int x = o.region.x0; x < o.region.x1; ++x) {
+              P fold = dsh::far_pixel<P>();
+              for (int q = 0; q < zs.l.size(); ++q)
+                if (zs.l.rects[std::size_t(q)].contains(dsh::rect{x, y, x + 1, y + 1}))
+                  fold = dsh::zmin(fold, zs.partials[std::size_t(q)].at(x, y));
+              const P got = buffer.bounds().contains(dsh::rect{x, y, x + 1, y + 1}) ? buffer.at(x, y) : dsh::far_pixel<P>();
+              wrong += got == fold ? 0 : 1;
+            }
+        }
+        check(wrong == 0, how + ": " + std::to_string(wrong) + " owned pixels differ from the nearest contribution");
+      }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  int me = 0, n = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &me);
+  MPI_Comm_size(MPI_COMM_WORLD, &n);
+  const int seeds = argc > 1 ? std::atoi(argv[1]) : 4;
+  checker check{me, 0};
+  try {
+    for (int seed = 0; seed < seeds; ++seed) {
+      run_zscene(make_zscene<dsh::rgbz32f>(unsigned(500 * n + seed), n), check, MPI_COMM_WORLD, "seed " + std::to_string(seed));
+      run_zscene(make_zscene<dsh::rgb8z32f>(unsigned(700 * n + seed), n), check, MPI_COMM_WORLD, "seed " + std::to_string(seed));
+    }
+  } catch (const std::exception& e) {
+    check(false, std::string("exception: ") + e.what());
+  }
+  const int failures = check.total(MPI_COMM_WORLD);
+  if (me == 0) std::printf("test_zbuffer n=%d: %s (%d failures)\n", n, failures == 0 ? "OK" : "FAILED", failures);
+  MPI_Finalize();
+  return failures == 0 ? 0 : 1;
+}

@@ -1,0 +1,102 @@
+// dsh/depth_pixel.hpp and dsh/zbuffer.hpp: the z-buffer's rule on exact
+// cases (nearest wins, the tie rule, -0.0, the far pixel), its span
+// kernels, and the depth pixels' input check.
+#include <catch2/catch.hpp>
+
+#include <limits>
+#include <vector>
+
+#include "dsh/zbuffer.hpp"
+
+using dsh::rgb8z32f;
+using dsh::rgbz32f;
+
+namespace {
+
+template <class P>
+void expect_bad(const P& p, const std::string& words) {
+  try {
+    dsh::check_depth_pixel(p, 3, 4, 2);
+    FAIL("expected dsh::error containing \"" << words << "\"");
+  } catch (const dsh::error& e) {
+    INFO(e.what());
+    CHECK(std::string(e.what()).find(words) != std::string::npos);
+    CHECK(e.rank() == 2);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("z-buffer: the nearer pixel wins, whichever side it is on", "[zbuffer]") {
+  const rgbz32f near{0.2f, 0.3f, 0.4f, 0.25f}, far_one{0.9f, 0.9f, 0.9f, 0.75f};
+  CHECK(dsh::zmin(near, far_one) == near);
+  CHECK(dsh::zmin(far_one, near) == near);
+  const rgb8z32f a{10, 20, 30, 0, 0.5f}, b{200, 200, 200, 0, 0.5000001f};
+  CHECK(dsh::zmin(a, b) == a);
+  CHECK(dsh::zmin(b, a) == a);
+}
+
+TEST_CASE("z-buffer: equal depths are broken by the colour bits, r then g then b", "[zbuffer]") {
+  const rgbz32f dim{0.1f, 0.9f, 0.9f, 0.5f}, bright{0.2f, 0.0f, 0.0f, 0.5f};
+  CHECK(dsh::zmin(dim, bright) == bright);
+  CHECK(dsh::zmin(bright, dim) == bright);
+  const rgb8z32f g1{5, 7, 0, 0, 0.5f}, g2{5, 6, 255, 0, 0.5f};
+  CHECK(dsh::zmin(g1, g2) == g1);
+  CHECK(dsh::zmin(g2, g1) == g1);
+  // -0.0 orders before +0.0: the two are different pixels with one winner.
+  const rgbz32f minus{0.0f, 0.0f, 0.0f, -0.0f}, plus{1.0f, 1.0f, 1.0f, 0.0f};
+  CHECK(dsh::zmin(minus, plus) == minus);
+  CHECK(dsh::zmin(plus, minus) == minus);
+  CHECK(dsh::depth_order_bits(-0.0f) < dsh::depth_order_bits(0.0f));
+  CHECK(dsh::depth_order_bits(0.0f) < dsh::depth_order_bits(std::numeric_limits<float>::denorm_min()));
+  CHECK(dsh::depth_order_bits(0.5f) < dsh::depth_order_bits(1.0f));
+}
+
+TEST_CASE("z-buffer: the far pixel is the identity and inactive; a coloured pixel at z = 1 is active", "[zbuffer]") {
+  const rgbz32f far = dsh::far_pixel<rgbz32f>();
+  CHECK(far == rgbz32f{0, 0, 0, 1});
+  CHECK(dsh::zbuffer_blend::is_identity(far));
+  CHECK_FALSE(dsh::zbuffer_blend::is_active(far));
+  const rgbz32f at_far{0.0f, 0.0f, 1e-30f, 1.0f};
+  CHECK(dsh::zbuffer_blend::is_active(at_far));
+  CHECK(dsh::zmin(far, at_far) == at_far);
+  CHECK(dsh::zmin(at_far, far) == at_far);
+  const rgb8z32f far8 = dsh::zbuffer_blend::identity<rgb8z32f>();
+  CHECK(far8 == rgb8z32f{0, 0, 0, 0, 1.0f});
+  for (const rgb8z32f p : {rgb8z32f{1, 0, 0, 0, 1.0f}, rgb8z32f{0, 0, 0, 0, 0.0f}, rgb8z32f{9, 9, 9, 0, 0.3f}}) {
+    CHECK(dsh::zmin(far8, p) == p);
+    CHECK(dsh::zmin(p, far8) == p);
+  }
+}
+
+TEST_CASE("z-buffer: into_back and into_front write the winner into the named span", "[zbuffer]") {
+  std::vector<rgbz32f> front{{1, 0, 0, 0.1f}, {1, 0, 0, 0.9f}, {0, 0, 0, 1}, {0.5f, 0, 0, 0.5f}};
+  std::vector<rgbz32f> back{{0, 1, 0, 0.2f}, {0, 1, 0, 0.3f}, {0, 0, 1, 0.7f}, {0.4f, 1, 1, 0.5f}};
+  std::vector<rgbz32f> expected;
+  for (std::size_t i = 0; i < front.size(); ++i) expected.push_back(dsh::zmin(front[i], back[i]));
+  std::vector<rgbz32f> b = back;
+  dsh::zbuffer_blend::into_back<rgbz32f, rgbz32f>(std::span<const rgbz32f>(front), std::span<rgbz32f>(b));
+  CHECK(b == expected);
+  std::vector<rgbz32f> f = front;
+  dsh::zbuffer_blend::into_front<rgbz32f, rgbz32f>(std::span<rgbz32f>(f), std::span<const rgbz32f>(back));
+  CHECK(f == expected);
+  CHECK(expected[0] == front[0]);
+  CHECK(expected[1] == back[1]);
+  CHECK(expected[2] == back[2]);
+  CHECK(expected[3] == front[3]);  // equal depth: the larger red
+}
+
+TEST_CASE("depth pixels: bad input names the pixel, the field and the value", "[zbuffer][errors]") {
+  CHECK_NOTHROW(dsh::check_depth_pixel(rgbz32f{0.5f, 2.0f, 0.0f, 0.0f}, 0, 0, 0));  // HDR colour, z = 0
+  CHECK_NOTHROW(dsh::check_depth_pixel(rgbz32f{0, 0, 0, -0.0f}, 0, 0, 0));
+  CHECK_NOTHROW(dsh::check_depth_pixel(dsh::far_pixel<rgb8z32f>(), 0, 0, 0));
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  expect_bad(rgbz32f{0, 0, 0, nan}, "pixel (3,4).z");
+  expect_bad(rgbz32f{0, 0, 0, nan}, "not a finite number");
+  expect_bad(rgbz32f{0, 0, 0, 1.5f}, "depth outside [0, 1]");
+  expect_bad(rgbz32f{0, 0, 0, -0.25f}, "pixel (3,4).z = -0.25: depth outside");
+  expect_bad(rgbz32f{0, -1.0f, 0, 0.5f}, "pixel (3,4).g");
+  expect_bad(rgbz32f{0, 0, std::numeric_limits<float>::infinity(), 0.5f}, "colour is not a finite number");
+  expect_bad(rgb8z32f{1, 2, 3, 4, 0.5f}, "pixel (3,4).unused");
+  expect_bad(rgb8z32f{1, 2, 3, 0, 2.0f}, "depth outside [0, 1]");
+}
