@@ -5,7 +5,10 @@ It follows the rules of the receiver-first (RF) and sender-first (SF) schemes
 word for word — lists, min/max with keys, no precomputed orders — so that it
 can check dsh::plan::dsh (tests/cli compares the two on random layouts).
 
-usage: dsh_plan.py LAYOUT.json --tiles TXxTY [--scheme rf|sf]   (prints the schedule as JSON)
+With unordered=True (--unordered), the rules for a commutative operator (the
+z-buffer): any two ranks of S may pair, not only neighbours in W.
+
+usage: dsh_plan.py LAYOUT.json --tiles TXxTY [--scheme rf|sf] [--unordered]   (prints the schedule as JSON)
 """
 import argparse
 import json
@@ -29,7 +32,7 @@ def unite(a, b):
     return [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3])]
 
 
-def plan(layout, tx, ty, scheme="rf"):
+def plan(layout, tx, ty, scheme="rf", unordered=False):
     """Returns (tasks, owners) as lists of dicts in dsh-plan's JSON form."""
     width, height = layout["screen"]
     ranks = layout["ranks"]
@@ -54,6 +57,15 @@ def plan(layout, tx, ty, scheme="rf"):
                         bounds[q] = b
             w = sorted(bounds, key=lambda q: order[q])  # W: front to back
             stage = 0
+
+            def merge(sender, receiver):  # sender -> receiver; both leave S, the sender leaves W
+                tasks.append({"tile": d, "stage": stage, "src": sender, "dst": receiver,
+                              "rect": list(bounds[sender]), "src_in_front": order[sender] < order[receiver]})
+                bounds[receiver] = unite(bounds[receiver], bounds[sender])
+                s.remove(sender)
+                s.remove(receiver)
+                w.remove(sender)
+
             while len(w) > 1:
                 s = list(w)
                 while s:
@@ -61,6 +73,21 @@ def plan(layout, tx, ty, scheme="rf"):
                         first = max(s, key=lambda q: (area(bounds[q]), -order[q]))
                     else:
                         first = min(s, key=lambda q: (area(bounds[q]), order[q]))
+                    if unordered:
+                        # The partner: the smallest (RF) or largest (SF) other rank
+                        # of S whose rect overlaps first's, else of all of S;
+                        # ties go to the larger visibility position.
+                        others = [q for q in s if q != first]
+                        if not others:
+                            s.remove(first)
+                            continue
+                        touching = [q for q in others if intersect(bounds[q], bounds[first]) is not None]
+                        pool = touching or others
+                        if scheme == "rf":
+                            merge(min(pool, key=lambda q: (area(bounds[q]), -order[q])), first)
+                        else:
+                            merge(first, max(pool, key=lambda q: (area(bounds[q]), order[q])))
+                        continue
                     k = w.index(first)
                     candidates = []  # front neighbour first
                     if k > 0 and w[k - 1] in s:
@@ -76,12 +103,7 @@ def plan(layout, tx, ty, scheme="rf"):
                     else:
                         sender = first
                         receiver = max(candidates, key=lambda q: (area(bounds[q]), -candidates.index(q)))
-                    tasks.append({"tile": d, "stage": stage, "src": sender, "dst": receiver,
-                                  "rect": list(bounds[sender]), "src_in_front": order[sender] < order[receiver]})
-                    bounds[receiver] = unite(bounds[receiver], bounds[sender])
-                    s.remove(sender)
-                    s.remove(receiver)
-                    w.remove(sender)
+                    merge(sender, receiver)
                 stage += 1
             if w:
                 owners.append({"rect": tile, "owner": w[0]})
@@ -93,12 +115,16 @@ def main():
     p.add_argument("layout")
     p.add_argument("--tiles", default="1x1")
     p.add_argument("--scheme", choices=["rf", "sf"], default="rf")
+    p.add_argument("--unordered", action="store_true", help="the rules for a commutative operator (the z-buffer)")
     a = p.parse_args()
     tx, ty = (int(v) for v in a.tiles.split("x"))
     with open(a.layout) as f:
         layout = json.load(f)
-    tasks, owners = plan(layout, tx, ty, a.scheme)
-    json.dump({"method": "dsh-" + a.scheme, "tiles": [tx, ty], "tasks": tasks, "owners": owners}, sys.stdout, indent=1)
+    tasks, owners = plan(layout, tx, ty, a.scheme, a.unordered)
+    out = {"method": "dsh-" + a.scheme, "tiles": [tx, ty], "tasks": tasks, "owners": owners}
+    if a.unordered:
+        out["ordered"] = False
+    json.dump(out, sys.stdout, indent=1)
     print()
 
 

@@ -110,6 +110,7 @@ int run(int argc, char** argv) {
   std::string out_file, svg_file, layout_out, html_file, compare_name, explain_text, explain_json;
   double azimuth = 0, elevation = 0, zoom = 1, fov = 30;
   bool perspective = false;
+  bool unordered = false;
   int print_tasks = 40;
   app.add_option("--layout", layout_file, "layout JSON file");
   app.add_option("--grid", grid, "make the layout from a BXxBYxBZ block grid instead");
@@ -130,6 +131,8 @@ int run(int argc, char** argv) {
   app.add_option("--compare", compare_name, "plan a second method too: its statistics, beside the first in --html");
   app.add_option("--explain", explain_text, "X,Y: print what the schedule does to pixel (X, Y), step by step");
   app.add_option("--explain-json", explain_json, "write --explain's account as JSON");
+  app.add_flag("--unordered", unordered,
+               "plan for a commutative operator (the z-buffer): an unordered schedule; DSH pairs any ranks of a tile");
   app.add_option("--print-tasks", print_tasks, "print at most this many tasks (-1: all)")->capture_default_str();
   try {
     app.parse(argc, argv);
@@ -170,6 +173,9 @@ int run(int argc, char** argv) {
   if (!k_text.empty())
     po.k = parse_ints(k_text, "--k", 0, ',');
   if (!m.tiled) po.tile_columns = po.tile_rows = 1;
+  po.ordered = !unordered;
+  if (unordered && !html_file.empty())
+    throw dsh::error(-1, "--html", html_file, "the explorer page follows the ordered rule only; drop --unordered or --html");
 
   const dsh::schedule s = dsh::make_plan(m, l, po);
   dsh::validate(l, s);  // a planner bug would stop here, never print a wrong schedule
@@ -199,7 +205,8 @@ int run(int argc, char** argv) {
   o << "dsh-plan: " << m.name << ", " << l.size() << " ranks, " << l.width << "x" << l.height << " screen, "
     << s.tile_columns << "x" << s.tile_rows << " tiles";
   if (!m.tiled && !s.parameters.empty()) o << ", " << s.parameters;  // tiled: the tiles are printed already
-  o << "\nschedule valid: every pixel's owner holds all contributions, in visibility order, each once\n";
+  o << "\nschedule valid: every pixel's owner holds all contributions, "
+    << (s.ordered ? "in visibility order" : "in any order (unordered, for the z-buffer)") << ", each once\n";
   o << "  stages                 " << st.stages << " (most in one tile: " << st.max_tile_stages << ")\n";
   o << "  tasks                  " << st.tasks << "\n";
   o << "  messages               " << st.messages << "\n";

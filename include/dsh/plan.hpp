@@ -32,10 +32,12 @@ inline constexpr const parameter* radix_parameters[] = {&k_parameter};
 
 inline const std::vector<int>* only(const plan_options& o) { return o.only_tiles ? &*o.only_tiles : nullptr; }
 inline schedule plan_dsh_rf(const layout& l, const plan_options& o) {
-  return plan::dsh(l, tiling(l.width, l.height, o.tile_columns, o.tile_rows), plan::dsh_scheme::receiver_first, only(o));
+  return plan::dsh(l, tiling(l.width, l.height, o.tile_columns, o.tile_rows), plan::dsh_scheme::receiver_first, only(o),
+                   o.ordered ? plan::dsh_pairing::neighbours : plan::dsh_pairing::any);
 }
 inline schedule plan_dsh_sf(const layout& l, const plan_options& o) {
-  return plan::dsh(l, tiling(l.width, l.height, o.tile_columns, o.tile_rows), plan::dsh_scheme::sender_first, only(o));
+  return plan::dsh(l, tiling(l.width, l.height, o.tile_columns, o.tile_rows), plan::dsh_scheme::sender_first, only(o),
+                   o.ordered ? plan::dsh_pairing::neighbours : plan::dsh_pairing::any);
 }
 inline schedule plan_direct(const layout& l, const plan_options& o) {
   return plan::direct_send(l, tiling(l.width, l.height, o.tile_columns, o.tile_rows), only(o));

@@ -38,6 +38,11 @@ struct plan_options {
   // in these tiles, in the same order; others ignore it and plan everything.
   // Unset: every tile.
   std::optional<std::vector<int>> only_tiles{};
+  // false: plan for a commutative operator (the z-buffer, dsh/zbuffer.hpp):
+  // the schedule is marked unordered (schedule.ordered) and DSH pairs any two
+  // ranks of a tile, not only visibility neighbours (dsh/plan/dsh.hpp). The
+  // other methods' schedules are valid either way and do not change.
+  bool ordered = true;
   friend bool operator==(const plan_options&, const plan_options&) = default;
 };
 
@@ -156,6 +161,7 @@ inline void set_parameter(const strategy& s, std::string_view name, std::string_
     o.only_tiles.reset();
   }
   schedule out = s.plan(l, o);
+  out.ordered = o.ordered;
   out.method = std::string(s.name);
   if (out.parameters.empty()) out.parameters = describe_parameters(s, o);  // planners may state what they chose
   return out;

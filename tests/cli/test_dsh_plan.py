@@ -112,21 +112,31 @@ def random_layout(rng, tight=False):
     return {"screen": [w, h], "ranks": ranks}
 
 
-@pytest.mark.parametrize("seed", range(60))
-def test_dsh_matches_the_reference_rules(tmp_path, seed):
-    rng = random.Random(seed)
+def same_as_reference(tmp_path, rng, unordered):
+    """dsh-plan's DSH schedules (RF and SF) on a random layout equal reference/dsh_plan.py's."""
     layout = random_layout(rng)
     w, h = layout["screen"]
     tx, ty = rng.randint(1, min(w, 12)), rng.randint(1, min(h, 12))
     for scheme in ("rf", "sf"):
         out = tmp_path / ("s-%s.json" % scheme)
         r = run("--layout", write(tmp_path, layout), "--method", "dsh-" + scheme, "--tiles", "%dx%d" % (tx, ty),
-                "--out", out, "--print-tasks", "0")
+                *(["--unordered"] if unordered else []), "--out", out, "--print-tasks", "0")
         assert r.returncode == 0, r.stderr
         got = json.loads(out.read_text())
-        tasks, owners = dsh_plan.plan(layout, tx, ty, scheme)
+        tasks, owners = dsh_plan.plan(layout, tx, ty, scheme, unordered=unordered)
+        assert got.get("ordered", True) is not unordered
         assert got["tasks"] == tasks
         assert got["owners"] == owners
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_dsh_matches_the_reference_rules(tmp_path, seed):
+    same_as_reference(tmp_path, random.Random(seed), unordered=False)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_unordered_dsh_matches_the_reference_rules(tmp_path, seed):
+    same_as_reference(tmp_path, random.Random(5000 + seed), unordered=True)
 
 
 @pytest.mark.parametrize("seed", range(10))
@@ -209,3 +219,20 @@ def test_explain_compare_and_html(tmp_path):
     expect_error(run("--layout", lay, "--explain", "1;2"), "--explain = 1;2", "expected 2 integers")
     expect_error(run("--layout", lay, "--explain-json", f), "--explain-json", "needs --explain X,Y")
     expect_error(run("--layout", lay, "--compare", "nosuch"), "--compare = nosuch")
+
+
+def test_unordered_plans_for_the_zbuffer(tmp_path):
+    """--unordered: a schedule marked "ordered": false; DSH pairs any ranks of a
+    tile, so an 8x8x4 grid needs fewer stages than with neighbours only, and the
+    schedule is one dsh-check accepts under the unordered rule only."""
+    grid = ["--grid", "8x8x4", "--volume", "512,512,269", "--screen", "512x512", "--azimuth", "30", "--elevation", "20",
+            "--tiles", "8x8", "--print-tasks", "0", "--layout-out", tmp_path / "l.json"]
+    ordered = run(*grid, "--out", tmp_path / "o.json")
+    unordered = run(*grid, "--unordered", "--out", tmp_path / "u.json")
+    assert ordered.returncode == 0 and unordered.returncode == 0, ordered.stderr + unordered.stderr
+    assert "in any order (unordered, for the z-buffer), each once" in unordered.stdout
+    s = json.loads((tmp_path / "u.json").read_text())
+    assert s["ordered"] is False and "ordered" not in json.loads((tmp_path / "o.json").read_text())
+    stages = lambda out: int(next(l for l in out.splitlines() if l.strip().startswith("stages")).split()[1])
+    assert stages(unordered.stdout) < stages(ordered.stdout), (ordered.stdout, unordered.stdout)
+    expect_error(run(*grid, "--unordered", "--html", tmp_path / "x.html"), "--html", "ordered rule only")

@@ -902,3 +902,35 @@ TEST_CASE("the in-process engine composites the z-buffer exactly with every sche
     zbuffer_engine_exact(l, s, parts);
   });
 }
+
+TEST_CASE("DSH for the z-buffer (any pairing): ceil(log2 m) stages per tile, valid unordered, exact", "[property][dsh][zbuffer]") {
+  rc::prop("per-tile stages, the unordered rule, and the engine against a direct fold", [] {
+    const dsh::layout l = *rc::gen::weightedOneOf<dsh::layout>({{1, gen_layout(128, 61)}, {1, dsh::testing::gen_block_layout(5, 80)}});
+    const auto [tx, ty] = *dsh::testing::gen_tiles(l);
+    const dsh::tiling t(l.width, l.height, tx, ty);
+    const dsh::tile_participants p = dsh::participants(l, t);
+    for (const dsh::strategy& m : {dsh::method::dsh_rf, dsh::method::dsh_sf}) {
+      dsh::plan_options o{.tile_columns = tx, .tile_rows = ty, .k = {}};
+      o.ordered = false;
+      const dsh::schedule s = dsh::make_plan(m, l, o);
+      RC_ASSERT(!s.ordered);
+      try {
+        dsh::validate(l, s);
+      } catch (const dsh::schedule_error& e) {
+        RC_FAIL(std::string(m.name) + " unordered: " + e.what());
+      }
+      const dsh::schedule_stats st = dsh::compute_stats(s);
+      for (int d = 0; d < t.count(); ++d) RC_ASSERT(st.tile_stages[std::size_t(d)] == ceil_log2(p.count(d)));
+      // The same tiles' plan alone (an MPI rank's part) is the full plan's part.
+      if (t.count() > 1) {
+        o.only_tiles = std::vector<int>{0, t.count() - 1};
+        const dsh::schedule part = dsh::make_plan(m, l, o);
+        std::vector<dsh::task> want;
+        for (const dsh::task& task : s.tasks)
+          if (task.tile == 0 || task.tile == t.count() - 1) want.push_back(task);
+        RC_ASSERT(part.tasks == want);
+      }
+      if (l.size() <= 24 && std::int64_t(l.width) * l.height <= 4096) zbuffer_engine_exact(l, s, gen_depth_partials<dsh::rgbz32f>(l));
+    }
+  });
+}

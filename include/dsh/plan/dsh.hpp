@@ -21,6 +21,16 @@
 // the schedule holds just those tiles' tasks and owners, exactly as the full
 // schedule lists them (what an MPI rank plans of its own tiles). Per tile with m participants: ceil(log2 m) <= stages <= f(m),
 // f(1) = 0, f(m) = 1 + f(m - ceil((m - 1) / 3)).
+//
+// dsh_pairing::any, for a commutative operator (the z-buffer; the schedule
+// is then unordered, validate()'s unordered rule): the neighbour constraint
+// is dropped. In priority order as above, the first rank of S pairs with the
+// first rank of S in the reverse priority order (RF: smallest area first,
+// SF: largest first; ties: larger position first) whose rect overlaps its
+// own, or the first of them all when none overlaps; RF sends the partner to
+// the first rank, SF the first rank to the partner, as before. Every stage
+// then pairs all of S but at most one rank, so a tile with m participants
+// takes exactly ceil(log2 m) stages.
 #pragma once
 
 #include <algorithm>
@@ -34,9 +44,10 @@
 namespace dsh::plan {
 
 enum class dsh_scheme { receiver_first, sender_first };
+enum class dsh_pairing { neighbours, any };  // any: for a commutative operator (see above)
 
 [[nodiscard]] inline schedule dsh(const layout& l, const tiling& t, dsh_scheme scheme = dsh_scheme::receiver_first,
-                                  const std::vector<int>* only = nullptr) {
+                                  const std::vector<int>* only = nullptr, dsh_pairing pairing = dsh_pairing::neighbours) {
   validate(l);
   const tile_participants p = participants(l, t, only);
   schedule s;
@@ -45,6 +56,7 @@ enum class dsh_scheme { receiver_first, sender_first };
   s.height = l.height;
   s.tile_columns = t.columns();
   s.tile_rows = t.rows();
+  s.ordered = pairing == dsh_pairing::neighbours;
 
   // Scratch reused across tiles (indices are positions within the tile's W).
   std::vector<rect> bounds;
@@ -87,6 +99,42 @@ enum class dsh_scheme { receiver_first, sender_first };
         std::stable_sort(by_priority.begin(), by_priority.end(),
                          [&](int a, int b) { return area[std::size_t(a)] < area[std::size_t(b)]; });
       }
+      // Emits sender -> receiver: the receiver's rect grows to the union, both
+      // leave S and the sender leaves W.
+      auto merge = [&](int sender, int receiver) {
+        s.tasks.push_back(task{d, stage, rank_of(sender), rank_of(receiver), bounds[std::size_t(sender)], sender < receiver});
+        bounds[std::size_t(receiver)] = unite(bounds[std::size_t(receiver)], bounds[std::size_t(sender)]);
+        area[std::size_t(receiver)] = bounds[std::size_t(receiver)].area();
+        in_s[std::size_t(sender)] = 0;
+        in_s[std::size_t(receiver)] = 0;
+        const int sp = prev[std::size_t(sender)], sn = next[std::size_t(sender)];
+        if (sp >= 0) next[std::size_t(sp)] = sn; else head = sn;
+        if (sn >= 0) prev[std::size_t(sn)] = sp;
+        --alive;
+      };
+      if (pairing == dsh_pairing::any) {
+        // by_priority is S in priority order; its reverse is the partner
+        // order (RF: smallest first; SF: largest first). lowest: the first
+        // entry of the reverse order still in S.
+        std::size_t lowest = 0;
+        const std::size_t count = by_priority.size();
+        auto partner_at = [&](std::size_t j) { return by_priority[count - 1 - j]; };
+        for (const int first : by_priority) {
+          if (!in_s[std::size_t(first)]) continue;
+          in_s[std::size_t(first)] = 0;
+          while (lowest < count && !in_s[std::size_t(partner_at(lowest))]) ++lowest;
+          if (lowest == count) break;  // first is the one rank left unpaired
+          int partner = -1;
+          for (std::size_t j = lowest; j < count && partner < 0; ++j) {
+            const int c = partner_at(j);
+            if (in_s[std::size_t(c)] && !intersect(bounds[std::size_t(c)], bounds[std::size_t(first)]).empty()) partner = c;
+          }
+          if (partner < 0) partner = partner_at(lowest);
+          if (scheme == dsh_scheme::receiver_first) merge(partner, first);
+          else merge(first, partner);
+        }
+        continue;
+      }
       for (const int first : by_priority) {
         if (!in_s[std::size_t(first)]) continue;
         const int before = prev[std::size_t(first)];
@@ -111,17 +159,7 @@ enum class dsh_scheme { receiver_first, sender_first };
           else
             receiver = has_before ? before : after;
         }
-        s.tasks.push_back(task{d, stage, rank_of(sender), rank_of(receiver), bounds[std::size_t(sender)],
-                               sender < receiver});
-        bounds[std::size_t(receiver)] = unite(bounds[std::size_t(receiver)], bounds[std::size_t(sender)]);
-        area[std::size_t(receiver)] = bounds[std::size_t(receiver)].area();
-        in_s[std::size_t(sender)] = 0;
-        in_s[std::size_t(receiver)] = 0;
-        // Remove the sender from W.
-        const int sp = prev[std::size_t(sender)], sn = next[std::size_t(sender)];
-        if (sp >= 0) next[std::size_t(sp)] = sn; else head = sn;
-        if (sn >= 0) prev[std::size_t(sn)] = sp;
-        --alive;
+        merge(sender, receiver);
       }
     }
     s.owners.push_back(owner_region{t.tile(d), rank_of(head)});
