@@ -144,9 +144,8 @@ struct pixel_explanation {
         if (!s.ordered) {
           for (int i : p.sent_set)
             if (held[std::size_t(t.dst)][std::size_t(i)])
-              return fail("rank " + std::to_string(t.src) + " sends " + detail::set_text(p.sent_set) + " of " +
-                          std::to_string(m) + ", rank " + std::to_string(t.dst) + " holds " + detail::set_text(p.held_set) +
-                          ": " + detail::fault_text(detail::merge_fault::used_twice));
+              return fail(detail::merge_set_text(t.src, p.sent_set, m, t.dst, p.held_set) + ": " +
+                          detail::fault_text(detail::merge_fault::used_twice));
           for (int i : p.sent_set) held[std::size_t(t.dst)][std::size_t(i)] = 1;
           p.held_set = members(t.dst);
           bounds_of(p.held_set, dlo, dhi);

@@ -231,13 +231,13 @@ inline void validate(const layout& l, const schedule& s) {
       for (std::size_t a = 0; a < std::size_t(cursor); ++a)
         if (hi[a] >= lo[a]) held_at(a)[std::size_t(lo[a]) / 64] |= std::uint64_t(1) << (unsigned(lo[a]) % 64);
     }
-    // The contributions in set a (unordered rule), as the messages give them.
-    auto set_text = [&](std::size_t a) {
+    // The contributions in set a (unordered rule), increasing, for the messages.
+    auto members_of = [&](std::size_t a) {
       std::vector<int> members;
       for (std::size_t w = 0; w < words; ++w)
         for (std::uint64_t bits = held_at(a)[w]; bits != 0; bits &= bits - 1)
           members.push_back(int(w * 64) + std::countr_zero(bits));
-      return detail::set_text(members);
+      return members;
     };
 
     for (auto g = live_tasks.begin(); g != live_tasks.end();) {
@@ -267,8 +267,7 @@ inline void validate(const layout& l, const schedule& s) {
             std::uint64_t* into = held_at(b);
             for (std::size_t w = 0; w < words; ++w)
               if ((from[w] & into[w]) != 0)
-                fail("rank " + std::to_string(t.src) + " sends " + set_text(a) + " of " + std::to_string(total[std::size_t(x)]) +
-                     ", rank " + std::to_string(t.dst) + " holds " + set_text(b) + ": " +
+                fail(detail::merge_set_text(t.src, members_of(a), total[std::size_t(x)], t.dst, members_of(b)) + ": " +
                      detail::fault_text(detail::merge_fault::used_twice));
             for (std::size_t w = 0; w < words; ++w) into[w] |= from[w];
             continue;
@@ -326,7 +325,7 @@ inline void validate(const layout& l, const schedule& s) {
           for (std::size_t w = 0; w < words; ++w) count += std::popcount(held_at(at(o, x))[w]);
         if (count != m)
           throw schedule_error(o, "owners", "rank " + std::to_string(o),
-                               where + ": the owner holds " + (has(o, x) ? set_text(at(o, x)) : std::string("nothing")) +
+                               where + ": the owner holds " + detail::set_text(has(o, x) ? members_of(at(o, x)) : std::vector<int>{}) +
                                    " of " + std::to_string(m) + " (lost: ranks " + lost_ranks(x, o, 0, -1) + ")",
                                xs[std::size_t(x)], y);
         continue;

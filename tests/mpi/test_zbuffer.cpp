@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/hand_schedule.hpp"
 #include "common.hpp"
 #include "dsh/dsh.hpp"
 #include "dsh/mpi/exchange.hpp"
@@ -63,11 +64,7 @@ zscene<P> make_zscene(unsigned seed, int n) {
 // rank q for q a multiple of 2^(k+1) (a binary tree over rank ids, not over
 // visibility positions), each sender its whole screen; rank 0 owns it.
 dsh::schedule rank_tree(const dsh::layout& l) {
-  dsh::schedule s;
-  s.method = "rank-tree";
-  s.ranks = l.size();
-  s.width = l.width;
-  s.height = l.height;
+  dsh::schedule s = dsh_test::schedule_of(l, {}, {}, "rank-tree");
   s.ordered = false;
   const dsh::rect screen{0, 0, l.width, l.height};
   for (int k = 0; (1 << k) < l.size(); ++k)

@@ -15,6 +15,7 @@
 #include "dsh/dsh.hpp"
 #include "dsh/scene.hpp"
 #include "support/exact.hpp"
+#include "support/hand_schedule.hpp"
 #include "dsh/testing.hpp"  // the generators and properties anyone can use (dsh::testing)
 
 using dsh::testing::gen_layout;
@@ -694,11 +695,7 @@ void zbuffer_algebra() {
 // one of each pair that receives chosen at random; the sender sends the
 // bounding rect of what it holds. One tile; the last holder owns its rect.
 dsh::schedule random_pairing(const dsh::layout& l) {
-  dsh::schedule s;
-  s.method = "random-pairing";
-  s.ranks = l.size();
-  s.width = l.width;
-  s.height = l.height;
+  dsh::schedule s = dsh_test::schedule_of(l, {}, {}, "random-pairing");
   s.ordered = false;
   std::vector<int> holders;
   std::vector<dsh::rect> holds(l.rects.begin(), l.rects.end());

@@ -69,4 +69,10 @@ inline std::string merge_text(int src, int slo, int shi, int m, int dst, int dlo
          std::to_string(dst) + " holds " + range_text(dlo, dhi);
 }
 
+// The same for the unordered rule's sets.
+inline std::string merge_set_text(int src, const std::vector<int>& sent, int m, int dst, const std::vector<int>& held) {
+  return "rank " + std::to_string(src) + " sends " + set_text(sent) + " of " + std::to_string(m) + ", rank " +
+         std::to_string(dst) + " holds " + set_text(held);
+}
+
 }  // namespace dsh::detail
