@@ -50,14 +50,14 @@ else()
     set_tests_properties("mpi: a steady-state frame allocates nothing n=${np}" PROPERTIES TIMEOUT 120
                          ENVIRONMENT "${DSH_MPI_ENV}")
   endforeach()
-  # The z-buffer (colour + depth pixels, unordered schedules) through the MPI exchange engine.
+  # The z-buffer (colour + depth pixels, unordered schedules) through the MPI exchange engine and dsh::mpi::zbuffer_compositor.
   add_executable(dsh-test-mpi-zbuffer test_zbuffer.cpp)
   target_link_libraries(dsh-test-mpi-zbuffer PRIVATE dsh::mpi dsh_warnings)
   foreach(np 1 2 3 4 5)
-    add_test(NAME "mpi: z-buffer exchange, every method and an unordered pairing, n=${np}"
+    add_test(NAME "mpi: z-buffer exchange and compositor, every method, gathered and distributed, bad input, n=${np}"
              COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS}
                      $<TARGET_FILE:dsh-test-mpi-zbuffer> ${MPIEXEC_POSTFLAGS})
-    set_tests_properties("mpi: z-buffer exchange, every method and an unordered pairing, n=${np}" PROPERTIES TIMEOUT 300
+    set_tests_properties("mpi: z-buffer exchange and compositor, every method, gathered and distributed, bad input, n=${np}" PROPERTIES TIMEOUT 300
                          ENVIRONMENT "${DSH_MPI_ENV}")
   endforeach()
   # dsh's compositor under dsh::testing's MPI property (as another project would check theirs).

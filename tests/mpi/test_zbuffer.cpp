@@ -3,11 +3,18 @@
 // allows with colour + depth pixels (dsh/zbuffer.hpp); every rank's working
 // buffer equals the in-process engine's bit for bit, and every owned pixel
 // equals the direct fold of its contributors (the nearest wins).
+// Then dsh::mpi::zbuffer_compositor, every method, gathered (two roots) and
+// distributed, two frames each (the second reuses the plan): the gathered
+// image and the union of the distributed pieces (every pixel exactly once)
+// equal the direct fold; bad pixels (NaN or out-of-range depth, a negative
+// colour, rgb8z32f's unused byte), options that differ and frame numbers
+// out of step are the same dsh::error on every rank.
 // usage: test_zbuffer [seeds]   (ctest runs n = 1..5)
 #include <mpi.h>
 
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -16,6 +23,7 @@
 #include "common.hpp"
 #include "dsh/dsh.hpp"
 #include "dsh/mpi/exchange.hpp"
+#include "dsh/mpi/zbuffer_compositor.hpp"
 
 using dsh_mpi_test::checker;
 
@@ -124,6 +132,126 @@ void run_zscene(const zscene<P>& zs, checker& check, MPI_Comm comm, const std::s
   }
 }
 
+// The direct fold of every rank's pixel (x, y): the nearest wins.
+template <class P>
+P fold_at(const zscene<P>& zs, int x, int y) {
+  P fold = dsh::far_pixel<P>();
+  for (int q = 0; q < zs.l.size(); ++q)
+    if (zs.l.rects[std::size_t(q)].contains(dsh::rect{x, y, x + 1, y + 1}))
+      fold = dsh::zmin(fold, zs.partials[std::size_t(q)].at(x, y));
+  return fold;
+}
+
+template <class P>
+void run_compositor(const zscene<P>& zs, checker& check, MPI_Comm comm, const std::string& name) {
+  int me = 0, n = 1;
+  MPI_Comm_rank(comm, &me);
+  MPI_Comm_size(comm, &n);
+  const int w = zs.l.width, h = zs.l.height;
+  for (const dsh::strategy& m : dsh::strategies)
+    for (const dsh::mpi::result::spec result :
+         {dsh::mpi::result::gather(0), dsh::mpi::result::gather(n - 1), dsh::mpi::result::distributed()}) {
+      const std::string what = name + " " + std::string(dsh::depth_traits<P>::name) + " compositor " + std::string(m.name) +
+                               (result.gather ? " gather(" + std::to_string(result.root) + ")" : std::string(" distributed"));
+      try {
+        dsh::mpi::zbuffer_compositor<P> c(comm, {.method = m, .tiles = {3, 2}, .result = result, .width = w, .height = h,
+                                                 .validate = true});
+        for (int frame = 0; frame < 2; ++frame) {
+          const dsh::mpi::depth_frame<P> f = c.composite(zs.partials[std::size_t(me)], frame);
+          check(f.stats.local_plan_reused == (frame == 1), what + ": plan reused only in the second frame");
+          std::vector<int> seen(std::size_t(w) * std::size_t(h), 0);
+          int wrong = 0;
+          auto compare = [&](const dsh::image<P>& img) {
+            const dsh::rect b = img.bounds();
+            for (int y = b.y0; y < b.y1; ++y)
+              for (int x = b.x0; x < b.x1; ++x) {
+                ++seen[std::size_t(y) * std::size_t(w) + std::size_t(x)];
+                wrong += img.at(x, y) == fold_at(zs, x, y) ? 0 : 1;
+              }
+          };
+          if (result.gather) {
+            if (me == result.root) {
+              check(f.final_image.bounds() == zs.l.screen(), what + ": the root's image is the screen");
+              compare(f.final_image);
+              int twice = 0;
+              for (int v : seen) twice += v == 1 ? 0 : 1;
+              check(twice == 0, what + ": " + std::to_string(twice) + " pixels not in the root's image");
+            } else {
+              check(f.final_image.empty(), what + ": only the root holds the image");
+            }
+          } else {
+            for (const dsh::image<P>& piece : f.owned) compare(piece);
+            std::vector<int> all(seen.size(), 0);
+            MPI_Allreduce(seen.data(), all.data(), int(seen.size()), MPI_INT, MPI_SUM, comm);
+            int not_once = 0;
+            for (int v : all) not_once += v == 1 ? 0 : 1;
+            check(not_once == 0, what + ": " + std::to_string(not_once) + " pixels not in exactly one rank's pieces");
+          }
+          check(wrong == 0, what + " frame " + std::to_string(frame) + ": " + std::to_string(wrong) +
+                                " pixels differ from the nearest contribution");
+        }
+      } catch (const std::exception& e) {
+        check(false, what + ": " + e.what());
+      }
+    }
+}
+
+// One rank's partial spoiled at pixel (x, y) of its rect; the error every rank throws.
+template <class P, class Spoil>
+void bad_pixel(const zscene<P>& zs, int culprit, Spoil&& spoil, const std::vector<std::string>& words, checker& check,
+               MPI_Comm comm, const char* label) {
+  int me = 0;
+  MPI_Comm_rank(comm, &me);
+  dsh::image<P> mine = zs.partials[std::size_t(me)];
+  if (me == culprit && !mine.empty()) spoil(mine.at(mine.bounds().x0, mine.bounds().y0));
+  int has = mine.empty() ? 0 : 1;
+  MPI_Bcast(&has, 1, MPI_INT, culprit, comm);
+  if (!has) return;  // that rank drew nothing to spoil
+  std::string msg = "no error";
+  try {
+    dsh::mpi::zbuffer_compositor<P> c(comm, {.method = dsh::method::dsh_sf, .tiles = {2, 2}, .width = zs.l.width,
+                                             .height = zs.l.height});
+    (void)c.composite(mine);
+  } catch (const dsh::error& e) {
+    msg = e.what();
+  }
+  check(dsh_mpi_test::same_error_everywhere(msg, words, comm, label), label);
+}
+
+template <class P>
+void run_errors(const zscene<P>& zs, checker& check, MPI_Comm comm) {
+  int me = 0, n = 1;
+  MPI_Comm_rank(comm, &me);
+  MPI_Comm_size(comm, &n);
+  const int culprit = n - 1;
+  const std::string rank = "rank " + std::to_string(culprit);
+  bad_pixel(zs, culprit, [](P& p) { p.z = std::numeric_limits<float>::quiet_NaN(); }, {rank, ".z", "not a finite number"},
+            check, comm, "NaN depth");
+  bad_pixel(zs, culprit, [](P& p) { p.z = 1.5f; }, {rank, ".z", "outside [0, 1]"}, check, comm, "depth 1.5");
+  if constexpr (std::is_same_v<P, dsh::rgbz32f>)
+    bad_pixel(zs, culprit, [](P& p) { p.g = -0.25f; }, {rank, ".g", "negative colour"}, check, comm, "negative colour");
+  else
+    bad_pixel(zs, culprit, [](P& p) { p.unused = 7; }, {rank, ".unused", "must be 0"}, check, comm, "unused byte");
+  // Options that differ, and a frame number out of step.
+  std::string msg = "no error";
+  try {
+    dsh::mpi::zbuffer_compositor<P> c(comm, {.method = dsh::method::bswap, .width = zs.l.width,
+                                             .height = zs.l.height + (me == culprit ? 1 : 0)});
+    (void)c.composite(zs.partials[std::size_t(me)]);
+  } catch (const dsh::error& e) {
+    msg = e.what();
+  }
+  if (n > 1) check(dsh_mpi_test::same_error_everywhere(msg, {rank, "options.height"}, comm, "height differs"), "height differs");
+  msg = "no error";
+  try {
+    dsh::mpi::zbuffer_compositor<P> c(comm, {.method = dsh::method::dsh_rf, .width = zs.l.width, .height = zs.l.height});
+    (void)c.composite(zs.partials[std::size_t(me)], me == culprit ? 8 : 7);
+  } catch (const dsh::error& e) {
+    msg = e.what();
+  }
+  if (n > 2) check(dsh_mpi_test::same_error_everywhere(msg, {rank, "frame"}, comm, "frame number skew"), "frame skew");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -137,7 +265,11 @@ int main(int argc, char** argv) {
     for (int seed = 0; seed < seeds; ++seed) {
       run_zscene(make_zscene<dsh::rgbz32f>(unsigned(500 * n + seed), n), check, MPI_COMM_WORLD, "seed " + std::to_string(seed));
       run_zscene(make_zscene<dsh::rgb8z32f>(unsigned(700 * n + seed), n), check, MPI_COMM_WORLD, "seed " + std::to_string(seed));
+      run_compositor(make_zscene<dsh::rgbz32f>(unsigned(900 * n + seed), n), check, MPI_COMM_WORLD, "seed " + std::to_string(seed));
+      run_compositor(make_zscene<dsh::rgb8z32f>(unsigned(1100 * n + seed), n), check, MPI_COMM_WORLD, "seed " + std::to_string(seed));
     }
+    run_errors(make_zscene<dsh::rgbz32f>(unsigned(1300 * n), n), check, MPI_COMM_WORLD);
+    run_errors(make_zscene<dsh::rgb8z32f>(unsigned(1500 * n), n), check, MPI_COMM_WORLD);
   } catch (const std::exception& e) {
     check(false, std::string("exception: ") + e.what());
   }

@@ -84,13 +84,15 @@ struct frame_stats {
 };
 
 // This rank's figures for a frame that ran s (the summaries come from reduce_frame_stats).
-[[nodiscard]] inline frame_stats local_frame_stats(std::string_view method, format wire, format final_format, int ranks,
-                                                   const schedule& s, const traffic& t, double plan_s,
-                                                   double exchange_s, double gather_s, double total_s) {
+// Formats by name: the depth formats' too (dsh/depth_pixel.hpp).
+[[nodiscard]] inline frame_stats local_frame_stats(std::string_view method, std::string_view wire,
+                                                   std::string_view final_format, int ranks, const schedule& s,
+                                                   const traffic& t, double plan_s, double exchange_s, double gather_s,
+                                                   double total_s) {
   frame_stats st;
   st.method = std::string(method);
-  st.wire = std::string(to_string(wire));
-  st.final_format = std::string(to_string(final_format));
+  st.wire = std::string(wire);
+  st.final_format = std::string(final_format);
   st.ranks = ranks;
   st.stages = s.stage_count();
   st.tile_columns = s.tile_columns;
@@ -101,6 +103,12 @@ struct frame_stats {
   st.gather_seconds = gather_s;
   st.total_seconds = total_s;
   return st;
+}
+[[nodiscard]] inline frame_stats local_frame_stats(std::string_view method, format wire, format final_format, int ranks,
+                                                   const schedule& s, const traffic& t, double plan_s,
+                                                   double exchange_s, double gather_s, double total_s) {
+  return local_frame_stats(method, to_string(wire), to_string(final_format), ranks, s, t, plan_s, exchange_s, gather_s,
+                           total_s);
 }
 
 namespace detail {

@@ -201,21 +201,25 @@ inline std::uint32_t fnv1a(std::string_view text, std::uint32_t h = 2166136261u)
 }
 }  // namespace detail
 
-[[nodiscard]] inline std::uint32_t options_fingerprint(const options& o) {
+// Options as (name, canonical text) pairs: a compositor's agreed_options.
+using option_fields = std::vector<std::pair<std::string, std::string>>;
+
+[[nodiscard]] inline std::uint32_t fields_fingerprint(const option_fields& fields) {
   std::uint32_t h = 2166136261u;
-  for (const auto& [name, value] : agreed_options(o)) h = detail::fnv1a(name + "=" + value + "\n", h);
+  for (const auto& [name, value] : fields) h = detail::fnv1a(name + "=" + value + "\n", h);
   return h;
 }
+[[nodiscard]] inline std::uint32_t options_fingerprint(const options& o) { return fields_fingerprint(agreed_options(o)); }
 
 // Collective, and called by every rank only when the records show that some
 // fingerprint differs from rank 0's: throws on every rank the same error
 // naming the first such rank, the first option that differs and both values.
-[[noreturn]] inline void throw_options_mismatch(MPI_Comm comm, std::span<const frame_record> records,
-                                               const options& mine) {
+// `fields` are this rank's options (each compositor's agreed_options).
+[[noreturn]] inline void throw_fields_mismatch(MPI_Comm comm, std::span<const frame_record> records,
+                                              const option_fields& fields) {
   int offender = 0;
   while (offender < int(records.size()) && records[std::size_t(offender)].fingerprint == records[0].fingerprint)
     ++offender;
-  const auto fields = agreed_options(mine);
   const int count = int(fields.size());
   std::vector<int> hashes(fields.size());
   for (std::size_t f = 0; f < fields.size(); ++f) hashes[f] = std::bit_cast<int>(detail::fnv1a(fields[f].second));
@@ -234,6 +238,11 @@ inline std::uint32_t fnv1a(std::string_view text, std::uint32_t h = 2166136261u)
   const std::string first = text_of(0), theirs = text_of(offender);
   throw error(offender, "options." + fields[std::size_t(field)].first, theirs,
               "differs from rank 0's " + first + " (every rank must pass the same options)");
+}
+
+[[noreturn]] inline void throw_options_mismatch(MPI_Comm comm, std::span<const frame_record> records,
+                                               const options& mine) {
+  throw_fields_mismatch(comm, records, agreed_options(mine));
 }
 
 }  // namespace dsh::mpi

@@ -1,0 +1,421 @@
+// dsh/mpi/zbuffer_compositor.hpp — one collective call that composites every
+// rank's colour + depth partial by depth (the z-buffer, dsh/zbuffer.hpp):
+// what a renderer of opaque geometry (isosurfaces, meshes, particles) drops in.
+//
+//   dsh::mpi::zbuffer_compositor<dsh::rgbz32f> c(MPI_COMM_WORLD, {.method = dsh::method::dsh_rf, .tiles = {4, 4},
+//                                                 .width = 512, .height = 512});
+//   dsh::mpi::depth_frame<dsh::rgbz32f> f = c.composite(local_view);   // f.final_image on rank 0
+//
+// No visibility position: the operator is commutative, so every method plans
+// an unordered schedule (plan_options::ordered = false; DSH pairs any two
+// ranks of a tile) and the result does not depend on the pairing. A pixel at
+// the far pixel (colour 0, z = 1) is inactive: it is not sent (active-pixel
+// runs), and a partial's rect is the bounds of its other pixels. The result
+// keeps depth beside colour (renderers overlay annotations with it); where
+// nothing was drawn it is the far pixel, and the caller puts its background
+// there (it is not composited in: a z-buffer has no behind).
+//
+// Per frame, as dsh::mpi::compositor does (the same headers):
+//  1. the partial's pixels checked (dsh::check_depth_pixel: NaN or
+//     out-of-range depth, bad colour), in the pass that finds its active bounds;
+//  2. one MPI_Allgather of fixed records (record.hpp): options that differ,
+//     frame numbers out of step and every rank's first bad pixel are the
+//     same dsh::error on every rank before any pixel moves;
+//  3. the schedule: every rank plans the whole screen (the strategy table,
+//     unordered), or keeps last frame's when the layout did not change;
+//  4. buffers sized and agreed on (one MPI_Allreduce);
+//  5. the exchange engine (exchange.hpp) with zbuffer_blend;
+//  6. gathered to the root (one MPI_Gatherv of the owners' regions, each
+//     clipped to its drawn pixels), or kept as the owner's pieces;
+//  7. statistics reduced over ranks (frame_stats.hpp), which also carry any
+//     failure of steps 5-6 (the same error everywhere).
+//
+// Not yet here (issue 25): depth as 24-bit fixed on the wire, several
+// partials per rank, and the tight per-tile rects and automatic tiles of the
+// ordered compositor.
+#pragma once
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "dsh/bounds.hpp"
+#include "dsh/depth_pixel.hpp"
+#include "dsh/encoding.hpp"
+#include "dsh/image.hpp"
+#include "dsh/layout.hpp"
+#include "dsh/mpi/agreement.hpp"
+#include "dsh/mpi/chunked.hpp"
+#include "dsh/mpi/communicator.hpp"
+#include "dsh/mpi/error.hpp"
+#include "dsh/mpi/exchange.hpp"
+#include "dsh/mpi/frame_stats.hpp"
+#include "dsh/mpi/gather.hpp"
+#include "dsh/mpi/metadata.hpp"
+#include "dsh/mpi/options.hpp"
+#include "dsh/mpi/record.hpp"
+#include "dsh/mpi/tags.hpp"
+#include "dsh/participation.hpp"
+#include "dsh/receive.hpp"
+#include "dsh/schedule.hpp"
+#include "dsh/strategy.hpp"
+#include "dsh/unowned.hpp"
+#include "dsh/validate.hpp"
+#include "dsh/wire.hpp"
+#include "dsh/working_buffer.hpp"
+#include "dsh/zbuffer.hpp"
+
+namespace dsh::mpi {
+
+// What a zbuffer_compositor is asked to do; every rank must pass the same
+// (a fingerprint is checked every frame, naming the first option that differs).
+struct zbuffer_options {
+  strategy method = dsh::method::dsh_rf;  // a row of dsh::strategies, or your own strategy
+  tiles_spec tiles{8, 8};                 // tiled strategies: a fixed grid (clamped to the screen)
+  std::vector<int> k{};                   // radix-k factors (empty: default factorization)
+  dsh::encoding encoding = dsh::encoding::active_runs;  // active-pixel runs where smaller than raw
+  result::spec result = result::gather(0);
+  int width = 0;  // the screen: REQUIRED (every rank's view lies inside it)
+  int height = 0;
+  // Check every pixel of every partial (dsh::check_depth_pixel) in the pass
+  // that finds its active bounds; false skips it for a renderer trusted to
+  // write valid pixels (a NaN depth then composites to something undefined).
+  bool check_pixels = true;
+  bool validate = false;  // validate the schedule every frame (dsh/validate.hpp's unordered rule)
+  bool duplicate_communicator = true;  // as options::duplicate_communicator
+  std::size_t max_message_bytes = default_max_message_bytes;  // exchange messages above it go in chunks
+};
+
+// Every option the ranks must agree on, as (name, canonical text).
+[[nodiscard]] inline option_fields agreed_options(const zbuffer_options& o) {
+  std::string k;
+  for (int v : o.k) k += (k.empty() ? "" : ",") + std::to_string(v);
+  return {{"method", std::string(o.method.name)},
+          {"tiles", o.tiles.automatic ? std::string("auto")
+                                      : std::to_string(o.tiles.columns) + "x" + std::to_string(o.tiles.rows)},
+          {"k", k.empty() ? std::string("default") : k},
+          {"encoding", std::string(to_string(o.encoding))},
+          {"result", o.result.gather ? "gather(" + std::to_string(o.result.root) + ")" : std::string("distributed")},
+          {"width", std::to_string(o.width)},
+          {"height", std::to_string(o.height)},
+          {"check_pixels", o.check_pixels ? "true" : "false"},
+          {"validate", o.validate ? "true" : "false"},
+          {"max_message_bytes", std::to_string(o.max_message_bytes)}};
+}
+
+// The options' own problems (nullopt: none), the same on every rank.
+[[nodiscard]] inline std::optional<error> check_options(const zbuffer_options& o, int ranks) {
+  auto bad = [](const std::string& field, const std::string& value, const std::string& why) {
+    return std::optional<error>(error(-1, "options." + field, value, why));
+  };
+  if (o.width < 1 || o.height < 1)
+    return bad("width x height", std::to_string(o.width) + "x" + std::to_string(o.height), "the screen must not be empty");
+  if (o.result.gather && (o.result.root < 0 || o.result.root >= ranks))
+    return bad("result.root", std::to_string(o.result.root), "not a rank of the " + std::to_string(ranks) + "-rank communicator");
+  if (o.method.tiled && o.tiles.automatic)
+    return bad("tiles", "auto", "the z-buffer compositor takes a fixed tile grid");
+  if (o.method.tiled && (o.tiles.columns < 1 || o.tiles.rows < 1))
+    return bad("tiles", std::to_string(o.tiles.columns) + "x" + std::to_string(o.tiles.rows), "needs at least 1x1 tiles");
+  try {
+    detail::check_chunk_limit(o.max_message_bytes);
+  } catch (const error& e) {
+    return bad(e.field(), e.value(), e.problem());
+  }
+  return std::nullopt;
+}
+
+// One frame's result. Gathered: final_image covers the screen on the root
+// (empty elsewhere). Distributed: `owned` holds this rank's pieces, which
+// together with the other ranks' cover the screen once (far pixels where
+// nothing was drawn). Depth is in every pixel (z), beside the colour.
+template <depth_pixel_format P>
+struct depth_frame {
+  image<P> final_image;
+  std::vector<image<P>> owned;
+  frame_stats stats;
+};
+
+template <depth_pixel_format P>
+class zbuffer_compositor {
+ public:
+  // Collective over comm (duplicated unless options.duplicate_communicator
+  // is false). Problems with the options are reported by the first
+  // composite(), the same on every rank.
+  explicit zbuffer_compositor(MPI_Comm comm, zbuffer_options o = {})
+      : comm_(std::make_unique<detail::owned_comm>(comm, o.duplicate_communicator)),
+        options_(std::move(o)),
+        options_error_(check_options(options_, comm_->size())),
+        fingerprint_(fields_fingerprint(agreed_options(options_))) {}
+
+  [[nodiscard]] int rank() const noexcept { return comm_->rank(); }
+  [[nodiscard]] int size() const noexcept { return comm_->size(); }
+  [[nodiscard]] const zbuffer_options& settings() const noexcept { return options_; }
+  // The last frame's layout (each rank's active bounds; positions = ranks)
+  // and its unordered schedule of the whole screen.
+  [[nodiscard]] const layout& last_layout() const noexcept { return layout_; }
+  [[nodiscard]] const schedule& last_schedule() const noexcept { return schedule_; }
+
+  // Collective: every rank calls it with its partial (inside the screen; any
+  // rect, an empty view for none). frame_number (optional; e.g. the time
+  // step) must then be the same on every rank, as for dsh::mpi::compositor.
+  // Every rank of the communicator must call it (a rank that never calls
+  // leaves the others waiting in MPI; there is no timeout).
+  depth_frame<P> composite(image_view<const P> local, std::optional<std::int64_t> frame_number = {}) {
+    depth_frame<P> f;
+    composite_into(local, f, frame_number);
+    return f;
+  }
+  depth_frame<P> composite(const image<P>& local, std::optional<std::int64_t> frame_number = {}) {
+    return composite(local.const_view(), frame_number);
+  }
+
+  // As composite(), reusing f's images and this compositor's buffers.
+  void composite_into(image_view<const P> local, depth_frame<P>& f, std::optional<std::int64_t> frame_number = {}) {
+    try {
+      run_frame(local, f, frame_number.value_or(frame_record::no_frame_number));
+    } catch (...) {
+      plan_valid_ = false;  // every rank gets here alike (the errors are collective)
+      throw;
+    }
+  }
+
+ private:
+  using zb = zbuffer_blend;
+
+  // Step 1: this rank's record; a problem is held in local_error_.
+  frame_record local_record(image_view<const P> view, std::int64_t frame_number) {
+    frame_record r;
+    r.visibility_position = rank();  // the z-buffer ignores it; positions must only be a permutation
+    r.fingerprint = fingerprint_;
+    r.frame_number = frame_number;
+    local_error_.reset();
+    try {
+      if (options_error_) throw *options_error_;
+      const rect screen{0, 0, options_.width, options_.height};
+      if (!view.empty() && !screen.contains(view.bounds()))
+        throw error(rank(), "view bounds", to_string(view.bounds()),
+                    "outside the " + std::to_string(options_.width) + "x" + std::to_string(options_.height) + " screen");
+      const bool check = options_.check_pixels || options_.validate;
+      const int me = rank();
+      r.active = dsh::detail::active_bounds_with<zb>(view, [&](auto row, int y) {
+        if (!check) return;
+        for (std::size_t i = 0; i < row.size(); ++i) check_depth_pixel(row[i], view.bounds().x0 + int(i), y, me);
+      });
+    } catch (const error& e) {
+      if (options_error_) local_error_ = e;  // every rank's (the same options everywhere): no rank named
+      else local_error_ = error(e.rank() >= 0 ? e.rank() : rank(), e.field(), e.value(), e.problem());
+    } catch (const std::bad_alloc&) {
+      local_error_ = error(rank(), "bounds", "", "out of memory");
+    }
+    r.failed = local_error_ ? 1 : 0;
+    return r;
+  }
+
+  // Step 2: the same verdict on every rank.
+  void agree_on_records() {
+    for (const frame_record& r : records_)
+      if (r.fingerprint != records_[0].fingerprint) throw_fields_mismatch(comm_->get(), records_, agreed_options(options_));
+    if (std::optional<error> skew = frame_number_skew(records_)) throw *skew;
+    std::vector<int> failed;
+    for (int q = 0; q < int(records_.size()); ++q)
+      if (records_[std::size_t(q)].failed) failed.push_back(q);
+    if (!failed.empty()) throw_every_failure(comm_->get(), failed, local_error_);
+  }
+
+  // Step 3: the unordered plan of the whole screen (or last frame's).
+  void plan(held_failure& failure) {
+    layout_from_records(records_, options_.width, options_.height, incoming_, seen_);
+    reused_ = plan_valid_ && incoming_.rects == layout_.rects && incoming_.order == layout_.order &&
+              incoming_.width == layout_.width && incoming_.height == layout_.height;
+    if (reused_) return;
+    plan_valid_ = false;
+    attempt(failure, rank(), "planning", [&] {
+      plan_options po;
+      if (options_.method.tiled) {
+        po.tile_columns = std::min(options_.tiles.columns, options_.width);
+        po.tile_rows = std::min(options_.tiles.rows, options_.height);
+      }
+      po.k = options_.k;
+      po.ordered = false;
+      schedule s = [&] {
+        try {
+          return make_plan(options_.method, incoming_, po);
+        } catch (const error& e) {
+          throw as_options_error(e);
+        }
+      }();
+      if (options_.method.tiled) sort_tasks_by_tile(s);
+      if (options_.validate) validate(incoming_, s);
+      std::swap(layout_, incoming_);
+      schedule_ = std::move(s);
+      hull_ = dsh::detail::buffer_hulls(layout_, schedule_)[std::size_t(rank())];
+      owned_.clear();
+      for (const owner_region& o : schedule_.owners)
+        if (o.owner == rank()) owned_.push_back(o.region);
+      if (!options_.result.gather) unowned_regions_into(unowned_, layout_, schedule_, rank(), unowned_ws_);
+      reserve_exchange<P>(exchange_, layout_, schedule_, rank());
+      if (options_.result.gather && rank() == options_.result.root) reserve_gather_at_root();
+      plan_valid_ = true;
+    }, -1);
+  }
+
+  // The root's buffer for every gather message (the largest each owner's
+  // regions can take, raw), so that the gather allocates nothing.
+  void reserve_gather_at_root() {
+    std::vector<std::int64_t>& pixels = gather_.owner_pixels;
+    std::vector<std::int64_t>& regions = gather_.owner_regions;
+    pixels.assign(std::size_t(size()), 0);
+    regions.assign(std::size_t(size()), 0);
+    for (const owner_region& o : schedule_.owners) {
+      pixels[std::size_t(o.owner)] += o.region.area();
+      ++regions[std::size_t(o.owner)];
+    }
+    std::size_t total = 0;
+    for (int q = 0; q < size(); ++q)
+      if (q != options_.result.root && regions[std::size_t(q)] > 0)
+        total += dsh::mpi::detail::gather_units(std::size_t(raw_message_bytes(regions[std::size_t(q)], pixels[std::size_t(q)], sizeof(P))) +
+                                                region_trailer_bytes(std::size_t(regions[std::size_t(q)]))) *
+                 dsh::mpi::detail::gather_unit;
+    gather_.all.reserve(total);
+  }
+
+  // Step 6, gathered: every owner's regions (clipped to its buffer, the
+  // pixels it may hold) to the root in one MPI_Gatherv; the root's image
+  // starts at the far pixel. Returns the bytes this rank copied.
+  std::int64_t gather_result(depth_frame<P>& f, held_failure& failure) {
+    const int me = rank(), n = size(), root = options_.result.root;
+    std::int64_t copied = 0;
+    std::vector<rect>& sent = gather_.sent;
+    dsh::mpi::detail::clip_regions_into(sent, owned_, buffer_.bounds());
+    if (me != root) {
+      f.final_image = image<P>();
+      attempt(failure, me, "gather", [&] {
+        if (sent.empty()) {
+          gather_.message.clear();
+          return;
+        }
+        build_message<P, P, zb>(gather_.message, buffer_.const_view(), sent, options_.encoding, scratch_);
+        dsh::mpi::detail::append_region_trailer(gather_.message, sent);
+      });
+      // A failed rank sends nothing; the frame statistics then carry its
+      // failure to every rank (step 7), so the root need not tell.
+      if (failure.any()) gather_.message.clear();
+      const std::size_t bytes = gather_.message.size();
+      dsh::mpi::detail::gather_messages(comm_->get(), me, n, root, gather_.message, bytes, gather_.all, gather_.sizes,
+                                        gather_.at, gather_.counts, gather_.displs);
+      return 0;
+    }
+    bool ready = false;
+    attempt(failure, me, "gather", [&] {
+      image<P>& img = f.final_image;
+      img.reshape(layout_.screen());
+      std::fill(img.pixels().begin(), img.pixels().end(), far_pixel<P>());
+      for (const rect& r : sent) copied += copy_pixels(buffer_.const_view().subview(r), img.view()).area() * std::int64_t(sizeof(P));
+      ready = true;
+    });
+    gather_.message.clear();
+    dsh::mpi::detail::gather_messages(comm_->get(), me, n, root, gather_.message, 0, gather_.all, gather_.sizes, gather_.at,
+                                      gather_.counts, gather_.displs);
+    if (!ready || failure.any()) return copied;
+    for (int q = 0; q < n; ++q) {
+      const std::size_t bytes = std::size_t(gather_.sizes[std::size_t(q)]);
+      if (q == root || bytes == 0) continue;
+      attempt(failure, me, "gather", [&] {
+        std::span<const std::byte> msg(gather_.all.data() + gather_.at[std::size_t(q)], bytes);
+        dsh::mpi::detail::read_region_trailer(gather_.named, msg, layout_.screen(), q);
+        parse_message_into<P>(gather_.pieces, msg, gather_.named, q);
+        for (const piece_view& p : gather_.pieces) {
+          copy_piece<P, P, zb>(f.final_image.view(), p);
+          copied += p.region.area() * std::int64_t(sizeof(P));
+        }
+      });
+    }
+    return copied;
+  }
+
+  // Step 6, distributed: this rank's owner regions and the unowned pixels it
+  // takes (far), as pieces.
+  std::int64_t keep_result(depth_frame<P>& f) {
+    std::int64_t copied = 0;
+    f.final_image = image<P>();
+    f.owned.resize(owned_.size() + unowned_.size());
+    for (std::size_t i = 0; i < f.owned.size(); ++i) {
+      const rect& r = i < owned_.size() ? owned_[i] : unowned_[i - owned_.size()];
+      image<P>& piece = f.owned[i];
+      piece.reshape(r);
+      std::fill(piece.pixels().begin(), piece.pixels().end(), far_pixel<P>());
+      if (i < owned_.size()) copied += copy_pixels(buffer_.const_view(), piece.view()).area() * std::int64_t(sizeof(P));
+    }
+    return copied;
+  }
+
+  void run_frame(image_view<const P> view, depth_frame<P>& f, std::int64_t frame_number) {
+    const double t0 = MPI_Wtime();
+    const frame_record mine = local_record(view, frame_number);
+    const double m0 = MPI_Wtime();
+    exchange_records(comm_->get(), mine, record_ints_, records_);
+    const double metadata = MPI_Wtime() - m0;
+    double waited = metadata;
+    agree_on_records();
+    held_failure failure;
+    const double p0 = MPI_Wtime();
+    plan(failure);
+    const double planning = MPI_Wtime() - p0;
+    std::int64_t copied = 0;
+    attempt(failure, rank(), "buffers", [&] {
+      copied = fill_working_buffer<P, P, zb>(buffer_, layout_, hull_, rank(), view);
+    });
+    const double a0 = MPI_Wtime();
+    agree(comm_->get(), failure.own);
+    waited += MPI_Wtime() - a0;
+    const double t1 = MPI_Wtime();
+    const exchange_options eo{options_.encoding, exchange_tag_base, options_.max_message_bytes};
+    traffic t = exchange<P, P, zb>(comm_->get(), layout_, schedule_, buffer_, eo, exchange_, nullptr, failure);
+    t.note_copied(copied);
+    waited += exchange_.waited;
+    const double t2 = MPI_Wtime();
+    if (options_.result.gather) {
+      t.note_copied(gather_result(f, failure));
+    } else {
+      attempt(failure, rank(), "result", [&] { t.note_copied(keep_result(f)); });
+    }
+    const double t3 = MPI_Wtime();
+    const std::string name(depth_traits<P>::name);
+    f.stats = local_frame_stats(options_.method.name, name, name, size(), schedule_, t, t1 - t0, t2 - t1, t3 - t2, t3 - t0);
+    f.stats.compute_seconds = std::max(0.0, (t3 - t0) - waited);
+    f.stats.root = options_.result.gather ? options_.result.root : -1;
+    f.stats.metadata_seconds = metadata;
+    f.stats.planning_seconds = planning;
+    f.stats.local_metadata_bytes = std::int64_t(frame_record::ints * sizeof(int)) * size();
+    f.stats.local_plan_reused = reused_;
+    reduce_frame_stats(comm_->get(), f.stats, failure, stats_op_.get());
+  }
+
+  std::unique_ptr<detail::owned_comm> comm_;
+  zbuffer_options options_;
+  std::optional<error> options_error_;
+  std::uint32_t fingerprint_ = 0;
+  std::optional<error> local_error_;
+  std::vector<int> record_ints_, seen_;
+  std::vector<frame_record> records_;
+  layout layout_, incoming_;
+  schedule schedule_;
+  bool plan_valid_ = false, reused_ = false;
+  rect hull_{};
+  std::vector<rect> owned_, unowned_;
+  unowned_workspace unowned_ws_;
+  image<P> buffer_;
+  exchange_workspace exchange_;
+  gather_workspace gather_;
+  std::vector<P> scratch_;
+  stats_reduction_op stats_op_;
+};
+
+}  // namespace dsh::mpi
