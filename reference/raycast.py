@@ -24,6 +24,18 @@ only Python loop is over sample indices). The conventions are dsh's
 * Compositing: C += (1 - A) c, A += (1 - A) a' (front to back).
 
 Output: H x W x 4 premultiplied RGBA, float64.
+
+Isosurfaces (--mode isosurface --iso VALUE, or the scene's isosurface.value;
+examples/04-volume-render/raycast.hpp): the first sample of the same grid
+whose trilinear value is >= VALUE is the hit, shaded with a headlight and
+two-sided Lambert, colour x (0.2 + 0.8 |N . L|) (N: central differences on
+the voxel grid, interpolated trilinearly, divided by the spacing, normalized;
+a zero gradient faces the light; colour: isosurface.colour, default 0.9
+grey), at
+depth z = (t - (D - r)) / (2 r) (t along the ray, D the eye's distance to the
+box centre, r the box's bounding radius). No hit: colour 0, z = 1. Output:
+H x W x 4 (r, g, b, z), float64, whose float32 rounding dsh-render's
+composite equals exactly.
 """
 import argparse
 import json
@@ -154,60 +166,100 @@ def slab(o, d, lo, hi):
     return np.maximum(tmin, 0.0), tmax
 
 
-def trilinear(vol, u):
-    """Trilinear value at voxel coordinates u (M, 3) = (x, y, z), inside [0, n - 1]."""
+def cell(vol, u):
+    """The cells (M, 3) = (x, y, z) of voxel coordinates u inside [0, n - 1] (the last one clamped
+    to n - 2) and the fractions in them."""
     nz, ny, nx = vol.shape
     idx = np.floor(u).astype(np.int64)
     for a, n in enumerate((nx, ny, nz)):
         idx[:, a] = np.minimum(idx[:, a], n - 2)
-    f = u - idx
-    ix, iy, iz = idx[:, 0], idx[:, 1], idx[:, 2]
+    return idx, u - idx
+
+
+def interpolate(v, f):
+    """Trilinear interpolation of v(dx, dy, dz) (arrays over the cells) at fractions f."""
     fx, fy, fz = f[:, 0], f[:, 1], f[:, 2]
-    v000 = vol[iz, iy, ix]
-    v100 = vol[iz, iy, ix + 1]
-    v010 = vol[iz, iy + 1, ix]
-    v110 = vol[iz, iy + 1, ix + 1]
-    v001 = vol[iz + 1, iy, ix]
-    v101 = vol[iz + 1, iy, ix + 1]
-    v011 = vol[iz + 1, iy + 1, ix]
-    v111 = vol[iz + 1, iy + 1, ix + 1]
-    c00 = v000 * (1 - fx) + v100 * fx
-    c10 = v010 * (1 - fx) + v110 * fx
-    c01 = v001 * (1 - fx) + v101 * fx
-    c11 = v011 * (1 - fx) + v111 * fx
+    c00 = v(0, 0, 0) * (1 - fx) + v(1, 0, 0) * fx
+    c10 = v(0, 1, 0) * (1 - fx) + v(1, 1, 0) * fx
+    c01 = v(0, 0, 1) * (1 - fx) + v(1, 0, 1) * fx
+    c11 = v(0, 1, 1) * (1 - fx) + v(1, 1, 1) * fx
     c0 = c00 * (1 - fy) + c10 * fy
     c1 = c01 * (1 - fy) + c11 * fy
     return c0 * (1 - fz) + c1 * fz
 
 
-def classify(tf, values, step):
-    """Premultiplied sample colours (M, 4) from the transfer function."""
+def trilinear(vol, u):
+    """Trilinear value at voxel coordinates u (M, 3) = (x, y, z), inside [0, n - 1]."""
+    idx, f = cell(vol, u)
+    ix, iy, iz = idx[:, 0], idx[:, 1], idx[:, 2]
+    return interpolate(lambda dx, dy, dz: vol[iz + dz, iy + dy, ix + dx], f)
+
+
+def classify(tf, values, step, shade=None):
+    """Premultiplied sample colours (M, 4) from the transfer function; with shade (M,), the colour
+    (not the opacity) times it."""
     pts = np.asarray(tf["points"], dtype=np.float64)
     lo, hi = (float(v) for v in tf["range"])
     x = (values - lo) / (hi - lo)
     r, g, b, a = (np.interp(x, pts[:, 0], pts[:, c]) for c in range(1, 5))
     a = np.clip(a, 0.0, 1.0)
     a = 1.0 - (1.0 - a) ** step
+    if shade is not None:
+        r, g, b = r * shade, g * shade, b * shade
     return np.stack([r * a, g * a, b * a, a], axis=1)
 
 
-def render(vol, spacing, scene, early_termination=None):
-    """The whole ray cast: H x W x 4 premultiplied RGBA (float64)."""
+def trilinear_gradient(vol, u):
+    """The gradient (gx, gy, gz) at voxel coordinates u (M, 3), per voxel units: central differences
+    (v[i+1] - v[i-1]) / 2 on the voxel grid (indices clamped to the volume), interpolated trilinearly."""
+    idx, f = cell(vol, u)
+    size = vol.shape[::-1]  # (nx, ny, nz)
+    out = []
+    for axis in range(3):
+        def v(dx, dy, dz):
+            hi = [idx[:, 0] + dx, idx[:, 1] + dy, idx[:, 2] + dz]
+            lo = list(hi)
+            hi[axis] = np.minimum(hi[axis] + 1, size[axis] - 1)
+            lo[axis] = np.maximum(lo[axis] - 1, 0)
+            return (vol[hi[2], hi[1], hi[0]] - vol[lo[2], lo[1], lo[0]]) * 0.5
+        out.append(interpolate(v, f))
+    return out
+
+
+def lambert(vol, u, d, s):
+    """Headlight, two-sided Lambert: 0.2 + 0.8 |N . L| at voxel coordinates u for unit ray directions d
+    (N: trilinear_gradient in world units, normalized; a zero gradient faces the light)."""
+    gx, gy, gz = trilinear_gradient(vol, u)
+    wx, wy, wz = gx / s[0], gy / s[1], gz / s[2]
+    length = np.sqrt(wx * wx + wy * wy + wz * wz)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        facing = np.where(length > 0, np.abs(wx * d[:, 0] + wy * d[:, 1] + wz * d[:, 2]) / length, 1.0)
+    return 0.2 + 0.8 * facing
+
+
+def setup(vol, spacing, scene):
+    """The ray casts' common part: image size, spacing s, voxel counts n, the volume box, the camera,
+    its rays (o, d), their entries and exits (t0, t1) and the sample distance delta."""
     width, height = (int(v) for v in scene["image"])
     if min(vol.shape) < 2:
         raise SceneError("volume: every axis needs at least 2 voxels, got shape %s" % (vol.shape,))
     s = np.array([spacing["x"], spacing["y"], spacing["z"]], dtype=np.float64)
     nz, ny, nx = vol.shape
-    n = np.array([nx, ny, nz], dtype=np.float64)
-    lo = np.zeros(3)
-    hi = np.array([(nx - 1) * s[0], (ny - 1) * s[1], (nz - 1) * s[2]])
-    cam = orbit_camera(lo, hi, width, height, scene["camera"])
-    o, d = camera_rays(cam, width, height)
-    t0, t1 = slab(o, d, lo, hi)
-    delta = float(scene["step"]) * float(np.min(s))
-    step = float(scene["step"])
-    tf = scene["transfer_function"]
-    out = np.zeros((o.shape[0], 4))
+    g = dict(width=width, height=height, s=s, n=np.array([nx, ny, nz], dtype=np.float64), lo=np.zeros(3),
+             hi=np.array([(nx - 1) * s[0], (ny - 1) * s[1], (nz - 1) * s[2]]))
+    g["cam"] = orbit_camera(g["lo"], g["hi"], width, height, scene["camera"])
+    g["o"], g["d"] = camera_rays(g["cam"], width, height)
+    g["t0"], g["t1"] = slab(g["o"], g["d"], g["lo"], g["hi"])
+    g["delta"] = float(scene["step"]) * float(np.min(s))
+    return g
+
+
+def march(g, visit):
+    """Sample k = 0, 1, ... of every ray of setup() g at once: visit(active, t, u, inside) gets the
+    rays still near the box, their sample distances and voxel coordinates, and which samples lie in
+    the volume (0 <= u <= n - 1); it returns the rays to keep marching (a mask of active), or None
+    for all."""
+    o, d, t0, t1, delta, s, n = (g[k] for k in ("o", "d", "t0", "t1", "delta", "s", "n"))
     active = np.nonzero(t1 >= t0)[0]
     k = 0
     while active.size:
@@ -216,17 +268,66 @@ def render(vol, spacing, scene, early_termination=None):
         active, t = active[keep], t[keep]
         if not active.size:
             break
-        p = o[active] + t[:, None] * d[active]
-        u = p / s
+        u = (o[active] + t[:, None] * d[active]) / s
         inside = np.all((u >= 0.0) & (u <= n - 1.0), axis=1)
+        kept = visit(active, t, u, inside)
+        if kept is not None:
+            active = active[kept]
+        k += 1
+
+
+def render_isosurface(vol, spacing, scene, iso):
+    """First hits of the surface value >= iso: H x W x 4 (r, g, b, z), float64."""
+    g = setup(vol, spacing, scene)
+    width, height, s, lo, hi, cam, o, d = (g[k] for k in ("width", "height", "s", "lo", "hi", "cam", "o", "d"))
+    colour = [float(c) for c in scene.get("isosurface", {}).get("colour", [0.9, 0.9, 0.9])]
+    # The depth mapping (raycast.hpp's depth_range), operation for operation.
+    ex, ey, ez = (float(hi[i] - lo[i]) for i in range(3))
+    r = 0.5 * math.sqrt(ex * ex + ey * ey + ez * ez)
+    cx, cy, cz = (0.5 * (float(lo[i]) + float(hi[i])) - cam["eye"][i] for i in range(3))
+    near = math.sqrt(cx * cx + cy * cy + cz * cz) - r
+    span = 2.0 * r
+    out = np.zeros((o.shape[0], 4))
+    out[:, 3] = 1.0
+
+    def visit(active, t, u, inside):
+        hit = np.zeros(active.shape, dtype=bool)
+        if inside.any():
+            hit[inside] = trilinear(vol, u[inside]) >= iso
+        if hit.any():
+            idx = active[hit]
+            shade = lambert(vol, u[hit], d[idx], s)
+            for c in range(3):
+                out[idx, c] = colour[c] * shade
+            out[idx, 3] = (t[hit] - near) / span
+        return ~hit
+
+    march(g, visit)
+    return out.reshape(height, width, 4)
+
+
+def render(vol, spacing, scene, early_termination=None):
+    """The whole ray cast: H x W x 4 premultiplied RGBA (float64); with scene "shading": true, each
+    sample's colour lit by lambert()."""
+    g = setup(vol, spacing, scene)
+    width, height, s, o, d = (g[k] for k in ("width", "height", "s", "o", "d"))
+    shading = bool(scene.get("shading", False))
+    step = float(scene["step"])
+    tf = scene["transfer_function"]
+    out = np.zeros((o.shape[0], 4))
+
+    def visit(active, t, u, inside):
         if early_termination is not None:
             inside &= out[active, 3] < early_termination
         idx = active[inside]
         if idx.size:
-            c = classify(tf, trilinear(vol, u[inside]), step)
+            ui = u[inside]
+            c = classify(tf, trilinear(vol, ui), step, lambert(vol, ui, d[idx], s) if shading else None)
             transmit = 1.0 - out[idx, 3]
             out[idx] += transmit[:, None] * c
-        k += 1
+        return None
+
+    march(g, visit)
     return out.reshape(height, width, 4)
 
 
@@ -244,12 +345,20 @@ def main():
     p.add_argument("--out", required=True, help="H x W x 4 premultiplied RGBA float64 .npy")
     p.add_argument("--png", help="also write the 8-bit image over the scene background")
     p.add_argument("--early-termination", type=float, default=None, help="stop rays at this opacity")
+    p.add_argument("--mode", choices=["volume", "isosurface"], default="volume")
+    p.add_argument("--iso", type=float, default=None, help="isosurface value (default: the scene's isosurface.value)")
     a = p.parse_args()
     try:
         vol, file_spacing = load_volume(a.volume)
         scene = load_scene(a.scene)
         spacing = scene.get("spacing") or file_spacing or {"x": 1.0, "y": 1.0, "z": 1.0}
-        img = render(vol, spacing, scene, a.early_termination)
+        if a.mode == "isosurface":
+            iso = a.iso if a.iso is not None else scene.get("isosurface", {}).get("value")
+            if iso is None:
+                raise SceneError("--mode isosurface needs a value: --iso VALUE or the scene's isosurface.value")
+            img = render_isosurface(vol, spacing, scene, float(iso))
+        else:
+            img = render(vol, spacing, scene, a.early_termination)
     except (SceneError, OSError, KeyError) as e:
         print("raycast.py: error: %s" % e, file=sys.stderr)
         return 2
@@ -257,7 +366,13 @@ def main():
     if a.png:
         from PIL import Image  # PyPI pillow
 
-        Image.fromarray(to_8bit(img, scene["background"])).save(a.png)
+        if a.mode == "isosurface":
+            drawn = img[..., 3:4] < 1.0
+            bg = np.asarray(scene["background"], dtype=np.float64)[:3]
+            rgb = np.where(drawn, img[..., :3], bg)
+            Image.fromarray(np.rint(np.clip(rgb, 0.0, 1.0) * 255.0).astype(np.uint8)).save(a.png)
+        else:
+            Image.fromarray(to_8bit(img, scene["background"])).save(a.png)
     return 0
 
 

@@ -202,10 +202,16 @@ if(TARGET dsh-render)
   # Data the test reads and never downloads: .ci/fetch-test-data.sh fetches it (.ci/test runs it first).
   set(DSH_TEST_DATA ${PROJECT_SOURCE_DIR}/.cache/test-data CACHE PATH "Test data folder filled by .ci/fetch-test-data.sh")
   add_test(NAME "render: dsh-render vs the oracle, n = 1..8, every method and wire format"
-           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/render
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/render/test_render.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties("render: dsh-render vs the oracle, n = 1..8, every method and wire format" PROPERTIES
     TIMEOUT 1800 ENVIRONMENT "DSH_RENDER=$<TARGET_FILE:dsh-render>;MPIEXEC=${MPIEXEC_EXECUTABLE};DSH_TEST_DATA=${DSH_TEST_DATA}")
+  add_test(NAME "render: isosurfaces by depth, grid and interleaved slabs, equal the oracle bit for bit, n = 1..8"
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/render/test_isosurface.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties("render: isosurfaces by depth, grid and interleaved slabs, equal the oracle bit for bit, n = 1..8"
+    PROPERTIES TIMEOUT 1200
+    ENVIRONMENT "DSH_RENDER=$<TARGET_FILE:dsh-render>;MPIEXEC=${MPIEXEC_EXECUTABLE};DSH_TEST_DATA=${DSH_TEST_DATA}")
 endif()
 
 if(TARGET dsh-mpi-minimal)

@@ -4,10 +4,21 @@
 //   mpiexec -n N build/bin/dsh-render --volume FILE --scene scene.json --method dsh-rf --tiles 8x8
 //           --wire rgba32f --out DIR [--grid BXxBYxBZ] [--orbit 24] [--early-termination 0.99]
 //           [--no-skip] [--threads T] [--cost-model LATENCY,PER_BYTE,PER_PIXEL,PER_PIECE]
+//           [--mode volume|isosurface] [--iso VALUE] [--decompose grid|interleaved] [--slabs K]
 //
-// Volume: .npy, .npz or NIfTI (.nii, .nii.gz). Each rank reads only its block
-// plus a one-voxel ghost layer. Writes DIR/image.png (8-bit over the
-// background), DIR/image.npy (float32 premultiplied RGBA) and DIR/stats.json.
+// --mode volume (default): emission-absorption ray casting of translucent
+// blocks, composited with over in visibility order (dsh::mpi::compositor).
+// --mode isosurface: the first hit of the surface value >= VALUE, shaded
+// (raycast.hpp), composited by depth (dsh::mpi::zbuffer_compositor, colour +
+// float depth): no visibility order is needed, so the pieces may interleave
+// along rays: --decompose interleaved cuts the volume into K slabs per rank
+// along z and gives rank q every n-th slab (q, q + n, ...), which only depth
+// compositing can merge (each rank first merges its own slabs by depth).
+//
+// Volume: .npy, .npz or NIfTI (.nii, .nii.gz). Each rank reads only its
+// blocks plus a one-voxel ghost layer. Writes DIR/image.png (8-bit over the
+// background), DIR/image.npy (float32: premultiplied RGBA, or with
+// isosurfaces r, g, b and depth z) and DIR/stats.json.
 // With --orbit N it renders N views 15 degrees apart about the body (z) axis,
 // writes the first view's images and reports averages over all views.
 // Failures on one rank (a block or a partial image it cannot allocate) are
@@ -36,6 +47,7 @@
 #include <CLI/CLI.hpp>
 
 #include "dsh/mpi/compositor.hpp"
+#include "dsh/mpi/zbuffer_compositor.hpp"
 #include "dsh/scene/order.hpp"
 #include "dsh/svg.hpp"
 #include "raycast.hpp"
@@ -95,7 +107,10 @@ std::array<int, 3> choose_grid(int n, const volume_geometry& g) {
   return b;
 }
 
-void write_npy(const std::string& path, const dsh::image<dsh::rgba32f>& img) {
+// H x W x 4 float32: rgba32f, or rgbz32f (r, g, b, z).
+template <class P>
+void write_npy(const std::string& path, const dsh::image<P>& img) {
+  static_assert(sizeof(P) == 16, "four float channels");
   std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(img.height()) + ", " +
                        std::to_string(img.width()) + ", 4), }";
   while ((10 + header.size() + 1) % 64 != 0) header += ' ';
@@ -110,14 +125,20 @@ void write_npy(const std::string& path, const dsh::image<dsh::rgba32f>& img) {
   f.write(reinterpret_cast<const char*>(img.pixels().data()), std::streamsize(img.pixels().size_bytes()));
 }
 
-// 8-bit RGB over the background, rounded to nearest (ties to even), in double.
-void write_png(const std::string& path, const dsh::image<dsh::rgba32f>& img, const std::array<double, 3>& bg) {
+// 8-bit RGB over the background, rounded to nearest (ties to even), in
+// double: a premultiplied pixel over it, or a depth pixel's colour where
+// something was drawn (the background at the far pixel).
+template <class P>
+void write_png(const std::string& path, const dsh::image<P>& img, const std::array<double, 3>& bg) {
   std::vector<unsigned char> rgb(std::size_t(img.width()) * std::size_t(img.height()) * 3);
   std::size_t i = 0;
-  for (const dsh::rgba32f& p : img.pixels()) {
+  for (const P& p : img.pixels()) {
     const double c[3] = {p.r, p.g, p.b};
+    double behind = 1.0;  // how much of the background shows
+    if constexpr (std::is_same_v<P, dsh::rgba32f>) behind = 1.0 - double(p.a);
+    else behind = p == dsh::far_pixel<P>() ? 1.0 : 0.0;
     for (int k = 0; k < 3; ++k) {
-      const double v = std::clamp(c[k] + (1.0 - double(p.a)) * bg[std::size_t(k)], 0.0, 1.0);
+      const double v = std::clamp(c[k] + behind * bg[std::size_t(k)], 0.0, 1.0);
       rgb[i++] = static_cast<unsigned char>(std::nearbyint(v * 255.0));
     }
   }
@@ -174,6 +195,26 @@ void agree(const std::string& failure, int me, int n) {
   throw dsh::error("rank " + std::to_string(first) + ": " + text);
 }
 
+// Isosurfaces: this rank's blocks' first hits, merged by depth over the
+// union of their rects (one block: its image itself).
+dsh::image<dsh::rgbz32f> first_hits(const std::vector<block_renderer>& renderers, const dsh::camera& cam,
+                                    render_counters& counters) {
+  if (renderers.size() == 1) return renderers[0].render_isosurface(cam, counters);
+  std::vector<dsh::image<dsh::rgbz32f>> parts;
+  dsh::rect all{};
+  for (const block_renderer& r : renderers) {
+    parts.push_back(r.render_isosurface(cam, counters));
+    all = dsh::unite(all, parts.back().bounds());
+  }
+  dsh::image<dsh::rgbz32f> merged(all);  // the far pixel everywhere
+  for (const dsh::image<dsh::rgbz32f>& part : parts) {
+    const dsh::rect r = part.bounds();
+    for (int y = r.y0; y < r.y1; ++y)
+      for (int x = r.x0; x < r.x1; ++x) merged.at(x, y) = dsh::zmin(merged.at(x, y), part.at(x, y));
+  }
+  return merged;
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0 : v[v.size() / 2];
@@ -182,15 +223,22 @@ double median(std::vector<double> v) {
 int run(int argc, char** argv, int me, int n) {
   CLI::App app{"dsh-render: sort-last parallel volume rendering (segmented ray casting + dsh compositing)"};
   std::string volume_path, scene_path, method = "dsh-rf", tiles = "8x8", wire = "rgba32f", out_dir = "out", grid_text, svg,
-      cost_model_text;
-  int orbit = 1, threads = 0;
+      cost_model_text, mode = "volume", decompose = "grid";
+  int orbit = 1, threads = 0, slabs = 2;
   double early = 2.0;
+  std::optional<double> iso_option;
   bool no_skip = false, validate = false;
   app.add_option("--volume", volume_path, "volume file (.npy, .npz, .nii, .nii.gz)")->required();
   app.add_option("--scene", scene_path, "scene JSON")->required();
   app.add_option("--method", method, "dsh-rf, dsh-sf, bswap, radixk, direct or tree")->capture_default_str();
   app.add_option("--tiles", tiles, "TXxTY or auto")->capture_default_str();
-  app.add_option("--wire", wire, "rgba32f, rgba16f or rgba8")->capture_default_str();
+  app.add_option("--wire", wire, "rgba32f, rgba16f or rgba8 (isosurfaces: rgbz32f)")->capture_default_str();
+  app.add_option("--mode", mode, "volume (translucent, over) or isosurface (opaque first hit, z-buffer)")
+      ->capture_default_str();
+  app.add_option("--iso", iso_option, "isosurface value (default: the scene's isosurface.value)");
+  app.add_option("--decompose", decompose, "grid (one block per rank) or interleaved (isosurfaces: every n-th z slab)")
+      ->capture_default_str();
+  app.add_option("--slabs", slabs, "with --decompose interleaved: z slabs per rank")->capture_default_str();
   app.add_option("--out", out_dir, "output folder")->capture_default_str();
   app.add_option("--grid", grid_text, "block grid BXxBYxBZ (default: chosen from the rank count)");
   app.add_option("--orbit", orbit, "views 15 degrees apart about the z axis")->capture_default_str();
@@ -212,6 +260,28 @@ int run(int argc, char** argv, int me, int n) {
   }
   // Checked before anything is rendered or written.
   if (orbit < 1) throw dsh::error(-1, "--orbit", std::to_string(orbit), "need at least 1 view");
+  if (mode != "volume" && mode != "isosurface") throw dsh::error(-1, "--mode", mode, "expected volume or isosurface");
+  const bool isosurface = mode == "isosurface";
+  if (decompose != "grid" && decompose != "interleaved")
+    throw dsh::error(-1, "--decompose", decompose, "expected grid or interleaved");
+  const bool interleaved = decompose == "interleaved";
+  if (interleaved && !isosurface)
+    throw dsh::error(-1, "--decompose", decompose,
+                     "needs --mode isosurface: interleaved slabs overlap along rays, and only depth compositing "
+                     "merges such pieces (over needs one convex block per rank in visibility order)");
+  if (interleaved && !grid_text.empty())
+    throw dsh::error(-1, "--grid", grid_text, "applies to --decompose grid only");
+  if (!interleaved && app.count("--slabs") > 0)
+    throw dsh::error(-1, "--slabs", std::to_string(slabs), "applies to --decompose interleaved only");
+  if (slabs < 1) throw dsh::error(-1, "--slabs", std::to_string(slabs), "need at least 1 slab per rank");
+  if (isosurface && app.count("--wire") > 0 && wire != "rgbz32f")
+    throw dsh::error(-1, "--wire", wire, "isosurfaces composite colour + float depth: rgbz32f");
+  if (!isosurface && wire == "rgbz32f")
+    throw dsh::error(-1, "--wire", wire, "is a depth format: use it with --mode isosurface");
+  if (isosurface) wire = "rgbz32f";
+  if (!isosurface && iso_option) throw dsh::error(-1, "--iso", dsh::detail::to_text(*iso_option), "needs --mode isosurface");
+  if (isosurface && early <= 1)
+    throw dsh::error(-1, "--early-termination", dsh::detail::to_text(early), "applies to --mode volume only");
 #ifdef _OPENMP
   // Default: share the node's cores among the ranks on it (unless OMP_NUM_THREADS says otherwise).
   if (threads <= 0 && std::getenv("OMP_NUM_THREADS") == nullptr) {
@@ -225,6 +295,10 @@ int run(int argc, char** argv, int me, int n) {
   if (threads > 0) omp_set_num_threads(threads);
 #endif
   const scene sc = read_scene(scene_path);
+  const std::optional<double> iso = iso_option ? iso_option : sc.isosurface.value;
+  if (isosurface && !iso)
+    throw dsh::error(-1, "--iso", "", "--mode isosurface needs a value: --iso VALUE or the scene's isosurface.value");
+  if (iso && !std::isfinite(*iso)) throw dsh::error(-1, "--iso", dsh::detail::to_text(*iso), "must be a finite number");
   const volume_info info = read_info(volume_path);
   volume_geometry g;
   g.n = {info.shape[2], info.shape[1], info.shape[0]};
@@ -238,13 +312,19 @@ int run(int argc, char** argv, int me, int n) {
     if (g.n[std::size_t(a)] < 2)
       throw dsh::error(-1, "volume", volume_path, "every axis needs at least 2 voxels");
   check_sampling(g, sc.step);
-  const std::array<int, 3> b = grid_text.empty() ? choose_grid(n, g) : [&] {
+  // Grid: one block per rank. Interleaved: slabs x n slabs along z, rank q
+  // holding slabs q, q + n, q + 2n, ...
+  const std::string voxels = std::to_string(g.n[0]) + "x" + std::to_string(g.n[1]) + "x" + std::to_string(g.n[2]);
+  if (interleaved && std::int64_t(slabs) * n > g.n[2] - 1)
+    throw dsh::error(-1, "--slabs", std::to_string(slabs),
+                     std::to_string(slabs) + " slabs per rank x " + std::to_string(n) + " ranks is more than the " +
+                         std::to_string(g.n[2] - 1) + " voxel intervals along z of the " + voxels + " voxel volume");
+  const std::array<int, 3> b = interleaved ? std::array<int, 3>{1, 1, slabs * n} : grid_text.empty() ? choose_grid(n, g) : [&] {
     const auto v = parse_ints(grid_text, "--grid", 3);
     return std::array<int, 3>{v[0], v[1], v[2]};
   }();
   const std::string b_text = std::to_string(b[0]) + "x" + std::to_string(b[1]) + "x" + std::to_string(b[2]);
-  const std::string voxels = std::to_string(g.n[0]) + "x" + std::to_string(g.n[1]) + "x" + std::to_string(g.n[2]);
-  if (std::int64_t(b[0]) * b[1] * b[2] != n)
+  if (!interleaved && std::int64_t(b[0]) * b[1] * b[2] != n)
     throw dsh::error(-1, "--grid", grid_text, "needs exactly one block per rank (" + std::to_string(n) + ")");
   for (int a = 0; a < 3; ++a)
     if (b[std::size_t(a)] > g.n[std::size_t(a)] - 1) {
@@ -256,26 +336,36 @@ int run(int argc, char** argv, int me, int n) {
     }
   const block_decomposition decomposition(g, b);
   const dsh::block_grid& blocks = decomposition.grid;
-  const block_extent e = decomposition.block(me);
+  std::vector<block_extent> extents;  // this rank's blocks
+  if (interleaved) {
+    for (int j = me; j < b[2]; j += n) extents.push_back(decomposition.block(j));
+  } else {
+    extents.push_back(decomposition.block(me));
+  }
 
-  // Read this block (+ ghost). Read failures and non-finite voxels are agreed
-  // on by all ranks, so every rank throws the same error and nobody waits.
-  block_data data;
+  // Read this rank's blocks (+ ghost). Read failures and non-finite voxels
+  // are agreed on by all ranks, so every rank throws the same error and
+  // nobody waits.
+  std::vector<block_data> data(extents.size());
   std::string read_failure;
   try {
-    data = read_block(volume_path, {e.lo[2], e.lo[1], e.lo[0]}, {e.hi[2], e.hi[1], e.hi[0]});
+    for (std::size_t i = 0; i < extents.size(); ++i) {
+      const read_range e = block_read_range(g, extents[i], isosurface || sc.shading);
+      data[i] = read_block(volume_path, {e.lo[2], e.lo[1], e.lo[0]}, {e.hi[2], e.hi[1], e.hi[0]});
+    }
   } catch (const std::exception&) {
     read_failure = failure_text("volume block");
   }
   agree(read_failure, me, n);
   long long first_bad = std::numeric_limits<long long>::max();
-  for (std::size_t i = 0; i < data.values.size(); ++i)
-    if (!std::isfinite(data.values[i])) {
-      const std::int64_t x = std::int64_t(i) % data.dims[2], y = (std::int64_t(i) / data.dims[2]) % data.dims[1],
-                         z = std::int64_t(i) / (data.dims[2] * data.dims[1]);
-      const long long linear = ((z + data.origin[0]) * info.shape[1] + (y + data.origin[1])) * info.shape[2] + x + data.origin[2];
-      first_bad = std::min(first_bad, linear);
-    }
+  for (const block_data& d : data)
+    for (std::size_t i = 0; i < d.values.size(); ++i)
+      if (!std::isfinite(d.values[i])) {
+        const std::int64_t x = std::int64_t(i) % d.dims[2], y = (std::int64_t(i) / d.dims[2]) % d.dims[1],
+                           z = std::int64_t(i) / (d.dims[2] * d.dims[1]);
+        const long long linear = ((z + d.origin[0]) * info.shape[1] + (y + d.origin[1])) * info.shape[2] + x + d.origin[2];
+        first_bad = std::min(first_bad, linear);
+      }
   MPI_Allreduce(MPI_IN_PLACE, &first_bad, 1, MPI_LONG_LONG, MPI_MIN, MPI_COMM_WORLD);
   if (first_bad != std::numeric_limits<long long>::max()) {
     const long long x = first_bad % info.shape[2], y = (first_bad / info.shape[2]) % info.shape[1],
@@ -288,10 +378,15 @@ int run(int argc, char** argv, int me, int n) {
   render_options ro;
   ro.skip_empty = !no_skip;
   ro.early_termination = early;
-  std::optional<block_renderer> renderer;
+  if (isosurface) {
+    ro.iso = iso;
+    ro.iso_colour = sc.isosurface.colour;
+  }
+  std::vector<block_renderer> renderers;  // they refer to data's blocks, which stay where they are
   std::string renderer_failure;
   try {
-    renderer.emplace(g, e, data, sc, ro);
+    renderers.reserve(extents.size());
+    for (std::size_t i = 0; i < extents.size(); ++i) renderers.emplace_back(g, extents[i], data[i], sc, ro);
   } catch (const std::exception&) {
     renderer_failure = failure_text("empty-space cells");
   }
@@ -299,8 +394,9 @@ int run(int argc, char** argv, int me, int n) {
 
   dsh::mpi::options co;
   co.method = dsh::find_strategy(method, "--method");
-  co.wire = dsh::parse_format(wire, "--wire");
+  if (!isosurface) co.wire = dsh::parse_format(wire, "--wire");
   if (tiles == "auto") {
+    if (isosurface) throw dsh::error(-1, "--tiles", tiles, "--mode isosurface takes a fixed tile grid (TXxTY)");
     co.tiles = dsh::mpi::auto_tiles;
   } else {
     const auto t = parse_ints(tiles, "--tiles", 2);
@@ -314,7 +410,22 @@ int run(int argc, char** argv, int me, int n) {
   co.width = sc.width;
   co.height = sc.height;
   co.result = dsh::mpi::result::gather(0);
-  dsh::mpi::compositor compositor(MPI_COMM_WORLD, co);
+  // Volumes: over in visibility order; isosurfaces: the z-buffer.
+  std::optional<dsh::mpi::compositor> compositor;
+  std::optional<dsh::mpi::zbuffer_compositor<dsh::rgbz32f>> zcompositor;
+  if (isosurface) {
+    zcompositor.emplace(MPI_COMM_WORLD, dsh::mpi::zbuffer_options{.method = co.method, .tiles = co.tiles, .k = {},
+                                                                  .result = co.result, .width = co.width,
+                                                                  .height = co.height, .validate = co.validate});
+  } else {
+    compositor.emplace(MPI_COMM_WORLD, co);
+  }
+  const auto last_layout = [&]() -> const dsh::layout& {
+    return isosurface ? zcompositor->last_layout() : compositor->last_layout();
+  };
+  const auto last_schedule = [&]() -> const dsh::schedule& {
+    return isosurface ? zcompositor->last_schedule() : compositor->last_schedule();
+  };
 
   std::vector<double> render_s, composite_s, frame_s;
   std::vector<dsh::mpi::frame_stats> stats;
@@ -322,17 +433,20 @@ int run(int argc, char** argv, int me, int n) {
   double my_render_total = 0;
   int max_sends = 0;
   dsh::image<dsh::rgba32f> first_image;
+  dsh::image<dsh::rgbz32f> first_zimage;
   for (int view = 0; view < orbit; ++view) {
     dsh::orbit o = sc.camera;
     o.azimuth_deg += 15.0 * view;
     const dsh::camera cam = dsh::orbit_camera(g.box().lo, g.box().hi, sc.width, sc.height, o);
-    const int position = dsh::block_layout(blocks, cam).order[std::size_t(me)];
+    const int position = isosurface ? 0 : dsh::block_layout(blocks, cam).order[std::size_t(me)];
     MPI_Barrier(MPI_COMM_WORLD);
     const double t0 = MPI_Wtime();
     dsh::image<dsh::rgba32f> partial;
+    dsh::image<dsh::rgbz32f> zpartial;
     std::string render_failure;
     try {
-      partial = renderer->render(cam, counters);
+      if (isosurface) zpartial = first_hits(renderers, cam, counters);
+      else partial = renderers[0].render(cam, counters);
     } catch (const std::exception&) {
       render_failure = failure_text("partial image");
     }
@@ -343,25 +457,29 @@ int run(int argc, char** argv, int me, int n) {
     // whether any rank failed, so none is left waiting in the compositor.
     agree(render_failure, me, n);
     const double t1 = MPI_Wtime();
-    dsh::mpi::frame f = compositor.composite(partial, position);
+    dsh::mpi::frame f;
+    dsh::mpi::depth_frame<dsh::rgbz32f> zf;
+    if (isosurface) zf = zcompositor->composite(zpartial);
+    else f = compositor->composite(partial, position);
     const double t2 = MPI_Wtime();
     double times[3] = {t1 - t0, t2 - t1, t2 - t0};
     MPI_Allreduce(MPI_IN_PLACE, times, 3, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
     render_s.push_back(times[0]);
     composite_s.push_back(times[1]);
     frame_s.push_back(times[2]);
-    stats.push_back(f.stats);
+    stats.push_back(isosurface ? zf.stats : f.stats);
     if (view == 0) {
-      if (me == 0) first_image = std::move(f.final_image.as<dsh::rgba32f>());
+      if (me == 0 && isosurface) first_zimage = std::move(zf.final_image);
+      if (me == 0 && !isosurface) first_image = std::move(f.final_image.as<dsh::rgba32f>());
       // How often one pixel can be sent (and so quantized to the wire format):
       // the most task regions covering one pixel (enters the error bound).
       if (me == 0) {
         std::vector<int> cover(std::size_t(sc.width) * std::size_t(sc.height), 0);
-        for (const dsh::task& t : compositor.last_schedule().tasks)
+        for (const dsh::task& t : last_schedule().tasks)
           for (int y = t.region.y0; y < t.region.y1; ++y)
             for (int x = t.region.x0; x < t.region.x1; ++x) ++cover[std::size_t(y) * std::size_t(sc.width) + std::size_t(x)];
         max_sends = cover.empty() ? 0 : *std::max_element(cover.begin(), cover.end());
-        if (!svg.empty()) std::ofstream(svg) << dsh::schedule_svg(compositor.last_layout(), compositor.last_schedule());
+        if (!svg.empty()) std::ofstream(svg) << dsh::schedule_svg(last_layout(), last_schedule());
       }
     }
   }
@@ -377,8 +495,13 @@ int run(int argc, char** argv, int me, int n) {
 
   if (me == 0) {
     std::filesystem::create_directories(out_dir);
-    write_npy(out_dir + "/image.npy", first_image);
-    write_png(out_dir + "/image.png", first_image, sc.background);
+    if (isosurface) {
+      write_npy(out_dir + "/image.npy", first_zimage);
+      write_png(out_dir + "/image.png", first_zimage, sc.background);
+    } else {
+      write_npy(out_dir + "/image.npy", first_image);
+      write_png(out_dir + "/image.png", first_image, sc.background);
+    }
     double mean_comp = 0, mean_frame = 0;
     for (std::size_t i = 0; i < frame_s.size(); ++i) {
       mean_comp += composite_s[i];
@@ -392,7 +515,8 @@ int run(int argc, char** argv, int me, int n) {
 #endif
     std::ostringstream js;
     js.precision(9);
-    js << "{\"ranks\": " << n << ", \"grid\": [" << b[0] << ", " << b[1] << ", " << b[2] << "], \"method\": \"" << method
+    js << "{\"ranks\": " << n << ", \"mode\": \"" << mode << "\", \"decompose\": \"" << decompose
+       << "\", \"grid\": [" << b[0] << ", " << b[1] << ", " << b[2] << "], \"method\": \"" << method
        << "\", \"wire\": \"" << wire << "\", \"views\": " << orbit << ", \"threads_per_rank\": " << threads_used
        << ", \"empty_space_skipping\": " << (no_skip ? "false" : "true") << ", \"early_termination\": "
        << (early <= 1 ? std::to_string(early) : std::string("null")) << ",\n \"render_seconds_mean\": " << mean_render
@@ -410,9 +534,10 @@ int run(int argc, char** argv, int me, int n) {
     for (std::size_t i = 0; i < stats.size(); ++i) js << (i ? ",\n  " : "\n  ") << stats[i].to_json();
     js << "]}\n";
     std::ofstream(out_dir + "/stats.json") << js.str();
-    std::printf("dsh-render: %d ranks (%dx%dx%d blocks), %s, %s, %d view(s): render %.4f s, composite %.4f s, %.2f fps; "
-                "wrote %s/image.png, image.npy, stats.json\n",
-                n, b[0], b[1], b[2], method.c_str(), wire.c_str(), orbit, mean_render, mean_comp,
+    std::printf("dsh-render: %s, %d ranks (%dx%dx%d %s), %s, %s, %d view(s): render %.4f s, composite %.4f s, "
+                "%.2f fps; wrote %s/image.png, image.npy, stats.json\n",
+                mode.c_str(), n, b[0], b[1], b[2], interleaved ? "slabs, interleaved" : "blocks", method.c_str(),
+                wire.c_str(), orbit, mean_render, mean_comp,
                 mean_frame > 0 ? 1 / mean_frame : 0.0, out_dir.c_str());
   }
   return 0;

@@ -14,6 +14,28 @@
 // range the transfer function maps to opacity 0 contributes exactly nothing,
 // so its samples are skipped (jumping to one sample before the cell's exit).
 // Early ray termination (optional) stops a segment at a given opacity.
+// With the scene's "shading": true, each sample's colour (not its opacity) is
+// lit as an isosurface's is (below): colour x (0.2 + 0.8 |N . L|).
+//
+// Isosurfaces (render_isosurface): the first sample k of the same global grid
+// whose trilinear value is >= the iso value is the ray's hit; a block finds
+// the first among the samples it owns, so the nearest of the blocks' hits is
+// the whole ray's (the z-buffer, dsh/zbuffer.hpp, composites them). The hit
+// is shaded with a headlight (light along the view ray) and two-sided
+// Lambert: colour x (0.2 + 0.8 |N . L|), N the normalized gradient: central
+// differences on the global voxel grid, (v[i+1] - v[i-1]) / 2 per axis (the
+// index clamped to the volume at its faces), interpolated trilinearly to the
+// hit like the value, then divided by the spacing (world units); a zero
+// gradient counts as facing the light. The differences reach one voxel past
+// a block on each side: an isosurface block is read with a ghost layer of one
+// voxel below and two above (block_read_range), as is a shaded volume's. Its depth is linear
+// in the distance t along the ray: z = (t - (D - r)) / (2 r), D the eye's
+// distance to the volume box's centre and r the box's bounding radius (0 at
+// the near side of the bounding sphere, 1 at its far side). Samples are at
+// least 2^-20 of the diagonal apart (max_samples_per_ray), so two samples of
+// one ray never round to the same float depth. No hit: the far pixel (z = 1,
+// colour 0). reference/raycast.py (--mode isosurface) computes the same
+// doubles in the same order, so the composite equals it bit for bit.
 #pragma once
 
 #include <algorithm>
@@ -21,10 +43,12 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <vector>
 
-#include "dsh/scene/camera.hpp"
+#include "dsh/depth_pixel.hpp"
 #include "dsh/image.hpp"
+#include "dsh/scene/camera.hpp"
 #include "dsh/scene/order.hpp"
 #include "scene.hpp"
 #include "volume_io.hpp"
@@ -114,6 +138,41 @@ struct render_options {
   bool skip_empty = true;
   double early_termination = 2.0;  // > 1: off
   int cell = 8;                    // macro-cell edge in voxels
+  // Isosurface mode (render_isosurface): the value, and the empty cells are
+  // those whose voxels all lie below it (no sample there can reach it).
+  std::optional<double> iso;
+  std::array<double, 3> iso_colour{0.9, 0.9, 0.9};
+};
+
+// The voxels (x, y, z: lo, hi inclusive) a block reads: lo .. hi (the +1
+// ghost of every block), and when it shades (isosurfaces, shaded volumes)
+// one more on each side, for the central differences of the gradient
+// (clamped to the volume).
+struct read_range {
+  std::array<std::int64_t, 3> lo{0, 0, 0}, hi{0, 0, 0};
+};
+[[nodiscard]] inline read_range block_read_range(const volume_geometry& g, const block_extent& e, bool shaded) {
+  read_range r{e.lo, e.hi};
+  if (shaded)
+    for (std::size_t a = 0; a < 3; ++a) {
+      r.lo[a] = std::max<std::int64_t>(e.lo[a] - 1, 0);
+      r.hi[a] = std::min<std::int64_t>(e.hi[a] + 1, g.n[a] - 1);
+    }
+  return r;
+}
+
+// The depth mapping of the header comment, for a camera of the volume box.
+struct depth_range {
+  double near = 0, span = 1;  // z = (t - near) / span
+  depth_range(const dsh::camera& cam, const dsh::box& b) {
+    const double ex = b.hi.x - b.lo.x, ey = b.hi.y - b.lo.y, ez = b.hi.z - b.lo.z;
+    const double r = 0.5 * std::sqrt(ex * ex + ey * ey + ez * ez);
+    const double cx = 0.5 * (b.lo.x + b.hi.x) - cam.eye.x, cy = 0.5 * (b.lo.y + b.hi.y) - cam.eye.y,
+                 cz = 0.5 * (b.lo.z + b.hi.z) - cam.eye.z;
+    const double d = std::sqrt(cx * cx + cy * cy + cz * cz);
+    near = d - r;
+    span = 2.0 * r;
+  }
 };
 
 struct render_counters {
@@ -153,8 +212,31 @@ class block_renderer {
 
   // The block's partial image over its projected rect (premultiplied, float).
   dsh::image<dsh::rgba32f> render(const dsh::camera& cam, render_counters& counters) const {
+    return cast<dsh::rgba32f>(cam, counters, [&](const dsh::ray& ray, double t0, double delta, std::int64_t k_lo,
+                                                 std::int64_t k_hi, std::int64_t& samples, std::int64_t& skipped) {
+      return march(ray, t0, delta, k_lo, k_hi, samples, skipped);
+    });
+  }
+
+  // The block's first hits (render_options::iso) over its projected rect:
+  // shaded colour and depth, the far pixel where no owned sample hits.
+  dsh::image<dsh::rgbz32f> render_isosurface(const dsh::camera& cam, render_counters& counters) const {
+    const depth_range depth(cam, g_.box());
+    return cast<dsh::rgbz32f>(cam, counters, [&](const dsh::ray& ray, double t0, double delta, std::int64_t k_lo,
+                                                 std::int64_t k_hi, std::int64_t& samples, std::int64_t& skipped) {
+      return first_hit(ray, t0, delta, k_lo, k_hi, depth, samples, skipped);
+    });
+  }
+
+ private:
+  // Every ray through the block's projected rect that meets the block, on
+  // OpenMP threads over rows: pixel(ray, t0, delta, k_lo, k_hi, samples,
+  // skipped) gives its pixel from candidate sample indices k_lo..k_hi (one
+  // sample of margin each side; the exact ownership test decides).
+  template <class P, class Pixel>
+  dsh::image<P> cast(const dsh::camera& cam, render_counters& counters, Pixel&& pixel) const {
     const dsh::rect r = dsh::project_box(cam, world_box());
-    dsh::image<dsh::rgba32f> img(r);
+    dsh::image<P> img(r);
     const dsh::box vbox = g_.box();
     const double delta = g_.delta(scene_.step);
     std::int64_t samples = 0, skipped = 0, rays = 0;
@@ -169,12 +251,10 @@ class block_renderer {
         slab(ray, world_box(), b0, b1);
         if (!(b1 >= b0)) continue;
         ++rays;
-        // Candidate sample indices, one sample of margin each side; the
-        // exact ownership test below decides.
         const std::int64_t k_lo = std::max<std::int64_t>(0, std::int64_t(std::floor((b0 - t0) / delta)) - 1);
         const std::int64_t k_hi = std::min(std::int64_t(std::floor((b1 - t0) / delta)) + 2,
                                            std::int64_t(std::floor((t1 - t0) / delta)) + 2);
-        img.at(x, y) = march(ray, t0, delta, k_lo, k_hi, samples, skipped);
+        img.at(x, y) = pixel(ray, t0, delta, k_lo, k_hi, samples, skipped);
       }
     }
     counters.rays += rays;
@@ -183,12 +263,21 @@ class block_renderer {
     return img;
   }
 
- private:
-  // Samples k_lo..k_hi of one ray that this block owns, front to back.
-  dsh::rgba32f march(const dsh::ray& ray, double t0, double delta, std::int64_t k_lo, std::int64_t k_hi,
-                     std::int64_t& samples, std::int64_t& skipped) const {
-    double c[4] = {0, 0, 0, 0};
-    const double power = scene_.step;
+  // Lambert with a headlight (header comment): 0.2 + 0.8 |N . L| at cell
+  // i, fractions f, for a ray along `direction` (a unit vector).
+  [[nodiscard]] double lambert(const std::int64_t i[3], const double f[3], const glm::dvec3& direction) const noexcept {
+    const double wx = gradient(i, f, 0) / g_.s[0], wy = gradient(i, f, 1) / g_.s[1], wz = gradient(i, f, 2) / g_.s[2];
+    const double length = std::sqrt(wx * wx + wy * wy + wz * wz);
+    const double facing = length > 0 ? std::abs(wx * direction.x + wy * direction.y + wz * direction.z) / length : 1.0;
+    return 0.2 + 0.8 * facing;
+  }
+
+  // Calls sample(t, i, f) on each sample k_lo..k_hi of one ray that this
+  // block owns, front to back (t its distance, i its cell, f the fractions
+  // in it), skipping empty cells, until it returns true.
+  template <class Sample>
+  void for_each_sample(const dsh::ray& ray, double t0, double delta, std::int64_t k_lo, std::int64_t k_hi,
+                       std::int64_t& samples, std::int64_t& skipped, Sample&& sample) const {
     for (std::int64_t k = k_lo; k <= k_hi; ++k) {
       const double t = t0 + double(k) * delta;
       const double u[3] = {(ray.origin.x + t * ray.direction.x) / g_.s[0], (ray.origin.y + t * ray.direction.y) / g_.s[1],
@@ -200,33 +289,66 @@ class block_renderer {
         i[a] = std::min(std::int64_t(std::floor(u[a])), g_.n[std::size_t(a)] - 2);
         f[a] = u[a] - double(i[a]);
       }
-      if (options_.skip_empty) {
-        const std::size_t cell = cell_index(i);
-        if (empty_[cell]) {
-          ++skipped;
-          // Jump to one sample before the ray leaves this cell.
-          const dsh::box cb = cell_box(i);
-          double c0, c1;
-          slab(ray, cb, c0, c1);
-          const std::int64_t next = std::int64_t(std::ceil((c1 - t0) / delta)) - 2;
-          if (next > k) {
-            skipped += next - k;
-            k = next;
-          }
-          continue;
-        }
-      }
+      if (options_.skip_empty && skip_cell(ray, t0, delta, i, k, skipped)) continue;
       ++samples;
+      if (sample(t, i, f)) return;
+    }
+  }
+
+  // One ray's first owned sample in k_lo..k_hi at or above the iso value.
+  dsh::rgbz32f first_hit(const dsh::ray& ray, double t0, double delta, std::int64_t k_lo, std::int64_t k_hi,
+                         const depth_range& depth, std::int64_t& samples, std::int64_t& skipped) const {
+    const double iso = *options_.iso;
+    dsh::rgbz32f hit = dsh::far_pixel<dsh::rgbz32f>();
+    for_each_sample(ray, t0, delta, k_lo, k_hi, samples, skipped, [&](double t, const std::int64_t i[3], const double f[3]) {
+      if (!(trilinear(i, f) >= iso)) return false;
+      const double shade = lambert(i, f, ray.direction);
+      const auto& c = options_.iso_colour;
+      hit = {float(c[0] * shade), float(c[1] * shade), float(c[2] * shade), float((t - depth.near) / depth.span)};
+      return true;
+    });
+    return hit;
+  }
+
+  // Empty-space skipping: whether sample k (in cell i) lies in an empty
+  // macro-cell; if so k jumps to one sample before the ray leaves it.
+  bool skip_cell(const dsh::ray& ray, double t0, double delta, const std::int64_t i[3], std::int64_t& k,
+                 std::int64_t& skipped) const {
+    if (!empty_[cell_index(i)]) return false;
+    ++skipped;
+    const dsh::box cb = cell_box(i);
+    double c0, c1;
+    slab(ray, cb, c0, c1);
+    const std::int64_t next = std::int64_t(std::ceil((c1 - t0) / delta)) - 2;
+    if (next > k) {
+      skipped += next - k;
+      k = next;
+    }
+    return true;
+  }
+
+  // The segment of one ray through this block, front to back.
+  dsh::rgba32f march(const dsh::ray& ray, double t0, double delta, std::int64_t k_lo, std::int64_t k_hi,
+                     std::int64_t& samples, std::int64_t& skipped) const {
+    double c[4] = {0, 0, 0, 0};
+    const double power = scene_.step;
+    for_each_sample(ray, t0, delta, k_lo, k_hi, samples, skipped, [&](double, const std::int64_t i[3], const double f[3]) {
       const double v = trilinear(i, f);
-      const auto rgba = scene_.tf.at_x(scene_.tf.normalize(v));
+      auto rgba = scene_.tf.at_x(scene_.tf.normalize(v));
       const double a = 1.0 - std::pow(1.0 - std::clamp(rgba[3], 0.0, 1.0), power);
+      // The sample's colour lit as an isosurface's (not its opacity); a
+      // transparent sample adds exactly zero either way, so it is not lit.
+      if (scene_.shading && a > 0) {
+        const double shade = lambert(i, f, ray.direction);
+        for (int ch = 0; ch < 3; ++ch) rgba[std::size_t(ch)] = rgba[std::size_t(ch)] * shade;
+      }
       const double transmit = 1.0 - c[3];
       c[0] += transmit * (rgba[0] * a);
       c[1] += transmit * (rgba[1] * a);
       c[2] += transmit * (rgba[2] * a);
       c[3] += transmit * a;
-      if (c[3] >= options_.early_termination) break;
-    }
+      return c[3] >= options_.early_termination;
+    });
     return {float(c[0]), float(c[1]), float(c[2]), float(c[3])};
   }
 
@@ -241,7 +363,24 @@ class block_renderer {
   }
 
   [[nodiscard]] double trilinear(const std::int64_t i[3], const double f[3]) const noexcept {
-    auto v = [&](int dx, int dy, int dz) { return double(data_.at(i[2] + dz, i[1] + dy, i[0] + dx)); };
+    return interpolate([&](int dx, int dy, int dz) { return double(data_.at(i[2] + dz, i[1] + dy, i[0] + dx)); }, f);
+  }
+
+  // Component `axis` (0: x) of the gradient at cell i, fractions f: the
+  // central differences of the cell's 8 voxels, interpolated trilinearly.
+  [[nodiscard]] double gradient(const std::int64_t i[3], const double f[3], int axis) const noexcept {
+    return interpolate([&](int dx, int dy, int dz) {
+      std::int64_t hi[3] = {i[0] + dx, i[1] + dy, i[2] + dz}, lo[3] = {i[0] + dx, i[1] + dy, i[2] + dz};
+      hi[axis] = std::min(hi[axis] + 1, g_.n[std::size_t(axis)] - 1);
+      lo[axis] = std::max<std::int64_t>(lo[axis] - 1, 0);
+      return (double(data_.at(hi[2], hi[1], hi[0])) - double(data_.at(lo[2], lo[1], lo[0]))) * 0.5;
+    }, f);
+  }
+
+  // Trilinear interpolation of v(dx, dy, dz) at fractions f, in
+  // reference/raycast.py's order.
+  template <class V>
+  [[nodiscard]] static double interpolate(V&& v, const double f[3]) noexcept {
     const double fx = f[0], fy = f[1], fz = f[2];
     const double c00 = v(0, 0, 0) * (1 - fx) + v(1, 0, 0) * fx;
     const double c10 = v(0, 1, 0) * (1 - fx) + v(1, 1, 0) * fx;
@@ -268,7 +407,7 @@ class block_renderer {
           std::int64_t lo[3], hi[3];
           for (int a = 0; a < 3; ++a) {
             lo[a] = e_.lo[std::size_t(a)] + c[a] * options_.cell;
-            hi[a] = std::min(lo[a] + options_.cell, data_.origin[std::size_t(2 - a)] + data_.dims[std::size_t(2 - a)] - 1);
+            hi[a] = std::min(lo[a] + options_.cell, e_.hi[std::size_t(a)]);
           }
           float vmin = std::numeric_limits<float>::infinity(), vmax = -std::numeric_limits<float>::infinity();
           for (std::int64_t z = lo[2]; z <= hi[2]; ++z)
@@ -278,7 +417,13 @@ class block_renderer {
                 vmin = std::min(vmin, v);
                 vmax = std::max(vmax, v);
               }
-          empty_[std::size_t((cz * cells_[1] + cy) * cells_[0] + cx)] = scene_.tf.max_alpha(vmin, vmax) == 0.0 ? 1 : 0;
+          // Isosurfaces: a sample's value is a convex combination of the
+          // cell's voxels, rounded (relative error < 1e-15 of the largest
+          // magnitude); the margin keeps a rounded-up sample from reaching
+          // an iso value just above vmax in a cell called empty.
+          const double margin = 1e-12 * std::max(std::abs(double(vmin)), std::abs(double(vmax)));
+          const bool empty = options_.iso ? double(vmax) + margin < *options_.iso : scene_.tf.max_alpha(vmin, vmax) == 0.0;
+          empty_[std::size_t((cz * cells_[1] + cy) * cells_[0] + cx)] = empty ? 1 : 0;
         }
   }
 

@@ -7,7 +7,9 @@
 //   "transfer_function": {"range": [lo, hi], "points": [[x, r, g, b, a], ...]},
 //   "step": 0.5,                      // sample spacing in units of the smallest voxel spacing
 //   "background": [r, g, b],          // for the 8-bit picture only
-//   "spacing": {"x": .., "y": .., "z": ..}   // optional; else the file's (NIfTI) or 1
+//   "spacing": {"x": .., "y": .., "z": ..},  // optional; else the file's (NIfTI) or 1
+//   "isosurface": {"value": v, "colour": [r, g, b]},  // optional; dsh-render --mode isosurface
+//   "shading": false                  // volumes: light each sample (raycast.hpp); isosurfaces always are
 // }
 // Transfer function: x = (value - lo) / (hi - lo); (r, g, b, a) piecewise
 // linear over the points (x ascending), clamped outside; a is the opacity of
@@ -59,6 +61,14 @@ struct transfer_function {
   }
 };
 
+// The opaque surface value >= `value` (first hit on the global sample grid,
+// raycast.hpp), drawn in `colour` with Lambert shading (raycast.hpp). The
+// value may come from the command line (--iso) instead.
+struct isosurface_spec {
+  std::optional<double> value;
+  std::array<double, 3> colour{0.9, 0.9, 0.9};
+};
+
 struct scene {
   int width = 0, height = 0;
   dsh::orbit camera;
@@ -66,6 +76,8 @@ struct scene {
   double step = 0.5;
   std::array<double, 3> background{0, 0, 0};
   std::optional<spacing3> spacing;
+  isosurface_spec isosurface;
+  bool shading = false;
 };
 
 namespace detail {
@@ -146,6 +158,28 @@ inline scene parse_scene(const nlohmann::json& j, const std::string& source = "s
     v.z = detail::number(sp, "z", 1, source + ": spacing");
     if (!(v.x > 0 && v.y > 0 && v.z > 0)) bad("spacing", sp, "must be positive");
     s.spacing = v;
+  }
+  if (j.contains("shading")) {
+    if (!j["shading"].is_boolean()) bad("shading", j["shading"], "expected true or false");
+    s.shading = j["shading"].get<bool>();
+  }
+  if (j.contains("isosurface")) {
+    const auto& iso = j["isosurface"];
+    if (!iso.is_object()) bad("isosurface", iso, "expected {\"value\": v, \"colour\": [r, g, b]}");
+    if (iso.contains("value")) {
+      if (!iso["value"].is_number() || !std::isfinite(iso["value"].get<double>()))
+        bad("isosurface.value", iso["value"], "expected a finite number");
+      s.isosurface.value = iso["value"].get<double>();
+    }
+    if (iso.contains("colour")) {
+      const auto& c = iso["colour"];
+      if (!c.is_array() || c.size() != 3) bad("isosurface.colour", c, "expected [r, g, b] in [0, 1]");
+      for (std::size_t k = 0; k < 3; ++k) {
+        if (!c[k].is_number() || !(c[k].get<double>() >= 0 && c[k].get<double>() <= 1))
+          bad("isosurface.colour", c, "expected [r, g, b] in [0, 1]");
+        s.isosurface.colour[k] = c[k].get<double>();
+      }
+    }
   }
   return s;
 }

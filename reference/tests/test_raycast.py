@@ -117,3 +117,68 @@ def test_256_squared_of_128_cubed_renders():
     seconds = time.perf_counter() - start
     print("256x256 of 128^3: %.1f s" % seconds)
     assert img.shape == (256, 256, 4) and img[..., 3].max() > 0.5
+
+
+# --- isosurfaces: first hits against analytic surfaces ----------------------------
+def iso_scene(w, h, step, **camera):
+    s = scene(w, h, step, **camera)
+    s["isosurface"] = {"colour": [1.0, 0.5, 0.25]}
+    return s
+
+
+def depth_to_t(img, vol_shape, spacing, s):
+    """The ray distance t of each pixel's depth (raycast.render_isosurface's mapping inverted)."""
+    nz, ny, nx = vol_shape
+    e = [(nx - 1) * spacing["x"], (ny - 1) * spacing["y"], (nz - 1) * spacing["z"]]
+    r = 0.5 * math.sqrt(sum(v * v for v in e))
+    cam = raycast.orbit_camera([0, 0, 0], e, s["image"][0], s["image"][1], s["camera"])
+    c = [0.5 * v for v in e]
+    dist = math.sqrt(sum((c[i] - cam["eye"][i]) ** 2 for i in range(3)))
+    return img[..., 3] * (2 * r) + (dist - r), cam
+
+
+@pytest.mark.parametrize("projection", ["orthographic", "perspective"])
+def test_isosurface_of_a_sphere_is_hit_within_one_step(projection):
+    # f = R - |p - c| (a distance field), iso 0: the sphere of radius R. The
+    # first sample at or inside it lies within one step behind the exact
+    # ray-sphere intersection (plus the trilinear field's departure from the
+    # sphere, < 0.05 voxel at R = 9).
+    n, R, step = 25, 9.0, 0.5
+    z, y, x = np.mgrid[0:n, 0:n, 0:n].astype(np.float64)
+    c = (n - 1) / 2
+    vol = R - np.sqrt((x - c) ** 2 + (y - c) ** 2 + (z - c) ** 2)
+    s = iso_scene(40, 40, step, projection=projection, azimuth=25.0, elevation=15.0, zoom=1.2)
+    img = raycast.render_isosurface(vol, ONE, s, 0.0)
+    t, cam = depth_to_t(img, vol.shape, ONE, s)
+    o, d = raycast.camera_rays(cam, 40, 40)
+    oc = o - c
+    b = np.sum(oc * d, axis=1)
+    disc = b * b - (np.sum(oc * oc, axis=1) - R * R)
+    hit = (disc > 0).reshape(40, 40)
+    t_exact = (-b - np.sqrt(np.maximum(disc, 0))).reshape(40, 40)
+    drawn = img[..., 3] < 1
+    # Rays that graze the sphere may miss every sample inside it; all others hit.
+    deep = (disc > 1.0).reshape(40, 40)
+    assert drawn[deep].all() and not drawn[~hit].any()
+    # Away from grazing rays (where a small departure of the field moves the
+    # hit far along the ray) the depth is exact to within one step.
+    facing = drawn & (disc > (0.5 * R) ** 2).reshape(40, 40)
+    assert facing.sum() > 100
+    err = t[facing] - t_exact[facing]
+    assert err.min() >= -0.05 and err.max() <= step + 0.05, (err.min(), err.max())
+    assert np.all(img[~drawn] == [0, 0, 0, 1])
+
+
+def test_isosurface_lambert_shading_of_a_plane():
+    # f = x (a plane facing -x), viewed head on from -x (azimuth -90): N . L = 1
+    # everywhere, so colour = isosurface.colour exactly; tilted by 60 degrees
+    # of elevation, |N . L| = cos 60 = 1/2 and colour x (0.2 + 0.8 / 2).
+    n = 17
+    vol = np.broadcast_to(np.arange(n, dtype=np.float64)[None, None, :], (n, n, n)).copy()
+    for elevation, shade in ((0.0, 1.0), (60.0, 0.6)):
+        s = iso_scene(24, 24, 0.5, azimuth=-90.0, elevation=elevation, zoom=2.0)
+        img = raycast.render_isosurface(vol, ONE, s, 8.0)
+        drawn = img[..., 3] < 1
+        assert drawn.mean() > 0.5
+        np.testing.assert_allclose(img[drawn][:, :3], np.broadcast_to(np.array([1.0, 0.5, 0.25]) * shade, (int(drawn.sum()), 3)),
+                                   rtol=1e-12)

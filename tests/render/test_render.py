@@ -14,23 +14,13 @@ import json
 import math
 import os
 import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, os.path.join(ROOT, "reference"))
-import compare  # noqa: E402
+from render_env import DSH_RENDER, ENV, METHODS, MPIEXEC, RANKS, mni_path, synthetic_volume
+import compare  # noqa: E402  (reference/, on the path through render_env)
 import raycast  # noqa: E402
-
-DSH_RENDER = os.environ.get("DSH_RENDER", os.path.join(ROOT, "build", "bin", "dsh-render"))
-MPIEXEC = os.environ.get("MPIEXEC", "mpiexec")
-DATA = os.environ.get("DSH_TEST_DATA", os.path.join(ROOT, ".cache", "test-data"))
-ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-           OMPI_MCA_rmaps_base_oversubscribe="1", OMP_NUM_THREADS="1")
-METHODS = ["dsh-rf", "dsh-sf", "bswap", "radixk", "direct", "tree"]
-RANKS = [1, 2, 3, 4, 8]
 
 
 def render(volume, scene_path, out, n, method="dsh-rf", wire="rgba32f", extra=()):
@@ -65,9 +55,7 @@ def bound(n, sends, wire):
 @pytest.fixture(scope="session")
 def synthetic(tmp_path_factory):
     d = tmp_path_factory.mktemp("synthetic")
-    z, y, x = np.mgrid[0:40, 0:36, 0:32].astype(np.float64)
-    vol = np.exp(-(((x - 15) / 9) ** 2 + ((y - 18) / 10) ** 2 + ((z - 20) / 12) ** 2)) * 100 + 20 * np.sin(x / 3) * np.cos(y / 4)
-    vol = vol.astype(np.float32)
+    vol = synthetic_volume()
     np.save(d / "vol.npy", vol)
     scene = {"image": [64, 48], "camera": {"projection": "orthographic", "azimuth": 30, "elevation": 20, "zoom": 1.2},
              "transfer_function": {"range": [0, 120], "points": [[0, 0, 0, 0, 0], [0.3, 0.2, 0.4, 1.0, 0.0],
@@ -80,13 +68,8 @@ def synthetic(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def mni(tmp_path_factory):
-    """The MNI152 2009a T1 template (197x233x189 uint8), from the nilearn 0.14.1 wheel on PyPI,
-    fetched beforehand by .ci/fetch-test-data.sh: a missing file fails these tests."""
-    path = os.path.join(DATA, "mni152_t1.nii.gz")
-    if not os.path.exists(path):
-        pytest.fail("%s is missing; this test never downloads. Fetch it first with\n    %s %s\n"
-                    "(.ci/test does this before ctest)" % (path, os.path.join(ROOT, ".ci", "fetch-test-data.sh"), DATA),
-                    pytrace=False)
+    """The MNI152 template (render_env.mni_path)."""
+    path = mni_path()
     d = tmp_path_factory.mktemp("mni")
     scene = {"image": [56, 64], "camera": {"projection": "perspective", "azimuth": 60, "elevation": 15, "fov": 35, "zoom": 1.1},
              "transfer_function": {"range": [0, 255], "points": [[0, 0, 0, 0, 0], [0.25, 0.9, 0.6, 0.5, 0.0],
@@ -119,6 +102,36 @@ def test_mni152_rgba32f_within_1e_5(mni, tmp_path, n, method):
     assert mni["ref"][..., 3].max() > 0.5  # the head is there
     png = np.asarray(__import__("PIL.Image", fromlist=["Image"]).open(tmp_path / "image.png").convert("RGB")).astype(int)
     assert np.abs(png - raycast.to_8bit(mni["ref"], mni["bg"]).astype(int)).max() <= 1
+
+
+# --- shaded volumes (scene "shading": true: each sample's colour lit) ---------------
+@pytest.fixture(scope="session")
+def shaded(synthetic, tmp_path_factory):
+    d = tmp_path_factory.mktemp("shaded")
+    scene = dict(json.load(open(synthetic["scene"])), shading=True)
+    json.dump(scene, open(d / "scene.json", "w"))
+    ref = raycast.render(synthetic["data"].astype(np.float64), scene["spacing"], raycast.load_scene(scene))
+    return dict(synthetic, scene=d / "scene.json", ref=ref)
+
+
+@pytest.mark.parametrize("n", [1, 3, 8])
+@pytest.mark.parametrize("method", METHODS)
+def test_shaded_synthetic_within_1e_5(shaded, synthetic, tmp_path, n, method):
+    img, stats = rendered(shaded["volume"], shaded["scene"], tmp_path, n, method=method)
+    err = np.abs(img - shaded["ref"]).max()
+    assert err <= 1e-5 and err <= bound(n, stats["max_sends_per_pixel"], "rgba32f"), err
+    # The lighting is there: colour changes, opacity does not.
+    assert np.abs(shaded["ref"][..., :3] - synthetic["ref"][..., :3]).max() > 0.05
+    assert np.array_equal(shaded["ref"][..., 3], synthetic["ref"][..., 3])
+
+
+def test_shaded_mni152_within_1e_5(mni, tmp_path):
+    scene = dict(json.load(open(mni["scene"])), shading=True)
+    json.dump(scene, open(tmp_path / "scene.json", "w"))
+    vol, spacing = raycast.load_volume(mni["volume"])
+    ref = raycast.render(vol, spacing, raycast.load_scene(scene))
+    img, _ = rendered(mni["volume"], tmp_path / "scene.json", tmp_path / "out", 4)
+    assert np.abs(img - ref).max() <= 1e-5
 
 
 @pytest.mark.parametrize("wire", ["rgba16f", "rgba8"])
