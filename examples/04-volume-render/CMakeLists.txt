@@ -43,6 +43,8 @@ endif()
 # for SimGrid: include/IceT.h, lib/libIceTCore.so) or the unpacked usr/ of
 # Debian's paraview + paraview-dev.
 dsh_render_program(dsh-bench-frames ../bench/bench_frames.cpp)
+# Depth compositing of isosurfaces: dsh's z-buffer compositor (and IceT's, below).
+dsh_render_program(dsh-bench-zbuffer ../bench/bench_zbuffer.cpp)
 set(DSH_ICET_ROOT "" CACHE PATH "IceT install prefix, or unpacked usr/ of Debian's paraview + paraview-dev (for dsh-bench-icet)")
 if(NOT "${DSH_ICET_ROOT}" STREQUAL "${DSH_ICET_ROOT_FOUND}")  # a new root: look again
   unset(ICET_INCLUDE_DIR CACHE)
@@ -67,6 +69,11 @@ if(DSH_ICET_ROOT)
     target_include_directories(dsh-bench-icet SYSTEM PRIVATE ${ICET_INCLUDE_DIR} ${ICET_CONFIG_DIR})
     get_filename_component(icet_lib_dir ${ICET_CORE} DIRECTORY)
     set_target_properties(dsh-bench-icet PROPERTIES BUILD_RPATH ${icet_lib_dir})
+    dsh_render_program(dsh-bench-zbuffer-icet ../bench/bench_zbuffer.cpp)
+    target_compile_definitions(dsh-bench-zbuffer-icet PRIVATE DSH_WITH_ICET)
+    target_link_libraries(dsh-bench-zbuffer-icet PRIVATE ${ICET_MPI} ${ICET_CORE})
+    target_include_directories(dsh-bench-zbuffer-icet SYSTEM PRIVATE ${ICET_INCLUDE_DIR} ${ICET_CONFIG_DIR})
+    set_target_properties(dsh-bench-zbuffer-icet PROPERTIES BUILD_RPATH ${icet_lib_dir})
   else()
     message(WARNING "DSH_ICET_ROOT=${DSH_ICET_ROOT}: IceT headers or libraries not found; no dsh-bench-icet")
   endif()

@@ -722,12 +722,13 @@ def build(icet_native, icet_smpi, smpi, log):
     cfg = ["cmake", "-S", ROOT, "-B", BUILD, "-G", "Ninja", "-DCMAKE_BUILD_TYPE=Release", "-DPython3_EXECUTABLE=" + sys.executable,
            "-DDSH_ICET_ROOT=" + (icet_native or "")]
     run(cfg, log=log)
-    targets = ["dsh-bench-frames"] + (["dsh-bench-icet"] if icet_native else [])
+    targets = ["dsh-bench-frames", "dsh-bench-zbuffer"] + (["dsh-bench-icet", "dsh-bench-zbuffer-icet"] if icet_native else [])
     run(["cmake", "--build", BUILD, "--target", *targets], log=log)
     if smpi:
         run(["cmake", "-S", ROOT, "-B", BUILD_SMPI, "-G", "Ninja", "-DDSH_SMPI=ON", "-DCMAKE_CXX_COMPILER=smpicxx",
              "-DCMAKE_BUILD_TYPE=Release", "-DDSH_ICET_ROOT=" + (icet_smpi or "")], log=log)
-        run(["cmake", "--build", BUILD_SMPI, "--target", "dsh-bench-frames", *(["dsh-bench-icet"] if icet_smpi else [])], log=log)
+        run(["cmake", "--build", BUILD_SMPI, "--target", "dsh-bench-frames", "dsh-bench-zbuffer",
+             *(["dsh-bench-icet", "dsh-bench-zbuffer-icet"] if icet_smpi else [])], log=log)
 
 
 def snapshot(res, dest, machine, command, quick):

@@ -1,5 +1,6 @@
 // dsh/bounds.hpp — tight bounds of the active pixels of a view (the blend
-// policy's is_active: alpha > 0 for over_blend).
+// policy's is_active: alpha > 0 for over_blend, not the far pixel for
+// zbuffer_blend).
 //
 // A renderer calls these on its partial image to fill a layout: the global
 // bounding rect, and optionally one tight rect per tile (the DSH paper's
@@ -13,10 +14,12 @@
 #include <vector>
 
 #include "dsh/blend.hpp"
+#include "dsh/depth_pixel.hpp"
 #include "dsh/image.hpp"
 #include "dsh/pixel.hpp"
 #include "dsh/rect.hpp"
 #include "dsh/tiling.hpp"
+#include "dsh/zbuffer.hpp"
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -33,6 +36,26 @@ inline unsigned positive_alphas(const rgba32f* p) noexcept {
   const __m128 a23 = _mm_shuffle_ps(_mm_loadu_ps(f + 8), _mm_loadu_ps(f + 12), _MM_SHUFFLE(3, 3, 3, 3));
   const __m128 a = _mm_shuffle_ps(a01, a23, _MM_SHUFFLE(2, 0, 2, 0));
   return unsigned(_mm_movemask_ps(_mm_cmpgt_ps(a, _mm_setzero_ps())));
+}
+
+// The z-buffer's far pixel (colour 0, z = 1.0f) in 16 bytes: two rgb8z32f
+// (lanes colour, z, colour, z) or one rgbz32f (r, g, b, z). A pixel is
+// active where any of its 32-bit lanes differs (is_identity compares bytes).
+template <class Q>
+inline constexpr bool far_vector_format_v = std::is_same_v<Q, rgb8z32f> || std::is_same_v<Q, rgbz32f>;
+template <class Q>
+inline constexpr int far_lanes_v = int(sizeof(Q)) / 4;  // lanes (bits below) per pixel
+// 16 lanes (four vectors) from p on: bit k = lane k differs from the far pixel's.
+template <class Q>
+inline unsigned differs_from_far_16(const Q* p) noexcept {
+  const __m128i far = std::is_same_v<Q, rgb8z32f> ? _mm_set_epi32(0x3F800000, 0, 0x3F800000, 0)
+                                                  : _mm_set_epi32(0x3F800000, 0, 0, 0);
+  const auto* b = reinterpret_cast<const unsigned char*>(p);
+  auto lanes = [&](int at) {
+    const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + at));
+    return ~unsigned(_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(v, far)))) & 0xFu;
+  };
+  return lanes(0) | lanes(16) << 4 | lanes(32) << 8 | lanes(48) << 12;
 }
 #endif
 
@@ -56,6 +79,12 @@ template <blend_policy Blend, class Q>
       const unsigned alive = positive_alphas(row + i);
       if (alive) return i + std::countr_zero(alive);
     }
+  } else if constexpr (std::is_same_v<Blend, zbuffer_blend> && far_vector_format_v<Q>) {
+    constexpr int per = 16 / far_lanes_v<Q>;  // pixels per four vectors
+    for (; i + per <= n; i += per) {
+      const unsigned alive = differs_from_far_16(row + i);
+      if (alive) return i + std::countr_zero(alive) / far_lanes_v<Q>;
+    }
   }
 #endif
   for (; i < n; ++i)
@@ -77,6 +106,12 @@ template <blend_policy Blend, class Q>
     for (; i >= 4; i -= 4) {
       const unsigned alive = positive_alphas(row + i - 4);
       if (alive) return i - 4 + (31 - std::countl_zero(alive));
+    }
+  } else if constexpr (std::is_same_v<Blend, zbuffer_blend> && far_vector_format_v<Q>) {
+    constexpr int per = 16 / far_lanes_v<Q>;
+    for (; i >= per; i -= per) {
+      const unsigned alive = differs_from_far_16(row + i - per);
+      if (alive) return i - per + (31 - std::countl_zero(alive)) / far_lanes_v<Q>;
     }
   }
 #endif

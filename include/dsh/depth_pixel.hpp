@@ -26,11 +26,16 @@
 #include <cmath>
 #include <concepts>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <string_view>
 #include <type_traits>
 
 #include "dsh/error.hpp"
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace dsh {
 
@@ -102,6 +107,61 @@ template <depth_pixel_format P>
 [[nodiscard]] constexpr std::uint32_t depth_order_bits(float z) noexcept {
   const std::uint32_t u = std::bit_cast<std::uint32_t>(z);
   return (u & 0x80000000u) ? ~u : (u | 0x80000000u);
+}
+
+// Whether p is valid input (see the header comment), without branches on
+// the data: what check_depth_pixel accepts.
+template <depth_pixel_format P>
+[[nodiscard]] constexpr bool valid_depth_pixel(const P& p) noexcept {
+  bool ok = p.z >= 0.0f && p.z <= 1.0f;  // false for NaN
+  if constexpr (std::is_same_v<typename depth_traits<P>::channel_type, float>) {
+    constexpr float inf = std::numeric_limits<float>::infinity();
+    ok &= p.r >= 0.0f && p.r < inf && p.g >= 0.0f && p.g < inf && p.b >= 0.0f && p.b < inf;
+  } else if constexpr (requires { p.unused; }) {
+    ok &= p.unused == 0;
+  }
+  return ok;
+}
+
+// The first pixel of row[0, n) that is not valid input (n: none). The two
+// built-in formats are checked a vector at a time (SSE2: 4 rgb8z32f or 2
+// rgbz32f pixels per step), with the same answer as valid_depth_pixel.
+template <depth_pixel_format P>
+[[nodiscard]] int first_invalid_depth_pixel(const P* row, int n) noexcept {
+  int i = 0;
+#if defined(__SSE2__)
+  if constexpr (std::is_same_v<P, rgb8z32f>) {
+    static_assert(sizeof(rgb8z32f) == 8);
+    // Lanes [colour, z, colour, z]: the colour lane's top byte (unused) must
+    // be 0, z must be in [0, 1] (NaN fails both compares).
+    const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
+    const __m128i top = _mm_set1_epi32(int(0xFF000000u)), zero_i = _mm_setzero_si128();
+    const __m128 z_lanes = _mm_castsi128_ps(_mm_set_epi32(-1, 0, -1, 0));
+    auto ok = [&](const rgb8z32f* p) {
+      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+      const __m128 f = _mm_castsi128_ps(v);
+      const __m128 z_ok = _mm_and_ps(_mm_cmpge_ps(f, zero), _mm_cmple_ps(f, one));
+      const __m128 u_ok = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(v, top), zero_i));
+      return _mm_movemask_ps(_mm_or_ps(_mm_and_ps(z_lanes, z_ok), _mm_andnot_ps(z_lanes, u_ok))) == 0xF;
+    };
+    for (; i + 4 <= n; i += 4)
+      if (!(ok(row + i) && ok(row + i + 2))) break;  // the scalar loop below names the pixel
+  } else if constexpr (std::is_same_v<P, rgbz32f>) {
+    static_assert(sizeof(rgbz32f) == 16);
+    const __m128 zero = _mm_setzero_ps();
+    const __m128 most = _mm_set_ps(1.0f, std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+                                   std::numeric_limits<float>::max());  // lanes r, g, b, z
+    auto ok = [&](const rgbz32f* p) {
+      const __m128 f = _mm_loadu_ps(&p->r);
+      return _mm_movemask_ps(_mm_and_ps(_mm_cmpge_ps(f, zero), _mm_cmple_ps(f, most))) == 0xF;
+    };
+    for (; i + 2 <= n; i += 2)
+      if (!(ok(row + i) && ok(row + i + 1))) break;
+  }
+#endif
+  for (; i < n; ++i)
+    if (!valid_depth_pixel(row[i])) return i;
+  return n;
 }
 
 // Throws dsh::error naming the pixel, field and value when p is not valid

@@ -3,8 +3,9 @@
 // allows with colour + depth pixels (dsh/zbuffer.hpp); every rank's working
 // buffer equals the in-process engine's bit for bit, and every owned pixel
 // equals the direct fold of its contributors (the nearest wins).
-// Then dsh::mpi::zbuffer_compositor, every method, gathered (two roots) and
-// distributed, two frames each (the second reuses the plan): the gathered
+// Then dsh::mpi::zbuffer_compositor, every method, gathered (two roots, with
+// and without deliver_to_root) and distributed, two frames each (the second
+// reuses the plan; the schedules validated every frame): the gathered
 // image and the union of the distributed pieces (every pixel exactly once)
 // equal the direct fold; bad pixels (NaN or out-of-range depth, a negative
 // colour, rgb8z32f's unused byte), options that differ and frame numbers
@@ -40,9 +41,10 @@ struct zscene {
 };
 
 template <class P>
-zscene<P> make_zscene(unsigned seed, int n) {
+zscene<P> make_zscene(unsigned seed, int n, int width = 0, int height = 0) {
   std::mt19937 rng(seed);
-  const int w = 8 + int(rng() % 40), h = 4 + int(rng() % 30);
+  const int w0 = 8 + int(rng() % 40), h0 = 4 + int(rng() % 30);
+  const int w = width > 0 ? width : w0, h = height > 0 ? height : h0;
   zscene<P> s;
   s.l = dsh::layout{.width = w, .height = h, .order = {}, .rects = {}};
   for (int q = 0; q < n; ++q) {
@@ -149,13 +151,15 @@ void run_compositor(const zscene<P>& zs, checker& check, MPI_Comm comm, const st
   MPI_Comm_size(comm, &n);
   const int w = zs.l.width, h = zs.l.height;
   for (const dsh::strategy& m : dsh::strategies)
-    for (const dsh::mpi::result::spec result :
-         {dsh::mpi::result::gather(0), dsh::mpi::result::gather(n - 1), dsh::mpi::result::distributed()}) {
+    for (const auto& [result, deliver] : {std::pair{dsh::mpi::result::gather(0), true}, std::pair{dsh::mpi::result::gather(0), false},
+                                          std::pair{dsh::mpi::result::gather(n - 1), true},
+                                          std::pair{dsh::mpi::result::distributed(), true}}) {
       const std::string what = name + " " + std::string(dsh::depth_traits<P>::name) + " compositor " + std::string(m.name) +
-                               (result.gather ? " gather(" + std::to_string(result.root) + ")" : std::string(" distributed"));
+                               (result.gather ? " gather(" + std::to_string(result.root) + ")" : std::string(" distributed")) +
+                               (deliver ? "" : " without deliver_to_root");
       try {
         dsh::mpi::zbuffer_compositor<P> c(comm, {.method = m, .tiles = {3, 2}, .result = result, .width = w, .height = h,
-                                                 .validate = true});
+                                                 .validate = true, .deliver_to_root = deliver});
         for (int frame = 0; frame < 2; ++frame) {
           const dsh::mpi::depth_frame<P> f = c.composite(zs.partials[std::size_t(me)], frame);
           check(f.stats.local_plan_reused == (frame == 1), what + ": plan reused only in the second frame");
@@ -189,6 +193,22 @@ void run_compositor(const zscene<P>& zs, checker& check, MPI_Comm comm, const st
           }
           check(wrong == 0, what + " frame " + std::to_string(frame) + ": " + std::to_string(wrong) +
                                 " pixels differ from the nearest contribution");
+        }
+        // Frames that change, through one kept frame (composite_into): the
+        // root writes the far pixel only where last frame's image may not
+        // hold it, and every pixel must still be the new fold.
+        if (result.gather) {
+          dsh::mpi::depth_frame<P> kept;
+          for (int frame = 0; frame < 4; ++frame) {
+            const zscene<P> next = make_zscene<P>(unsigned(31 * frame + 7) + unsigned(w * h), n, w, h);
+            c.composite_into(next.partials[std::size_t(me)].const_view(), kept);
+            if (me != result.root) continue;
+            int wrong = 0;
+            for (int y = 0; y < h; ++y)
+              for (int x = 0; x < w; ++x) wrong += kept.final_image.at(x, y) == fold_at(next, x, y) ? 0 : 1;
+            check(wrong == 0, what + " kept frame " + std::to_string(frame) + ": " + std::to_string(wrong) +
+                                  " pixels differ from the nearest contribution");
+          }
         }
       } catch (const std::exception& e) {
         check(false, what + ": " + e.what());

@@ -3,9 +3,12 @@
 // kernels, and the depth pixels' input check.
 #include <catch2/catch.hpp>
 
+#include <cstring>
 #include <limits>
+#include <random>
 #include <vector>
 
+#include "dsh/bounds.hpp"
 #include "dsh/zbuffer.hpp"
 
 using dsh::rgb8z32f;
@@ -99,4 +102,86 @@ TEST_CASE("depth pixels: bad input names the pixel, the field and the value", "[
   expect_bad(rgbz32f{0, 0, std::numeric_limits<float>::infinity(), 0.5f}, "colour is not a finite number");
   expect_bad(rgb8z32f{1, 2, 3, 4, 0.5f}, "pixel (3,4).unused");
   expect_bad(rgb8z32f{1, 2, 3, 0, 2.0f}, "depth outside [0, 1]");
+}
+
+TEST_CASE("depth pixels: valid_depth_pixel accepts exactly what check_depth_pixel accepts", "[zbuffer][errors]") {
+  const float inf = std::numeric_limits<float>::infinity(), nan = std::numeric_limits<float>::quiet_NaN();
+  const float values[] = {0.0f, -0.0f, 0.5f, 1.0f, 1.0000001f, -1e-30f, 2.0f, 1e30f, inf, -inf, nan,
+                          std::numeric_limits<float>::denorm_min()};
+  auto accepted = [](const auto& p) {
+    try {
+      dsh::check_depth_pixel(p, 0, 0, 0);
+      return true;
+    } catch (const dsh::error&) {
+      return false;
+    }
+  };
+  int cases = 0;
+  for (const float z : values)
+    for (const float c : values) {
+      for (const rgbz32f p : {rgbz32f{c, 0, 0, z}, rgbz32f{0, c, 0, z}, rgbz32f{0, 0, c, z}}) {
+        INFO("z = " << z << ", colour channel = " << c);
+        CHECK(dsh::valid_depth_pixel(p) == accepted(p));
+        ++cases;
+      }
+    }
+  for (const float z : values)
+    for (const std::uint8_t unused : {std::uint8_t(0), std::uint8_t(1), std::uint8_t(255)}) {
+      const rgb8z32f p{255, 0, 7, unused, z};
+      CHECK(dsh::valid_depth_pixel(p) == accepted(p));
+      ++cases;
+    }
+  CHECK(cases == 12 * 12 * 3 + 12 * 3);
+}
+
+namespace {
+// A row of far pixels with some others: active ones, bad ones, ones that
+// differ from the far pixel in one byte only (-0.0, z just below 1).
+template <class P>
+std::vector<P> random_row(std::mt19937& rng, int n) {
+  std::vector<P> row(std::size_t(n), dsh::far_pixel<P>());
+  const float specials[] = {0.0f, -0.0f, 0.5f, 1.0f, std::nextafter(1.0f, 0.0f), std::nextafter(1.0f, 2.0f), -1.0f,
+                            std::numeric_limits<float>::infinity(), std::numeric_limits<float>::quiet_NaN()};
+  for (P& p : row) {
+    const unsigned kind = rng() % 8;
+    if (kind < 5) continue;  // far
+    unsigned char bytes[sizeof(P)];
+    std::memcpy(bytes, &p, sizeof(P));
+    if (kind == 5) {  // one byte changed
+      bytes[rng() % sizeof(P)] ^= static_cast<unsigned char>(1u << (rng() % 8));
+      std::memcpy(&p, bytes, sizeof(P));
+    } else {
+      p.z = specials[rng() % std::size(specials)];
+      if constexpr (std::is_same_v<P, rgbz32f>) p.g = specials[rng() % std::size(specials)];
+      else p.g = std::uint8_t(rng());
+    }
+  }
+  return row;
+}
+
+template <class P>
+void check_row_scans(unsigned seed) {
+  std::mt19937 rng(seed);
+  for (int trial = 0; trial < 4000; ++trial) {
+    const int n = int(rng() % 41);
+    const std::vector<P> row = random_row<P>(rng, n);
+    int first = n, last = -1, invalid = n;
+    for (int i = 0; i < n; ++i) {
+      if (dsh::zbuffer_blend::is_active<P>(row[std::size_t(i)])) {
+        first = std::min(first, i);
+        last = i;
+      }
+      if (invalid == n && !dsh::valid_depth_pixel(row[std::size_t(i)])) invalid = i;
+    }
+    INFO("trial " << trial << ", n = " << n);
+    REQUIRE(dsh::detail::first_active<dsh::zbuffer_blend, P>(row.data(), n) == first);
+    REQUIRE(dsh::detail::last_active<dsh::zbuffer_blend, P>(row.data(), n) == last);
+    REQUIRE(dsh::first_invalid_depth_pixel(row.data(), n) == invalid);
+  }
+}
+}  // namespace
+
+TEST_CASE("depth rows: the vector scans (active ends, first invalid pixel) equal the scalar ones", "[zbuffer][bounds]") {
+  check_row_scans<rgbz32f>(1);
+  check_row_scans<rgb8z32f>(2);
 }

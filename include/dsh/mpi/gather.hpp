@@ -241,7 +241,7 @@ namespace detail {
 // Sets every pixel of img that none of the (disjoint, inside) owner regions covers to `value`.
 // Each row's covered spans are bucketed by row in one flat array (a counting
 // sort over the rows: O(rows + the regions' heights), no allocation per row).
-template <pixel_format P>
+template <compositing_pixel P>
 void fill_uncovered(image_view<P> img, std::span<const rect> owners, const P& value, std::vector<std::ptrdiff_t>& start,
                     std::vector<std::ptrdiff_t>& next, std::vector<std::pair<int, int>>& spans) {
   const rect b = img.bounds();
@@ -280,7 +280,7 @@ void fill_uncovered(image_view<P> img, std::span<const rect> owners, const P& va
     std::fill(row.begin() + (x - b.x0), row.end(), value);
   }
 }
-template <pixel_format P>
+template <compositing_pixel P>
 void fill_uncovered(image_view<P> img, std::span<const rect> owners, const P& value) {
   std::vector<std::ptrdiff_t> start, next;
   std::vector<std::pair<int, int>> spans;

@@ -26,9 +26,12 @@
 //  4. buffers sized and agreed on (one MPI_Allreduce);
 //  5. the exchange engine (exchange.hpp) with zbuffer_blend;
 //  6. gathered to the root (one MPI_Gatherv of the owners' regions, each
-//     clipped to its drawn pixels), or kept as the owner's pieces;
+//     clipped to its buffer; with deliver_to_root most tiles end at the
+//     root inside the exchange), the far pixel written only where no region
+//     is; or kept as the owner's pieces;
 //  7. statistics reduced over ranks (frame_stats.hpp), which also carry any
-//     failure of steps 5-6 (the same error everywhere).
+//     failure of steps 5-6 (the same error everywhere). Their traffic counts
+//     the gather's messages too (as IceT's ICET_BYTES_SENT does).
 //
 // Not yet here (issue 25): depth as 24-bit fixed on the wire, several
 // partials per rank, and the tight per-tile rects and automatic tiles of the
@@ -47,6 +50,7 @@
 #include <vector>
 
 #include "dsh/bounds.hpp"
+#include "dsh/deliver.hpp"
 #include "dsh/depth_pixel.hpp"
 #include "dsh/encoding.hpp"
 #include "dsh/image.hpp"
@@ -89,6 +93,12 @@ struct zbuffer_options {
   // write valid pixels (a NaN depth then composites to something undefined).
   bool check_pixels = true;
   bool validate = false;  // validate the schedule every frame (dsh/validate.hpp's unordered rule)
+  // Gathered: reshape the schedule with dsh::deliver_to, so that tiles end
+  // at the root inside the exchange where the schedule allows (a tile's last
+  // transfer out of the root reversed, tiles the root has no pixels in sent
+  // to it): those need no gather message. The same image (the depth wire is
+  // lossless). false: the planner's schedule as it is.
+  bool deliver_to_root = true;
   bool duplicate_communicator = true;  // as options::duplicate_communicator
   std::size_t max_message_bytes = default_max_message_bytes;  // exchange messages above it go in chunks
 };
@@ -107,6 +117,7 @@ struct zbuffer_options {
           {"height", std::to_string(o.height)},
           {"check_pixels", o.check_pixels ? "true" : "false"},
           {"validate", o.validate ? "true" : "false"},
+          {"deliver_to_root", o.deliver_to_root ? "true" : "false"},
           {"max_message_bytes", std::to_string(o.max_message_bytes)}};
 }
 
@@ -176,7 +187,10 @@ class zbuffer_compositor {
     return composite(local.const_view(), frame_number);
   }
 
-  // As composite(), reusing f's images and this compositor's buffers.
+  // As composite(), reusing f's images and this compositor's buffers. The
+  // root takes f.final_image back as its canvas and writes the far pixel
+  // only where last frame's image may not hold it: a caller that draws into
+  // f.final_image between frames must empty it (f.final_image = {}) first.
   void composite_into(image_view<const P> local, depth_frame<P>& f, std::optional<std::int64_t> frame_number = {}) {
     try {
       run_frame(local, f, frame_number.value_or(frame_record::no_frame_number));
@@ -204,9 +218,12 @@ class zbuffer_compositor {
                     "outside the " + std::to_string(options_.width) + "x" + std::to_string(options_.height) + " screen");
       const bool check = options_.check_pixels || options_.validate;
       const int me = rank();
+      // Every pixel checked a vector at a time (first_invalid_depth_pixel),
+      // the first bad one named; the bounds then scan in from both ends.
       r.active = dsh::detail::active_bounds_with<zb>(view, [&](auto row, int y) {
         if (!check) return;
-        for (std::size_t i = 0; i < row.size(); ++i) check_depth_pixel(row[i], view.bounds().x0 + int(i), y, me);
+        const int bad = first_invalid_depth_pixel(row.data(), int(row.size()));
+        if (bad < int(row.size())) check_depth_pixel(row[std::size_t(bad)], view.bounds().x0 + bad, y, me);
       });
     } catch (const error& e) {
       if (options_error_) local_error_ = e;  // every rank's (the same options everywhere): no rank named
@@ -251,11 +268,13 @@ class zbuffer_compositor {
           throw as_options_error(e);
         }
       }();
+      if (options_.result.gather && options_.deliver_to_root) s = deliver_to(incoming_, std::move(s), options_.result.root);
       if (options_.method.tiled) sort_tasks_by_tile(s);
       if (options_.validate) validate(incoming_, s);
       std::swap(layout_, incoming_);
       schedule_ = std::move(s);
       hull_ = dsh::detail::buffer_hulls(layout_, schedule_)[std::size_t(rank())];
+      fill_ = plan_fill(layout_, schedule_, rank());
       owned_.clear();
       for (const owner_region& o : schedule_.owners)
         if (o.owner == rank()) owned_.push_back(o.region);
@@ -288,12 +307,16 @@ class zbuffer_compositor {
 
   // Step 6, gathered: every owner's regions (clipped to its buffer, the
   // pixels it may hold) to the root in one MPI_Gatherv; the root's image
-  // starts at the far pixel. Returns the bytes this rank copied.
-  std::int64_t gather_result(depth_frame<P>& f, held_failure& failure) {
+  // starts at the far pixel. Returns the bytes this rank copied; the
+  // messages go into t.
+  std::int64_t gather_result(depth_frame<P>& f, held_failure& failure, traffic& t) {
     const int me = rank(), n = size(), root = options_.result.root;
     std::int64_t copied = 0;
+    // Only the drawn pixels of each owner's regions move (nobody drew
+    // outside every rank's rect: the far pixel there).
+    const rect drawn = dsh::mpi::detail::drawn_bounds(layout_);
     std::vector<rect>& sent = gather_.sent;
-    dsh::mpi::detail::clip_regions_into(sent, owned_, buffer_.bounds());
+    dsh::mpi::detail::clip_regions_into(sent, owned_, intersect(buffer_.bounds(), drawn));
     if (me != root) {
       f.final_image = image<P>();
       attempt(failure, me, "gather", [&] {
@@ -308,22 +331,31 @@ class zbuffer_compositor {
       // failure to every rank (step 7), so the root need not tell.
       if (failure.any()) gather_.message.clear();
       const std::size_t bytes = gather_.message.size();
+      if (bytes > 0) {
+        std::int64_t pixels = 0;
+        for (const rect& r : sent) pixels += r.area();
+        t.note_sent(pixels, std::int64_t(bytes));
+      }
       dsh::mpi::detail::gather_messages(comm_->get(), me, n, root, gather_.message, bytes, gather_.all, gather_.sizes,
                                         gather_.at, gather_.counts, gather_.displs);
       return 0;
     }
     bool ready = false;
+    std::vector<rect>& covered = gather_.covered;  // the pixels written from a buffer; the far pixel elsewhere
+    covered.assign(sent.begin(), sent.end());
     attempt(failure, me, "gather", [&] {
       image<P>& img = f.final_image;
-      img.reshape(layout_.screen());
-      std::fill(img.pixels().begin(), img.pixels().end(), far_pixel<P>());
+      img.reshape(layout_.screen());  // a frame passed back keeps its allocation
       for (const rect& r : sent) copied += copy_pixels(buffer_.const_view().subview(r), img.view()).area() * std::int64_t(sizeof(P));
       ready = true;
     });
     gather_.message.clear();
     dsh::mpi::detail::gather_messages(comm_->get(), me, n, root, gather_.message, 0, gather_.all, gather_.sizes, gather_.at,
                                       gather_.counts, gather_.displs);
-    if (!ready || failure.any()) return copied;
+    if (!ready || failure.any()) {
+      gather_.canvas = 0;
+      return copied;
+    }
     for (int q = 0; q < n; ++q) {
       const std::size_t bytes = std::size_t(gather_.sizes[std::size_t(q)]);
       if (q == root || bytes == 0) continue;
@@ -331,11 +363,34 @@ class zbuffer_compositor {
         std::span<const std::byte> msg(gather_.all.data() + gather_.at[std::size_t(q)], bytes);
         dsh::mpi::detail::read_region_trailer(gather_.named, msg, layout_.screen(), q);
         parse_message_into<P>(gather_.pieces, msg, gather_.named, q);
+        std::int64_t pixels = 0;
+        for (const rect& r : gather_.named) pixels += r.area();
+        t.note_received(pixels, std::int64_t(bytes));
         for (const piece_view& p : gather_.pieces) {
           copy_piece<P, P, zb>(f.final_image.view(), p);
           copied += p.region.area() * std::int64_t(sizeof(P));
         }
+        covered.insert(covered.end(), gather_.named.begin(), gather_.named.end());
       });
+    }
+    // The far pixel wherever no region was written (the owners' regions are
+    // disjoint, and so are their clipped parts): everywhere in a new image;
+    // in last frame's image handed back (composite_into), only inside last
+    // frame's drawn bounds, since outside them it holds the far pixel
+    // already (nothing is written outside the drawn bounds).
+    if (!failure.any()) {
+      image<P>& img = f.final_image;
+      const rect whole = layout_.screen();
+      const bool kept = gather_.canvas != 0 && gather_.canvas == img.storage() && gather_.canvas_screen == whole;
+      const rect to_fill = kept ? intersect(whole, gather_.canvas_drawn) : whole;
+      if (!to_fill.empty())
+        dsh::mpi::detail::fill_uncovered<P>(img.view().subview(to_fill), covered, far_pixel<P>(), gather_.row_start,
+                                            gather_.row_next, gather_.row_spans);
+      gather_.canvas = img.storage();
+      gather_.canvas_screen = whole;
+      gather_.canvas_drawn = drawn;
+    } else {
+      gather_.canvas = 0;
     }
     return copied;
   }
@@ -369,20 +424,23 @@ class zbuffer_compositor {
     plan(failure);
     const double planning = MPI_Wtime() - p0;
     std::int64_t copied = 0;
+    // Only what this rank receives into or owns is copied into its buffer;
+    // what it only sends goes out straight from the partial (plan_fill).
     attempt(failure, rank(), "buffers", [&] {
-      copied = fill_working_buffer<P, P, zb>(buffer_, layout_, hull_, rank(), view);
+      copied = fill_working_buffer<P, P, zb>(buffer_, layout_, hull_, rank(), view, std::span<const rect>(fill_.regions));
     });
     const double a0 = MPI_Wtime();
     agree(comm_->get(), failure.own);
     waited += MPI_Wtime() - a0;
     const double t1 = MPI_Wtime();
     const exchange_options eo{options_.encoding, exchange_tag_base, options_.max_message_bytes};
-    traffic t = exchange<P, P, zb>(comm_->get(), layout_, schedule_, buffer_, eo, exchange_, nullptr, failure);
+    const partial_source<P> source{view.subview(intersect(layout_.rects[std::size_t(rank())], view.bounds())), &fill_};
+    traffic t = exchange<P, P, zb>(comm_->get(), layout_, schedule_, buffer_, eo, exchange_, &source, failure);
     t.note_copied(copied);
     waited += exchange_.waited;
     const double t2 = MPI_Wtime();
     if (options_.result.gather) {
-      t.note_copied(gather_result(f, failure));
+      t.note_copied(gather_result(f, failure, t));
     } else {
       attempt(failure, rank(), "result", [&] { t.note_copied(keep_result(f)); });
     }
@@ -409,6 +467,7 @@ class zbuffer_compositor {
   schedule schedule_;
   bool plan_valid_ = false, reused_ = false;
   rect hull_{};
+  fill_plan fill_;
   std::vector<rect> owned_, unowned_;
   unowned_workspace unowned_ws_;
   image<P> buffer_;
