@@ -8,6 +8,8 @@
 //        [--decompose grid|interleaved] [--slabs K] [--views 4] [--frames 4] [--warmup 1] [--rounds 2]
 //        [--methods dsh-rf:4x4,dsh-sf:4x4,bswap,radixk,direct,tree] [--icet-strategies bswap,radixk,tree,automatic]
 //        [--formats float,ubyte] [--only "NAME FORMAT"] [--no-compare] [--no-deliver] [--csv out.csv]
+//        [--label TEXT]   (printed after n, e.g. "SimGrid, modern platform: simulated time"; without it
+//                          n > 2 is labelled as contended real MPI on a 2-core machine)
 //
 // --only keeps the configurations whose "name format" contains the text
 // (for profiling one, e.g. perf record on each rank with many --frames);
@@ -110,7 +112,8 @@ double median(std::vector<double> v) {
 
 int run(int argc, char** argv, int me, int n) {
   std::string volume, scene_path, decompose = "grid", methods = "dsh-rf:4x4,dsh-sf:4x4,bswap,radixk,direct,tree",
-                                  icet_strategies = "bswap,radixk,tree,automatic", formats = "float,ubyte", csv, only;
+                                  icet_strategies = "bswap,radixk,tree,automatic", formats = "float,ubyte", csv, only,
+                                  label;
   double iso = NAN;
   int views = 4, frames = 4, warmup = 1, rounds = 2, slabs = 2;
   bool compare = true, deliver = true;
@@ -136,6 +139,7 @@ int run(int argc, char** argv, int me, int n) {
     else if (a == "--only") only = next();
     else if (a == "--no-compare") compare = false;
     else if (a == "--no-deliver") deliver = false;
+    else if (a == "--label") label = next();
     else throw dsh::error(-1, "argument", a, "unknown (see the header of bench_zbuffer.cpp)");
   }
   if (volume.empty() || scene_path.empty()) throw dsh::error(-1, "--volume/--scene", "", "both are required");
@@ -394,8 +398,11 @@ int run(int argc, char** argv, int me, int n) {
   icetDestroyMPICommunicator(icet_comm);
 #endif
   if (me == 0) {
+    const std::string where = !label.empty() ? " (" + label + ")"
+                              : n > 2       ? std::string(" (real MPI ranks sharing the cores: contended)")
+                                            : std::string();
     std::printf("dsh-bench-zbuffer: n = %d%s, %s decomposition (%dx%dx%d), %dx%d, iso %g, %d views x %d rounds x %d frames\n",
-                n, n > 2 ? " (real MPI ranks sharing the cores: contended)" : "", decompose.c_str(), b[0], b[1], b[2],
+                n, where.c_str(), decompose.c_str(), b[0], b[1], b[2],
                 sc.width, sc.height, iso, views, rounds, frames);
     for (const std::string& fmt : split(formats, ',')) {
       double best_dsh = INFINITY, best_icet = INFINITY;
