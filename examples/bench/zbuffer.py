@@ -11,8 +11,9 @@ dsh-bench-zbuffer-icet (examples/bench/bench_zbuffer.cpp) and prints its tables.
    and the scene examples/bench/zbuffer-head-scene.json (its bone, HU >= 300, 512 x 512) with the
    CT's spacing;
 3. real MPI at each --ranks n (beyond 2 the ranks share 2 cores: contended, and labelled so) and
-   SimGrid at each --smpi n on --platform (simulated time), the block grid and interleaved slabs,
-   float and 8-bit colour, one run at a time. Each run's output and CSV go to --results.
+   SimGrid at each --smpi n on --platform (simulated time), the block grid and interleaved slabs
+   (2 z slabs per rank, or 1 where the CT has too few z intervals), float and 8-bit colour, one
+   run at a time. Each run's output and CSV go to --results.
 """
 import argparse
 import json
@@ -32,6 +33,7 @@ def main():
     p.add_argument("--ranks", default="2,4", help="real MPI rank counts (default: %(default)s)")
     p.add_argument("--smpi", default="", help="SimGrid rank counts, e.g. 8,64 (default: none)")
     p.add_argument("--platform", default="modern", choices=sorted(dsh_bench.CLUSTERS))
+    p.add_argument("--decompose", default="grid,interleaved", help="decompositions (default: %(default)s)")
     p.add_argument("--views", type=int, default=4)
     p.add_argument("--frames", type=int, default=4)
     p.add_argument("--rounds", type=int, default=2)
@@ -65,9 +67,16 @@ def main():
             "--frames", str(a.frames), "--rounds", str(a.rounds)]
     runs = [("real", n) for n in (int(v) for v in a.ranks.split(",") if v)] + [(a.platform, n) for n in smpi]
     for plat, n in runs:
-        for decompose in ("grid", "interleaved"):
+        for decompose in a.decompose.split(","):
             name = "%s-n%d-%s" % (plat, n, decompose)
             extra = args + ["--decompose", decompose, "--csv", os.path.join(a.results, name + ".csv")]
+            if decompose == "interleaved":  # 2 slabs per rank, 1 where the CT's z intervals allow no more
+                slabs = min(2, (meta["shape_zyx"][0] - 1) // n)
+                if slabs < 1:
+                    print("zbuffer.py: %s skipped: %d ranks need more z slabs than the CT's %d intervals"
+                          % (name, n, meta["shape_zyx"][0] - 1))
+                    continue
+                extra += ["--slabs", str(slabs)]
             if plat == "real":
                 cmd = ["mpiexec", "--bind-to", "none", "-n", str(n), os.path.join(dsh_bench.BUILD, "bin", "dsh-bench-zbuffer-icet"),
                        *extra]
