@@ -78,35 +78,6 @@ std::vector<int> parse_ints(const std::string& text, const std::string& option, 
   return out;
 }
 
-// n ranks as bx * by * bz blocks: each prime factor goes to the axis whose
-// blocks are longest (world extent / blocks), so blocks stay near cubes.
-std::array<int, 3> choose_grid(int n, const volume_geometry& g) {
-  std::vector<int> primes;
-  for (int p = 2, m = n; m > 1;) {
-    if (m % p == 0) {
-      primes.push_back(p);
-      m /= p;
-    } else {
-      ++p;
-    }
-  }
-  std::sort(primes.rbegin(), primes.rend());
-  std::array<int, 3> b{1, 1, 1};
-  for (int p : primes) {
-    int best = 0;
-    double longest = -1;
-    for (int a = 0; a < 3; ++a) {
-      const double len = double(g.n[std::size_t(a)] - 1) * g.s[std::size_t(a)] / b[std::size_t(a)];
-      if (len > longest && (g.n[std::size_t(a)] - 1) >= std::int64_t(b[std::size_t(a)]) * p) {
-        longest = len;
-        best = a;
-      }
-    }
-    b[std::size_t(best)] *= p;
-  }
-  return b;
-}
-
 // H x W x 4 float32: rgba32f, or rgbz32f (r, g, b, z).
 template <class P>
 void write_npy(const std::string& path, const dsh::image<P>& img) {
@@ -193,26 +164,6 @@ void agree(const std::string& failure, int me, int n) {
   text.resize(std::size_t(length));
   MPI_Bcast(text.data(), length, MPI_CHAR, first, MPI_COMM_WORLD);
   throw dsh::error("rank " + std::to_string(first) + ": " + text);
-}
-
-// Isosurfaces: this rank's blocks' first hits, merged by depth over the
-// union of their rects (one block: its image itself).
-dsh::image<dsh::rgbz32f> first_hits(const std::vector<block_renderer>& renderers, const dsh::camera& cam,
-                                    render_counters& counters) {
-  if (renderers.size() == 1) return renderers[0].render_isosurface(cam, counters);
-  std::vector<dsh::image<dsh::rgbz32f>> parts;
-  dsh::rect all{};
-  for (const block_renderer& r : renderers) {
-    parts.push_back(r.render_isosurface(cam, counters));
-    all = dsh::unite(all, parts.back().bounds());
-  }
-  dsh::image<dsh::rgbz32f> merged(all);  // the far pixel everywhere
-  for (const dsh::image<dsh::rgbz32f>& part : parts) {
-    const dsh::rect r = part.bounds();
-    for (int y = r.y0; y < r.y1; ++y)
-      for (int x = r.x0; x < r.x1; ++x) merged.at(x, y) = dsh::zmin(merged.at(x, y), part.at(x, y));
-  }
-  return merged;
 }
 
 double median(std::vector<double> v) {
@@ -336,12 +287,7 @@ int run(int argc, char** argv, int me, int n) {
     }
   const block_decomposition decomposition(g, b);
   const dsh::block_grid& blocks = decomposition.grid;
-  std::vector<block_extent> extents;  // this rank's blocks
-  if (interleaved) {
-    for (int j = me; j < b[2]; j += n) extents.push_back(decomposition.block(j));
-  } else {
-    extents.push_back(decomposition.block(me));
-  }
+  const std::vector<block_extent> extents = rank_blocks(decomposition, me, n);  // this rank's blocks
 
   // Read this rank's blocks (+ ghost). Read failures and non-finite voxels
   // are agreed on by all ranks, so every rank throws the same error and

@@ -50,6 +50,7 @@
 #include "dsh/image.hpp"
 #include "dsh/scene/camera.hpp"
 #include "dsh/scene/order.hpp"
+#include "dsh/zbuffer.hpp"
 #include "scene.hpp"
 #include "volume_io.hpp"
 
@@ -453,5 +454,65 @@ class block_renderer {
   std::array<int, 3> cells_{1, 1, 1};
   std::vector<char> empty_;
 };
+
+
+// Rank me's blocks of a decomposition into n * k blocks: blocks me, me + n,
+// me + 2n, ... (one block per rank for a grid of n blocks; every n-th z slab
+// for interleaved slabs).
+inline std::vector<block_extent> rank_blocks(const block_decomposition& d, int me, int n) {
+  std::vector<block_extent> out;
+  const int blocks = int(d.edges[0].size() - 1) * int(d.edges[1].size() - 1) * int(d.edges[2].size() - 1);
+  for (int j = me; j < blocks; j += n) out.push_back(d.block(j));
+  return out;
+}
+
+// n ranks as bx * by * bz blocks: each prime factor goes to the axis whose
+// blocks are longest (world extent / blocks), so blocks stay near cubes.
+inline std::array<int, 3> choose_grid(int n, const volume_geometry& g) {
+  std::vector<int> primes;
+  for (int p = 2, m = n; m > 1;) {
+    if (m % p == 0) {
+      primes.push_back(p);
+      m /= p;
+    } else {
+      ++p;
+    }
+  }
+  std::sort(primes.rbegin(), primes.rend());
+  std::array<int, 3> b{1, 1, 1};
+  for (int p : primes) {
+    int best = 0;
+    double longest = -1;
+    for (int a = 0; a < 3; ++a) {
+      const double len = double(g.n[std::size_t(a)] - 1) * g.s[std::size_t(a)] / b[std::size_t(a)];
+      if (len > longest && (g.n[std::size_t(a)] - 1) >= std::int64_t(b[std::size_t(a)]) * p) {
+        longest = len;
+        best = a;
+      }
+    }
+    b[std::size_t(best)] *= p;
+  }
+  return b;
+}
+
+// Isosurfaces: this rank's blocks' first hits, merged by depth over the
+// union of their rects (one block: its image itself).
+inline dsh::image<dsh::rgbz32f> first_hits(const std::vector<block_renderer>& renderers, const dsh::camera& cam,
+                                    render_counters& counters) {
+  if (renderers.size() == 1) return renderers[0].render_isosurface(cam, counters);
+  std::vector<dsh::image<dsh::rgbz32f>> parts;
+  dsh::rect all{};
+  for (const block_renderer& r : renderers) {
+    parts.push_back(r.render_isosurface(cam, counters));
+    all = dsh::unite(all, parts.back().bounds());
+  }
+  dsh::image<dsh::rgbz32f> merged(all);  // the far pixel everywhere
+  for (const dsh::image<dsh::rgbz32f>& part : parts) {
+    const dsh::rect r = part.bounds();
+    for (int y = r.y0; y < r.y1; ++y)
+      for (int x = r.x0; x < r.x1; ++x) merged.at(x, y) = dsh::zmin(merged.at(x, y), part.at(x, y));
+  }
+  return merged;
+}
 
 }  // namespace dsh_render

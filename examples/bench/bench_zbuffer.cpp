@@ -157,30 +157,11 @@ int run(int argc, char** argv, int me, int n) {
   const spacing3 sp = sc.spacing ? *sc.spacing : (info.spacing ? *info.spacing : spacing3{});
   g.s = {sp.x, sp.y, sp.z};
   check_sampling(g, sc.step);
-  // Grid: the most cube-like bx x by x bz = n (as dsh-render chooses, by
-  // longest axis); interleaved: slabs x n z slabs, rank q holding q, q + n, ...
-  std::array<int, 3> b{1, 1, 1};
-  if (decompose == "interleaved") {
-    b = {1, 1, slabs * n};
-  } else {
-    int m = n;
-    for (int p = 2; m > 1;) {
-      if (m % p) {
-        ++p;
-        continue;
-      }
-      m /= p;
-      int best = 0;
-      for (int a = 1; a < 3; ++a)
-        if (double(g.n[std::size_t(a)] - 1) * g.s[std::size_t(a)] / b[std::size_t(a)] >
-            double(g.n[std::size_t(best)] - 1) * g.s[std::size_t(best)] / b[std::size_t(best)])
-          best = a;
-      b[std::size_t(best)] *= p;
-    }
-  }
+  // Grid: one block per rank, chosen as dsh-render chooses (choose_grid);
+  // interleaved: slabs x n z slabs, rank q holding q, q + n, ...
+  const std::array<int, 3> b = decompose == "interleaved" ? std::array<int, 3>{1, 1, slabs * n} : choose_grid(n, g);
   const block_decomposition decomposition(g, b);
-  std::vector<block_extent> extents;
-  for (int j = me; j < b[0] * b[1] * b[2]; j += n) extents.push_back(decomposition.block(j));
+  const std::vector<block_extent> extents = rank_blocks(decomposition, me, n);
   std::vector<block_data> data(extents.size());
   for (std::size_t i = 0; i < extents.size(); ++i) {
     const read_range r = block_read_range(g, extents[i], true);
@@ -269,19 +250,7 @@ int run(int argc, char** argv, int me, int n) {
     o.azimuth_deg += 360.0 * v / views;
     const dsh::camera cam = dsh::orbit_camera(g.box().lo, g.box().hi, sc.width, sc.height, o);
     render_counters counters;
-    dsh::image<dsh::rgbz32f> partial;
-    {
-      std::vector<dsh::image<dsh::rgbz32f>> parts;
-      dsh::rect all{};
-      for (const block_renderer& r : renderers) {
-        parts.push_back(r.render_isosurface(cam, counters));
-        all = dsh::unite(all, parts.back().bounds());
-      }
-      partial = dsh::image<dsh::rgbz32f>(all);
-      for (const auto& p : parts)
-        for (int y = p.bounds().y0; y < p.bounds().y1; ++y)
-          for (int x = p.bounds().x0; x < p.bounds().x1; ++x) partial.at(x, y) = dsh::zmin(partial.at(x, y), p.at(x, y));
-    }
+    const dsh::image<dsh::rgbz32f> partial = first_hits(renderers, cam, counters);
     const dsh::image<dsh::rgb8z32f> partial8 = to_rgb8(partial);
     std::map<std::string, flat_image> reference;  // per format: the first dsh configuration's image
 #ifdef DSH_WITH_ICET
