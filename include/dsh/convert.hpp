@@ -15,13 +15,20 @@
 namespace dsh {
 
 // dst[i] = convert<To>(src[i]) (round to nearest); spans must not overlap.
-// A colour + depth format converts only to itself (a copy).
+// A colour + depth format converts to itself (a copy) and to its
+// 24-bit-depth twin (dsh::depth_cast, a pixel at a time).
 template <compositing_pixel To, compositing_pixel From>
   requires convertible_pixels_v<To, From>
 void convert(std::span<const From> src, std::span<To> dst) noexcept {
   assert(src.size() == dst.size());
   if constexpr (std::is_same_v<To, From>) {
     if (!src.empty()) std::memcpy(dst.data(), src.data(), src.size_bytes());  // an empty span's data() may be null
+  } else if constexpr (std::is_same_v<To, rgb8z24> && std::is_same_v<From, rgb8z32f>) {
+    quantize_depths(src.data(), dst.data(), src.size());
+  } else if constexpr (std::is_same_v<To, rgb8z32f> && std::is_same_v<From, rgb8z24>) {
+    read_back_depths(src.data(), dst.data(), src.size());
+  } else if constexpr (depth_convertible_v<To, From>) {
+    for (std::size_t i = 0; i < src.size(); ++i) dst[i] = depth_cast<To>(src[i]);
   } else {
     detail::for_each_block(src.data(), dst.data(), src.size(), [](const From* s, To* d) {
       alignas(64) rgba32f tmp[detail::block_pixels];

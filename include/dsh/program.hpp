@@ -135,14 +135,17 @@ struct exchange_state {
   std::vector<rgba8> scratch8;
   std::vector<rgbz32f> scratchz32;
   std::vector<rgb8z32f> scratchz8;
+  std::vector<rgb8z24> scratchz24;
 
   template <compositing_pixel Wire>
-    requires(is_builtin_format_v<Wire> || std::is_same_v<Wire, rgbz32f> || std::is_same_v<Wire, rgb8z32f>)
+    requires(is_builtin_format_v<Wire> || std::is_same_v<Wire, rgbz32f> || std::is_same_v<Wire, rgb8z32f> ||
+             std::is_same_v<Wire, rgb8z24>)
   [[nodiscard]] std::vector<Wire>& scratch() noexcept {
     if constexpr (std::is_same_v<Wire, rgba8>) return scratch8;
     else if constexpr (std::is_same_v<Wire, rgba16f>) return scratch16;
     else if constexpr (std::is_same_v<Wire, rgbz32f>) return scratchz32;
     else if constexpr (std::is_same_v<Wire, rgb8z32f>) return scratchz8;
+    else if constexpr (std::is_same_v<Wire, rgb8z24>) return scratchz24;
     else return scratch32;
   }
 

@@ -10,13 +10,23 @@
 // equal the direct fold; bad pixels (NaN or out-of-range depth, a negative
 // colour, rgb8z32f's unused byte), options that differ and frame numbers
 // out of step are the same dsh::error on every rank.
+// With depth as 24-bit fixed point on the wire (zbuffer_compositor<rgb8z32f,
+// rgb8z24>), on scenes whose depths lie within a step of each other: the
+// image is the direct fold of the quantized partials bit for bit, and within
+// the stated bound of the unquantized fold; a rank with another wire format
+// is the same error on every rank.
+// Several partials per rank (three each, some empty, overlapping): the image
+// is the fold over every partial of every rank, for every method; a bad
+// pixel or a partial outside the screen names the partial.
 // usage: test_zbuffer [seeds]   (ctest runs n = 1..5)
 #include <mpi.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <random>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -40,8 +50,10 @@ struct zscene {
   std::vector<dsh::image<P>> partials;
 };
 
+// fine: depths 0.375 + k 2^-25 (k < 4), closer than 24-bit depth's step
+// (1 / (2^24 - 1), two floats apart there), so that quantizing makes ties.
 template <class P>
-zscene<P> make_zscene(unsigned seed, int n, int width = 0, int height = 0) {
+zscene<P> make_zscene(unsigned seed, int n, int width = 0, int height = 0, bool fine = false) {
   std::mt19937 rng(seed);
   const int w0 = 8 + int(rng() % 40), h0 = 4 + int(rng() % 30);
   const int w = width > 0 ? width : w0, h = height > 0 ? height : h0;
@@ -58,7 +70,7 @@ zscene<P> make_zscene(unsigned seed, int n, int width = 0, int height = 0) {
     dsh::image<P> img(r);
     for (P& p : img.pixels()) {
       if (rng() % 4 == 0) continue;  // the far pixel
-      p.z = float(rng() % 6) / 8.0f;
+      p.z = fine ? 0.375f + float(rng() % 4) * 0x1p-25f : float(rng() % 6) / 8.0f;
       if constexpr (std::is_same_v<P, dsh::rgbz32f>) {
         p.r = float(rng() % 3) / 2.0f, p.g = float(rng() % 5) / 4.0f, p.b = float(rng() % 256) / 255.0f;
       } else {
@@ -144,33 +156,71 @@ P fold_at(const zscene<P>& zs, int x, int y) {
   return fold;
 }
 
+// The same fold with every depth quantized to Wire first (24-bit depth),
+// read back in P: what zbuffer_compositor<P, Wire> must give exactly.
+template <class P, class Wire>
+P expected_at(const zscene<P>& zs, int x, int y) {
+  if constexpr (std::is_same_v<P, Wire>) {
+    return fold_at(zs, x, y);
+  } else {
+    Wire fold = dsh::far_pixel<Wire>();
+    for (int q = 0; q < zs.l.size(); ++q)
+      if (zs.l.rects[std::size_t(q)].contains(dsh::rect{x, y, x + 1, y + 1}))
+        fold = dsh::zmin(fold, dsh::depth_cast<Wire>(zs.partials[std::size_t(q)].at(x, y)));
+    return dsh::depth_cast<P>(fold);
+  }
+}
+
+// The stated bound of 24-bit depth against the unquantized fold: depth
+// within one step, colour the nearest's unless another partial's depth is
+// within one step of the nearest's.
 template <class P>
+bool within_depth24_bound(const zscene<P>& zs, int x, int y, const P& got) {
+  const P exact = fold_at(zs, x, y);
+  constexpr double step = 1.0 / double(dsh::depth24::max);
+  if (std::abs(double(got.z) - double(exact.z)) > step) return false;
+  if (got.r == exact.r && got.g == exact.g && got.b == exact.b) return true;
+  for (int q = 0; q < zs.l.size(); ++q)  // another surface within a step: either colour may win
+    if (zs.l.rects[std::size_t(q)].contains(dsh::rect{x, y, x + 1, y + 1})) {
+      const P& p = zs.partials[std::size_t(q)].at(x, y);
+      if (!(p == exact) && !(p == dsh::far_pixel<P>()) && std::abs(double(p.z) - double(exact.z)) <= step &&
+          p.r == got.r && p.g == got.g && p.b == got.b)
+        return true;
+    }
+  return false;
+}
+
+template <class P, class Wire = P>
 void run_compositor(const zscene<P>& zs, checker& check, MPI_Comm comm, const std::string& name) {
   int me = 0, n = 1;
   MPI_Comm_rank(comm, &me);
   MPI_Comm_size(comm, &n);
   const int w = zs.l.width, h = zs.l.height;
+  constexpr bool quantized = !std::is_same_v<P, Wire>;
   for (const dsh::strategy& m : dsh::strategies)
     for (const auto& [result, deliver] : {std::pair{dsh::mpi::result::gather(0), true}, std::pair{dsh::mpi::result::gather(0), false},
                                           std::pair{dsh::mpi::result::gather(n - 1), true},
                                           std::pair{dsh::mpi::result::distributed(), true}}) {
-      const std::string what = name + " " + std::string(dsh::depth_traits<P>::name) + " compositor " + std::string(m.name) +
+      const std::string what = name + " " + std::string(dsh::depth_traits<P>::name) +
+                               (quantized ? " (wire " + std::string(dsh::depth_traits<Wire>::name) + ")" : std::string()) +
+                               " compositor " + std::string(m.name) +
                                (result.gather ? " gather(" + std::to_string(result.root) + ")" : std::string(" distributed")) +
                                (deliver ? "" : " without deliver_to_root");
       try {
-        dsh::mpi::zbuffer_compositor<P> c(comm, {.method = m, .tiles = {3, 2}, .result = result, .width = w, .height = h,
-                                                 .validate = true, .deliver_to_root = deliver});
+        dsh::mpi::zbuffer_compositor<P, Wire> c(comm, {.method = m, .tiles = {3, 2}, .result = result, .width = w,
+                                                       .height = h, .validate = true, .deliver_to_root = deliver});
         for (int frame = 0; frame < 2; ++frame) {
           const dsh::mpi::depth_frame<P> f = c.composite(zs.partials[std::size_t(me)], frame);
           check(f.stats.local_plan_reused == (frame == 1), what + ": plan reused only in the second frame");
           std::vector<int> seen(std::size_t(w) * std::size_t(h), 0);
-          int wrong = 0;
+          int wrong = 0, outside = 0;
           auto compare = [&](const dsh::image<P>& img) {
             const dsh::rect b = img.bounds();
             for (int y = b.y0; y < b.y1; ++y)
               for (int x = b.x0; x < b.x1; ++x) {
                 ++seen[std::size_t(y) * std::size_t(w) + std::size_t(x)];
-                wrong += img.at(x, y) == fold_at(zs, x, y) ? 0 : 1;
+                wrong += img.at(x, y) == expected_at<P, Wire>(zs, x, y) ? 0 : 1;
+                if constexpr (quantized) outside += within_depth24_bound(zs, x, y, img.at(x, y)) ? 0 : 1;
               }
           };
           if (result.gather) {
@@ -193,6 +243,8 @@ void run_compositor(const zscene<P>& zs, checker& check, MPI_Comm comm, const st
           }
           check(wrong == 0, what + " frame " + std::to_string(frame) + ": " + std::to_string(wrong) +
                                 " pixels differ from the nearest contribution");
+          check(outside == 0, what + " frame " + std::to_string(frame) + ": " + std::to_string(outside) +
+                                  " pixels outside 24-bit depth's bound");
         }
         // Frames that change, through one kept frame (composite_into): the
         // root writes the far pixel only where last frame's image may not
@@ -200,12 +252,12 @@ void run_compositor(const zscene<P>& zs, checker& check, MPI_Comm comm, const st
         if (result.gather) {
           dsh::mpi::depth_frame<P> kept;
           for (int frame = 0; frame < 4; ++frame) {
-            const zscene<P> next = make_zscene<P>(unsigned(31 * frame + 7) + unsigned(w * h), n, w, h);
+            const zscene<P> next = make_zscene<P>(unsigned(31 * frame + 7) + unsigned(w * h), n, w, h, quantized);
             c.composite_into(next.partials[std::size_t(me)].const_view(), kept);
             if (me != result.root) continue;
             int wrong = 0;
             for (int y = 0; y < h; ++y)
-              for (int x = 0; x < w; ++x) wrong += kept.final_image.at(x, y) == fold_at(next, x, y) ? 0 : 1;
+              for (int x = 0; x < w; ++x) wrong += kept.final_image.at(x, y) == expected_at<P, Wire>(next, x, y) ? 0 : 1;
             check(wrong == 0, what + " kept frame " + std::to_string(frame) + ": " + std::to_string(wrong) +
                                   " pixels differ from the nearest contribution");
           }
@@ -270,6 +322,105 @@ void run_errors(const zscene<P>& zs, checker& check, MPI_Comm comm) {
     msg = e.what();
   }
   if (n > 2) check(dsh_mpi_test::same_error_everywhere(msg, {rank, "frame"}, comm, "frame number skew"), "frame skew");
+  // A rank whose compositor has another wire format (24-bit depth).
+  if constexpr (std::is_same_v<P, dsh::rgb8z32f>) {
+    msg = "no error";
+    try {
+      const dsh::mpi::zbuffer_options o{.method = dsh::method::radixk, .width = zs.l.width, .height = zs.l.height};
+      if (me == culprit) (void)dsh::mpi::zbuffer_compositor<P, dsh::rgb8z24>(comm, o).composite(zs.partials[std::size_t(me)]);
+      else (void)dsh::mpi::zbuffer_compositor<P>(comm, o).composite(zs.partials[std::size_t(me)]);
+    } catch (const dsh::error& e) {
+      msg = e.what();
+    }
+    if (n > 1)
+      check(dsh_mpi_test::same_error_everywhere(msg, {rank, "options.wire", "rgb8z24", "rank 0's rgb8z32f"}, comm,
+                                                "wire format differs"),
+            "wire format differs");
+  }
+}
+
+// Rank q holds partials q, q + n and q + 2n of a scene of 3n (some empty).
+template <class P>
+void run_several(unsigned seed, checker& check, MPI_Comm comm) {
+  int me = 0, n = 1;
+  MPI_Comm_rank(comm, &me);
+  MPI_Comm_size(comm, &n);
+  const zscene<P> zs = make_zscene<P>(seed, 3 * n);
+  const int w = zs.l.width, h = zs.l.height;
+  std::vector<dsh::image<P>> own;
+  for (int j = me; j < 3 * n; j += n) own.push_back(zs.partials[std::size_t(j)]);
+  auto views = [](const std::vector<dsh::image<P>>& images) {
+    std::vector<dsh::image_view<const P>> v;
+    for (const dsh::image<P>& img : images) v.push_back(img.const_view());
+    return v;
+  };
+  const std::vector<dsh::image_view<const P>> mine = views(own);
+  for (const dsh::strategy& m : dsh::strategies)
+    for (const dsh::mpi::result::spec result : {dsh::mpi::result::gather(0), dsh::mpi::result::distributed()}) {
+      const std::string what = std::string(dsh::depth_traits<P>::name) + " several partials per rank, " +
+                               std::string(m.name) + (result.gather ? " gathered" : " distributed");
+      try {
+        dsh::mpi::zbuffer_compositor<P> c(comm, {.method = m, .tiles = {2, 3}, .result = result, .width = w, .height = h,
+                                                 .validate = true});
+        const dsh::mpi::depth_frame<P> f = c.composite(std::span<const dsh::image_view<const P>>(mine));
+        int wrong = 0;
+        std::vector<int> seen(std::size_t(w) * std::size_t(h), 0);
+        auto compare = [&](const dsh::image<P>& img) {
+          const dsh::rect b = img.bounds();
+          for (int y = b.y0; y < b.y1; ++y)
+            for (int x = b.x0; x < b.x1; ++x) {
+              ++seen[std::size_t(y) * std::size_t(w) + std::size_t(x)];
+              wrong += img.at(x, y) == fold_at(zs, x, y) ? 0 : 1;
+            }
+        };
+        if (result.gather && me == 0) compare(f.final_image);
+        if (!result.gather)
+          for (const dsh::image<P>& piece : f.owned) compare(piece);
+        std::vector<int> all(seen.size(), 0);
+        MPI_Allreduce(seen.data(), all.data(), int(seen.size()), MPI_INT, MPI_SUM, comm);
+        int not_once = 0;
+        for (int v : all) not_once += v == 1 ? 0 : 1;
+        check(not_once == 0, what + ": " + std::to_string(not_once) + " pixels not exactly once in the result");
+        check(wrong == 0, what + ": " + std::to_string(wrong) + " pixels differ from the fold of every partial");
+      } catch (const std::exception& e) {
+        check(false, what + ": " + e.what());
+      }
+    }
+  // A bad pixel in the last rank's second partial, and a partial outside the screen.
+  const int culprit = n - 1;
+  const std::string rank = "rank " + std::to_string(culprit);
+  std::vector<dsh::image<P>> spoiled = own;
+  int has = spoiled[1].empty() ? 0 : 1;
+  MPI_Bcast(&has, 1, MPI_INT, culprit, comm);
+  if (has) {
+    if (me == culprit) spoiled[1].at(spoiled[1].bounds().x1 - 1, spoiled[1].bounds().y1 - 1).z = 2.0f;
+    std::string msg = "no error";
+    try {
+      dsh::mpi::zbuffer_compositor<P> c(comm, {.method = dsh::method::dsh_rf, .tiles = {2, 2}, .width = w, .height = h});
+      const std::vector<dsh::image_view<const P>> v = views(spoiled);
+      (void)c.composite(std::span<const dsh::image_view<const P>>(v));
+    } catch (const dsh::error& e) {
+      msg = e.what();
+    }
+    check(dsh_mpi_test::same_error_everywhere(msg, {rank, "partials[1].pixel (", ").z", "outside [0, 1]"}, comm,
+                                              "bad pixel in a second partial"),
+          "bad pixel in a second partial");
+  }
+  std::string msg = "no error";
+  try {
+    dsh::mpi::zbuffer_compositor<P> c(comm, {.method = dsh::method::bswap, .width = w, .height = h});
+    std::vector<dsh::image<P>> moved = own;
+    moved.push_back(dsh::image<P>(dsh::rect{w - 1, 0, w + 1, 1}));  // one column past the screen
+    moved.back().at(w - 1, 0) = P{};
+    if (me != culprit) moved.pop_back();
+    const std::vector<dsh::image_view<const P>> v = views(moved);
+    (void)c.composite(std::span<const dsh::image_view<const P>>(v));
+  } catch (const dsh::error& e) {
+    msg = e.what();
+  }
+  check(dsh_mpi_test::same_error_everywhere(msg, {rank, "partials[3].bounds", "outside the"}, comm,
+                                            "a partial outside the screen"),
+        "a partial outside the screen");
 }
 
 }  // namespace
@@ -287,6 +438,12 @@ int main(int argc, char** argv) {
       run_zscene(make_zscene<dsh::rgb8z32f>(unsigned(700 * n + seed), n), check, MPI_COMM_WORLD, "seed " + std::to_string(seed));
       run_compositor(make_zscene<dsh::rgbz32f>(unsigned(900 * n + seed), n), check, MPI_COMM_WORLD, "seed " + std::to_string(seed));
       run_compositor(make_zscene<dsh::rgb8z32f>(unsigned(1100 * n + seed), n), check, MPI_COMM_WORLD, "seed " + std::to_string(seed));
+      run_compositor<dsh::rgb8z32f, dsh::rgb8z24>(make_zscene<dsh::rgb8z32f>(unsigned(1200 * n + seed), n, 0, 0, true), check,
+                                                  MPI_COMM_WORLD, "seed " + std::to_string(seed) + " fine depths");
+    }
+    for (int seed = 0; seed < 2; ++seed) {
+      run_several<dsh::rgbz32f>(unsigned(1700 * n + seed), check, MPI_COMM_WORLD);
+      run_several<dsh::rgb8z32f>(unsigned(1900 * n + seed), check, MPI_COMM_WORLD);
     }
     run_errors(make_zscene<dsh::rgbz32f>(unsigned(1300 * n), n), check, MPI_COMM_WORLD);
     run_errors(make_zscene<dsh::rgb8z32f>(unsigned(1500 * n), n), check, MPI_COMM_WORLD);

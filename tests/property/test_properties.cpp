@@ -757,6 +757,7 @@ std::vector<P> run_zbuffer(const dsh::layout& l, const dsh::schedule& s, const s
 TEST_CASE("z-buffer: commutativity, associativity and the far pixel's identity", "[property][zbuffer]") {
   zbuffer_algebra<dsh::rgbz32f>();
   zbuffer_algebra<dsh::rgb8z32f>();
+  zbuffer_algebra<dsh::rgb8z24>();
 }
 
 TEST_CASE("the unordered rule: planners' schedules, random pairings, and their mutations", "[property][zbuffer][validate]") {

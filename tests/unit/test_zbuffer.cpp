@@ -1,14 +1,21 @@
 // dsh/depth_pixel.hpp and dsh/zbuffer.hpp: the z-buffer's rule on exact
 // cases (nearest wins, the tie rule, -0.0, the far pixel), its span
-// kernels, and the depth pixels' input check.
+// kernels, and the depth pixels' input check; 24-bit depth (depth24,
+// rgb8z24): every step's round trip and order, the rounding rule, the
+// conversions, and messages of rgb8z24 pixels.
 #include <catch2/catch.hpp>
 
+#include <bit>
+#include <cmath>
 #include <cstring>
 #include <limits>
 #include <random>
 #include <vector>
 
 #include "dsh/bounds.hpp"
+#include "dsh/convert.hpp"
+#include "dsh/receive.hpp"
+#include "dsh/wire.hpp"
 #include "dsh/zbuffer.hpp"
 
 using dsh::rgb8z32f;
@@ -184,4 +191,145 @@ void check_row_scans(unsigned seed) {
 TEST_CASE("depth rows: the vector scans (active ends, first invalid pixel) equal the scalar ones", "[zbuffer][bounds]") {
   check_row_scans<rgbz32f>(1);
   check_row_scans<rgb8z32f>(2);
+}
+
+TEST_CASE("24-bit depth: every step reads back as a float that quantizes to it again, in order", "[zbuffer][depth24]") {
+  // All 2^24 steps: distinct floats in increasing order, each the float of
+  // the double q / (2^24 - 1) and quantizing back to its own step; halfway
+  // between two steps goes up.
+  using dsh::depth24;
+  float previous = -1.0f;
+  std::uint32_t bad_order = 0, bad_round_trip = 0, bad_midpoint = 0, bad_division = 0;
+  for (std::uint32_t q = 0; q <= depth24::max; ++q) {
+    const float z = depth24::from_q(q);
+    bad_order += z > previous ? 0 : 1;
+    bad_round_trip += depth24::quantize(z).q() == q ? 0 : 1;
+    bad_division += z == float(double(q) / double(depth24::max)) ? 0 : 1;
+    previous = z;
+    if (q > 0 && q % 4099 == 0) {  // a sample of midpoints q - 1/2, where exactly a float
+      const double mid = (double(q) - 0.5) / double(depth24::max);
+      const float f = float(mid);
+      if (double(f) == mid) bad_midpoint += depth24::quantize(f).q() == q ? 0 : 1;
+    }
+  }
+  CHECK(bad_order == 0);
+  CHECK(bad_round_trip == 0);
+  CHECK(bad_midpoint == 0);
+  CHECK(bad_division == 0);  // the reciprocal's product rounds as the quotient does
+  CHECK(float(depth24::from_q(0)) == 0.0f);
+  CHECK(float(depth24::from_q(depth24::max)) == 1.0f);
+}
+
+TEST_CASE("24-bit depth: rounding to the nearest step, the ends, and what checked input never has", "[zbuffer][depth24]") {
+  using dsh::depth24;
+  CHECK(depth24::quantize(0.0f).q() == 0);
+  CHECK(depth24::quantize(-0.0f).q() == 0);
+  CHECK(depth24::quantize(1.0f).q() == depth24::max);
+  CHECK(depth24::quantize(0.5f).q() == 8388608);  // 0.5 (2^24 - 1) = 8388607.5: ties go up
+  CHECK(depth24::quantize(0x1p-149f).q() == 0);
+  CHECK(depth24::quantize(1.0f - 0x1p-24f).q() == depth24::max - 1);  // 16777214.000000060
+  CHECK(depth24::quantize(std::numeric_limits<float>::quiet_NaN()).q() == 0);
+  CHECK(depth24::quantize(-1.0f).q() == 0);
+  CHECK(depth24::quantize(2.0f).q() == depth24::max);
+  // The float steps against rounding the exact product (in double) on every
+  // 97th float of [0, 1] (all of them were checked when this was written).
+  const std::uint32_t one_bits = std::bit_cast<std::uint32_t>(1.0f);
+  std::uint32_t sample_wrong = 0;
+  for (std::uint32_t u = 0; u <= one_bits; u += (u + 97 > one_bits && u != one_bits) ? one_bits - u : 97) {
+    const float z = std::bit_cast<float>(u);
+    const double x = double(z) * double(depth24::max);
+    const auto whole = std::uint32_t(x);
+    sample_wrong += depth24::quantize_bits(z) == whole + (x - double(whole) >= 0.5 ? 1u : 0u) ? 0 : 1;
+  }
+  CHECK(sample_wrong == 0);
+  // Against exact rounding in long double on random depths.
+  std::mt19937 rng(7);
+  int wrong = 0;
+  for (int i = 0; i < 100000; ++i) {
+    const float z = float(rng() >> 8) * 0x1p-24f;  // [0, 1)
+    const long double x = static_cast<long double>(z) * static_cast<long double>(depth24::max);
+    const auto want = static_cast<std::uint32_t>(x + 0.5L);
+    wrong += depth24::quantize(z).q() == want ? 0 : 1;
+  }
+  CHECK(wrong == 0);
+}
+
+TEST_CASE("24-bit depth: rgb8z24 is a depth format whose far pixel and order follow its steps", "[zbuffer][depth24]") {
+  using dsh::rgb8z24;
+  static_assert(dsh::depth_pixel_format<rgb8z24> && dsh::convertible_pixels_v<rgb8z24, rgb8z32f> &&
+                dsh::convertible_pixels_v<rgb8z32f, rgb8z24> && !dsh::convertible_pixels_v<rgb8z24, rgbz32f>);
+  const rgb8z24 far = dsh::far_pixel<rgb8z24>();
+  CHECK(far.z.q() == dsh::depth24::max);
+  CHECK(dsh::depth_cast<rgb8z24>(dsh::far_pixel<rgb8z32f>()) == far);
+  CHECK(dsh::depth_cast<rgb8z32f>(far) == dsh::far_pixel<rgb8z32f>());
+  CHECK_FALSE(dsh::zbuffer_blend::is_active(far));
+  const rgb8z24 near{10, 20, 30, dsh::depth24::from_q(5)}, farther{200, 0, 0, dsh::depth24::from_q(6)};
+  CHECK(dsh::zmin(near, farther) == near);
+  CHECK(dsh::zmin(farther, near) == near);
+  const rgb8z24 tie{10, 20, 31, dsh::depth24::from_q(5)};  // same step: the larger colour
+  CHECK(dsh::zmin(near, tie) == tie);
+  CHECK(dsh::zmin(tie, near) == tie);
+  // Depths closer than a step become a tie once quantized.
+  const rgb8z32f a{1, 2, 3, 0, 0.375f}, b{9, 2, 3, 0, 0.375f + 0x1p-25f};
+  CHECK(dsh::zmin(a, b) == a);
+  CHECK(dsh::depth_cast<rgb8z32f>(dsh::zmin(dsh::depth_cast<rgb8z24>(a), dsh::depth_cast<rgb8z24>(b))).r == 9);
+  // convert() of a span, both ways.
+  const std::vector<rgb8z32f> in{a, b, dsh::far_pixel<rgb8z32f>(), rgb8z32f{255, 255, 255, 0, 0.0f}};
+  std::vector<rgb8z24> wire(in.size());
+  std::vector<rgb8z32f> back(in.size());
+  dsh::convert<rgb8z24, rgb8z32f>(in, wire);
+  dsh::convert<rgb8z32f, rgb8z24>(wire, back);
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    CHECK(wire[i] == dsh::depth_cast<rgb8z24>(in[i]));
+    CHECK(back[i].r == in[i].r);
+    CHECK(std::abs(double(back[i].z) - double(in[i].z)) <= 0.5 / double(dsh::depth24::max) + 0x1p-25);
+  }
+}
+
+TEST_CASE("24-bit depth: quantize_depths and read_back_depths (four pixels at a time) equal depth_cast pixel by pixel",
+          "[zbuffer][depth24]") {
+  std::mt19937 rng(5);
+  const float hard[] = {0.0f, -0.0f, 1.0f, 0.5f, 0x1p-149f, 0x1p-25f, 1.0f - 0x1p-24f, 0.375f + 0x1p-25f,
+                        (8388607.5f) / 16777215.0f, std::numeric_limits<float>::quiet_NaN(), -1.0f, 2.0f};
+  for (int trial = 0; trial < 200; ++trial) {
+    const std::size_t n = rng() % 23;
+    std::vector<rgb8z32f> in(n);
+    for (rgb8z32f& p : in) {
+      p = rgb8z32f{std::uint8_t(rng()), std::uint8_t(rng()), std::uint8_t(rng()), 0,
+                   rng() % 3 == 0 ? hard[rng() % (sizeof hard / sizeof hard[0])] : float(rng() >> 8) * 0x1p-24f};
+    }
+    std::vector<dsh::rgb8z24> fast(n), slow(n);
+    dsh::quantize_depths(in.data(), fast.data(), n);
+    for (std::size_t i = 0; i < n; ++i) slow[i] = dsh::depth_cast<dsh::rgb8z24>(in[i]);
+    CHECK(std::memcmp(fast.data(), slow.data(), n * sizeof(dsh::rgb8z24)) == 0);
+    std::vector<rgb8z32f> back_fast(n), back_slow(n);
+    dsh::read_back_depths(fast.data(), back_fast.data(), n);
+    for (std::size_t i = 0; i < n; ++i) back_slow[i] = dsh::depth_cast<rgb8z32f>(fast[i]);
+    CHECK(std::memcmp(back_fast.data(), back_slow.data(), n * sizeof(rgb8z32f)) == 0);
+  }
+}
+
+TEST_CASE("24-bit depth: rgb8z24 messages round-trip, as active runs and raw", "[zbuffer][depth24][wire]") {
+  using dsh::rgb8z24;
+  dsh::image<rgb8z24> img(dsh::rect{3, 2, 17, 9});
+  std::mt19937 rng(11);
+  for (rgb8z24& p : img.pixels())
+    if (rng() % 3 != 0) p = rgb8z24{std::uint8_t(rng()), std::uint8_t(rng()), std::uint8_t(rng()), dsh::depth24::from_q(std::uint32_t(rng() % dsh::depth24::max))};
+  const std::vector<dsh::rect> regions{dsh::rect{3, 2, 17, 5}, dsh::rect{5, 5, 12, 9}};
+  for (const dsh::encoding e : {dsh::encoding::active_runs, dsh::encoding::raw}) {
+    dsh::byte_buffer msg;
+    std::vector<rgb8z24> scratch;
+    dsh::build_message<rgb8z24, rgb8z24, dsh::zbuffer_blend>(msg, img.const_view(), regions, e, scratch);
+    std::vector<dsh::piece_view> pieces;
+    dsh::parse_message_into<rgb8z24>(pieces, std::span<const std::byte>(msg.data(), msg.size()), regions, 0);
+    REQUIRE(pieces.size() == regions.size());
+    dsh::image<rgb8z32f> out(img.bounds());
+    for (const dsh::piece_view& p : pieces) dsh::copy_piece<rgb8z32f, rgb8z24, dsh::zbuffer_blend>(out.view(), p);
+    int wrong = 0;
+    for (const dsh::rect& r : regions)
+      for (int y = r.y0; y < r.y1; ++y)
+        for (int x = r.x0; x < r.x1; ++x) wrong += out.at(x, y) == dsh::depth_cast<rgb8z32f>(img.at(x, y)) ? 0 : 1;
+    CHECK(wrong == 0);
+    if (e == dsh::encoding::raw) CHECK(msg.size() == std::size_t(dsh::raw_message_bytes(2, 14 * 3 + 7 * 4, 6)));
+  }
 }

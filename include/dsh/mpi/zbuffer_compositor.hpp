@@ -26,16 +26,35 @@
 //  4. buffers sized and agreed on (one MPI_Allreduce);
 //  5. the exchange engine (exchange.hpp) with zbuffer_blend;
 //  6. gathered to the root (one MPI_Gatherv of the owners' regions, each
-//     clipped to its buffer; with deliver_to_root most tiles end at the
-//     root inside the exchange), the far pixel written only where no region
-//     is; or kept as the owner's pieces;
+//     clipped to its buffer; with deliver_to_root, which is off by default,
+//     most tiles end at the root inside the exchange), the far pixel written
+//     only where no region is; or kept as the owner's pieces;
 //  7. statistics reduced over ranks (frame_stats.hpp), which also carry any
 //     failure of steps 5-6 (the same error everywhere). Their traffic counts
 //     the gather's messages too (as IceT's ICET_BYTES_SENT does).
 //
-// Not yet here (issue 25): depth as 24-bit fixed on the wire, several
-// partials per rank, and the tight per-tile rects and automatic tiles of the
-// ordered compositor.
+// Depth as 24-bit fixed point on the wire: zbuffer_compositor<dsh::rgb8z32f,
+// dsh::rgb8z24> (6 bytes a pixel instead of 8). Every partial's depth is
+// quantized as it is read (dsh::depth24: q = round(z (2^24 - 1))), and the
+// working buffers and the wire hold rgb8z24, so the image is the z-buffer
+// of the quantized partials, bit for bit, whatever the method: its depth is
+// q / (2^24 - 1) of the nearest partial's (within half a step, 2^-25, of its
+// z, plus the float's rounding), and its colour that of a partial whose depth
+// rounds to the same q, which is the nearest's wherever no other surface
+// lies within one step (1 / (2^24 - 1) = 5.96e-8) of it. The result is
+// rgb8z32f (depth read back); the partial is not sent straight from the
+// caller's image (plan_fill) but read once into the buffer, quantized.
+//
+// Several partials per rank (a rank holding several blocks; VTK-h's
+// compositor takes several AddImage calls per rank): composite() and
+// composite_into() also take a span of views, each checked as the one
+// partial is (an error names partials[i]), composited by depth on the rank
+// into one partial over the union of their bounds, and then composited as
+// that one is. The z-buffer is commutative and associative bit for bit, so
+// the image is the same as with every partial on a rank of its own.
+//
+// Not yet here (issue 25): the tight per-tile rects and automatic tiles of
+// the ordered compositor.
 #pragma once
 
 #include <mpi.h>
@@ -45,6 +64,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -97,8 +117,14 @@ struct zbuffer_options {
   // at the root inside the exchange where the schedule allows (a tile's last
   // transfer out of the root reversed, tiles the root has no pixels in sent
   // to it): those need no gather message. The same image (the depth wire is
-  // lossless). false: the planner's schedule as it is.
-  bool deliver_to_root = true;
+  // lossless). Off by default: the root then merges or copies every tile into
+  // its working buffer and copies that into the image, where the gather
+  // writes each owner's tile into the image once. Measured with
+  // dsh-bench-zbuffer (head CT, 512^2, grid blocks, dsh-rf:4x4/deliver
+  // against /nodeliver in one run): DSH-RF and DSH-SF took 1.8-2.0x as long
+  // delivered, at real n = 2 1.2x; binary swap, radix-k and the tree within
+  // +-12 % either way (SimGrid modern cluster n = 8 and 64; docs/benchmarks.md).
+  bool deliver_to_root = false;
   bool duplicate_communicator = true;  // as options::duplicate_communicator
   std::size_t max_message_bytes = default_max_message_bytes;  // exchange messages above it go in chunks
 };
@@ -153,7 +179,10 @@ struct depth_frame {
   frame_stats stats;
 };
 
-template <depth_pixel_format P>
+// P: the partials' and the result's format; Wire: the working buffers' and
+// the messages' (P itself, or rgb8z24 for P = rgb8z32f).
+template <depth_pixel_format P, depth_pixel_format Wire = P>
+  requires(std::is_same_v<P, Wire> || (depth_convertible_v<Wire, P> && depth_convertible_v<P, Wire>))
 class zbuffer_compositor {
  public:
   // Collective over comm (duplicated unless options.duplicate_communicator
@@ -163,7 +192,7 @@ class zbuffer_compositor {
       : comm_(std::make_unique<detail::owned_comm>(comm, o.duplicate_communicator)),
         options_(std::move(o)),
         options_error_(check_options(options_, comm_->size())),
-        fingerprint_(fields_fingerprint(agreed_options(options_))) {}
+        fingerprint_(fields_fingerprint(fields())) {}
 
   [[nodiscard]] int rank() const noexcept { return comm_->rank(); }
   [[nodiscard]] int size() const noexcept { return comm_->size(); }
@@ -186,12 +215,21 @@ class zbuffer_compositor {
   depth_frame<P> composite(const image<P>& local, std::optional<std::int64_t> frame_number = {}) {
     return composite(local.const_view(), frame_number);
   }
+  // Several partials on this rank (any number, 0 included; see the header
+  // comment). Collective as the one-partial call.
+  depth_frame<P> composite(std::span<const image_view<const P>> partials, std::optional<std::int64_t> frame_number = {}) {
+    depth_frame<P> f;
+    composite_into(partials, f, frame_number);
+    return f;
+  }
 
   // As composite(), reusing f's images and this compositor's buffers. The
   // root takes f.final_image back as its canvas and writes the far pixel
   // only where last frame's image may not hold it: a caller that draws into
   // f.final_image between frames must empty it (f.final_image = {}) first.
   void composite_into(image_view<const P> local, depth_frame<P>& f, std::optional<std::int64_t> frame_number = {}) {
+    merge_error_.reset();
+    merged_checked_ = false;
     try {
       run_frame(local, f, frame_number.value_or(frame_record::no_frame_number));
     } catch (...) {
@@ -199,9 +237,77 @@ class zbuffer_compositor {
       throw;
     }
   }
+  void composite_into(std::span<const image_view<const P>> partials, depth_frame<P>& f,
+                      std::optional<std::int64_t> frame_number = {}) {
+    const image_view<const P> local = merge_partials(partials);
+    try {
+      run_frame(local, f, frame_number.value_or(frame_record::no_frame_number));
+    } catch (...) {
+      plan_valid_ = false;
+      throw;
+    }
+  }
 
  private:
   using zb = zbuffer_blend;
+  static constexpr bool quantized = !std::is_same_v<P, Wire>;
+
+  // Several partials into one (merged_), each checked first (bounds inside
+  // the screen, every pixel when checking): a problem is held in
+  // merge_error_ and reported by the frame's records, the same on every
+  // rank. One partial is used as it is (checked in the bounds pass).
+  image_view<const P> merge_partials(std::span<const image_view<const P>> parts) {
+    merge_error_.reset();
+    merged_checked_ = false;
+    if (parts.size() == 1) return parts[0];
+    try {
+      const rect screen{0, 0, options_.width, options_.height};
+      const bool check = options_.check_pixels || options_.validate;
+      rect all{};
+      for (std::size_t i = 0; i < parts.size(); ++i) {
+        const image_view<const P>& v = parts[i];
+        const std::string name = "partials[" + std::to_string(i) + "]";
+        if (v.empty()) continue;
+        if (!screen.contains(v.bounds()))
+          throw error(rank(), name + ".bounds", to_string(v.bounds()),
+                      "outside the " + std::to_string(options_.width) + "x" + std::to_string(options_.height) + " screen");
+        if (check)
+          for (int y = v.bounds().y0; y < v.bounds().y1; ++y) {
+            const auto row = v.row(y, v.bounds().x0, v.bounds().x1);
+            const int bad = first_invalid_depth_pixel(row.data(), int(row.size()));
+            if (bad < int(row.size())) {
+              try {
+                check_depth_pixel(row[std::size_t(bad)], v.bounds().x0 + bad, y, rank());
+              } catch (const error& e) {
+                throw error(rank(), name + "." + e.field(), e.value(), e.problem());
+              }
+            }
+          }
+        all = unite(all, v.bounds());
+      }
+      merged_.reshape(all);
+      std::fill(merged_.pixels().begin(), merged_.pixels().end(), far_pixel<P>());
+      for (const image_view<const P>& v : parts)
+        for (int y = v.bounds().y0; y < v.bounds().y1; ++y)
+          zb::into_back<P, P>(v.row(y, v.bounds().x0, v.bounds().x1), merged_.view().row(y, v.bounds().x0, v.bounds().x1));
+      merged_checked_ = check;
+      return merged_.const_view();
+    } catch (const error& e) {
+      merge_error_ = e;
+    } catch (const std::bad_alloc&) {
+      merge_error_ = error(rank(), "partials", std::to_string(parts.size()) + " partials", "out of memory merging them");
+    }
+    return {};
+  }
+
+  // The options every rank must agree on, with the formats (a rank built
+  // with another Wire or P would misread every message).
+  [[nodiscard]] option_fields fields() const {
+    option_fields f = agreed_options(options_);
+    f.push_back({"format", std::string(depth_traits<P>::name)});
+    f.push_back({"wire", std::string(depth_traits<Wire>::name)});
+    return f;
+  }
 
   // Step 1: this rank's record; a problem is held in local_error_.
   frame_record local_record(image_view<const P> view, std::int64_t frame_number) {
@@ -212,11 +318,12 @@ class zbuffer_compositor {
     local_error_.reset();
     try {
       if (options_error_) throw *options_error_;
+      if (merge_error_) throw *merge_error_;
       const rect screen{0, 0, options_.width, options_.height};
       if (!view.empty() && !screen.contains(view.bounds()))
         throw error(rank(), "view bounds", to_string(view.bounds()),
                     "outside the " + std::to_string(options_.width) + "x" + std::to_string(options_.height) + " screen");
-      const bool check = options_.check_pixels || options_.validate;
+      const bool check = (options_.check_pixels || options_.validate) && !merged_checked_;  // merged: checked already
       const int me = rank();
       // Every pixel checked a vector at a time (first_invalid_depth_pixel),
       // the first bad one named; the bounds then scan in from both ends.
@@ -238,7 +345,7 @@ class zbuffer_compositor {
   // Step 2: the same verdict on every rank.
   void agree_on_records() {
     for (const frame_record& r : records_)
-      if (r.fingerprint != records_[0].fingerprint) throw_fields_mismatch(comm_->get(), records_, agreed_options(options_));
+      if (r.fingerprint != records_[0].fingerprint) throw_fields_mismatch(comm_->get(), records_, fields());
     if (std::optional<error> skew = frame_number_skew(records_)) throw *skew;
     std::vector<int> failed;
     for (int q = 0; q < int(records_.size()); ++q)
@@ -279,7 +386,7 @@ class zbuffer_compositor {
       for (const owner_region& o : schedule_.owners)
         if (o.owner == rank()) owned_.push_back(o.region);
       if (!options_.result.gather) unowned_regions_into(unowned_, layout_, schedule_, rank(), unowned_ws_);
-      reserve_exchange<P>(exchange_, layout_, schedule_, rank());
+      reserve_exchange<Wire>(exchange_, layout_, schedule_, rank());
       if (options_.result.gather && rank() == options_.result.root) reserve_gather_at_root();
       plan_valid_ = true;
     }, -1);
@@ -299,7 +406,7 @@ class zbuffer_compositor {
     std::size_t total = 0;
     for (int q = 0; q < size(); ++q)
       if (q != options_.result.root && regions[std::size_t(q)] > 0)
-        total += dsh::mpi::detail::gather_units(std::size_t(raw_message_bytes(regions[std::size_t(q)], pixels[std::size_t(q)], sizeof(P))) +
+        total += dsh::mpi::detail::gather_units(std::size_t(raw_message_bytes(regions[std::size_t(q)], pixels[std::size_t(q)], sizeof(Wire))) +
                                                 region_trailer_bytes(std::size_t(regions[std::size_t(q)]))) *
                  dsh::mpi::detail::gather_unit;
     gather_.all.reserve(total);
@@ -324,7 +431,7 @@ class zbuffer_compositor {
           gather_.message.clear();
           return;
         }
-        build_message<P, P, zb>(gather_.message, buffer_.const_view(), sent, options_.encoding, scratch_);
+        build_message<Wire, Wire, zb>(gather_.message, buffer_.const_view(), sent, options_.encoding, scratch_);
         dsh::mpi::detail::append_region_trailer(gather_.message, sent);
       });
       // A failed rank sends nothing; the frame statistics then carry its
@@ -336,8 +443,10 @@ class zbuffer_compositor {
         for (const rect& r : sent) pixels += r.area();
         t.note_sent(pixels, std::int64_t(bytes));
       }
+      const double w0 = MPI_Wtime();
       dsh::mpi::detail::gather_messages(comm_->get(), me, n, root, gather_.message, bytes, gather_.all, gather_.sizes,
                                         gather_.at, gather_.counts, gather_.displs);
+      gather_.waited = MPI_Wtime() - w0;
       return 0;
     }
     bool ready = false;
@@ -350,8 +459,10 @@ class zbuffer_compositor {
       ready = true;
     });
     gather_.message.clear();
+    const double w0 = MPI_Wtime();
     dsh::mpi::detail::gather_messages(comm_->get(), me, n, root, gather_.message, 0, gather_.all, gather_.sizes, gather_.at,
                                       gather_.counts, gather_.displs);
+    gather_.waited = MPI_Wtime() - w0;  // the root waits here for the slowest owner
     if (!ready || failure.any()) {
       gather_.canvas = 0;
       return copied;
@@ -362,12 +473,12 @@ class zbuffer_compositor {
       attempt(failure, me, "gather", [&] {
         std::span<const std::byte> msg(gather_.all.data() + gather_.at[std::size_t(q)], bytes);
         dsh::mpi::detail::read_region_trailer(gather_.named, msg, layout_.screen(), q);
-        parse_message_into<P>(gather_.pieces, msg, gather_.named, q);
+        parse_message_into<Wire>(gather_.pieces, msg, gather_.named, q);
         std::int64_t pixels = 0;
         for (const rect& r : gather_.named) pixels += r.area();
         t.note_received(pixels, std::int64_t(bytes));
         for (const piece_view& p : gather_.pieces) {
-          copy_piece<P, P, zb>(f.final_image.view(), p);
+          copy_piece<P, Wire, zb>(f.final_image.view(), p);
           copied += p.region.area() * std::int64_t(sizeof(P));
         }
         covered.insert(covered.end(), gather_.named.begin(), gather_.named.end());
@@ -427,26 +538,36 @@ class zbuffer_compositor {
     // Only what this rank receives into or owns is copied into its buffer;
     // what it only sends goes out straight from the partial (plan_fill).
     attempt(failure, rank(), "buffers", [&] {
-      copied = fill_working_buffer<P, P, zb>(buffer_, layout_, hull_, rank(), view, std::span<const rect>(fill_.regions));
+      if constexpr (quantized)  // all of the partial into the buffer, quantized: what is sent comes from there
+        copied = fill_working_buffer<Wire, P, zb>(buffer_, layout_, hull_, rank(), view);
+      else
+        copied = fill_working_buffer<P, P, zb>(buffer_, layout_, hull_, rank(), view, std::span<const rect>(fill_.regions));
     });
     const double a0 = MPI_Wtime();
     agree(comm_->get(), failure.own);
     waited += MPI_Wtime() - a0;
     const double t1 = MPI_Wtime();
     const exchange_options eo{options_.encoding, exchange_tag_base, options_.max_message_bytes};
-    const partial_source<P> source{view.subview(intersect(layout_.rects[std::size_t(rank())], view.bounds())), &fill_};
-    traffic t = exchange<P, P, zb>(comm_->get(), layout_, schedule_, buffer_, eo, exchange_, &source, failure);
+    traffic t;
+    if constexpr (quantized) {
+      t = exchange<Wire, Wire, zb>(comm_->get(), layout_, schedule_, buffer_, eo, exchange_, nullptr, failure);
+    } else {
+      const partial_source<P> source{view.subview(intersect(layout_.rects[std::size_t(rank())], view.bounds())), &fill_};
+      t = exchange<P, P, zb>(comm_->get(), layout_, schedule_, buffer_, eo, exchange_, &source, failure);
+    }
     t.note_copied(copied);
     waited += exchange_.waited;
     const double t2 = MPI_Wtime();
     if (options_.result.gather) {
+      gather_.waited = 0;
       t.note_copied(gather_result(f, failure, t));
+      waited += gather_.waited;
     } else {
       attempt(failure, rank(), "result", [&] { t.note_copied(keep_result(f)); });
     }
     const double t3 = MPI_Wtime();
-    const std::string name(depth_traits<P>::name);
-    f.stats = local_frame_stats(options_.method.name, name, name, size(), schedule_, t, t1 - t0, t2 - t1, t3 - t2, t3 - t0);
+    f.stats = local_frame_stats(options_.method.name, depth_traits<Wire>::name, depth_traits<P>::name, size(), schedule_, t,
+                                t1 - t0, t2 - t1, t3 - t2, t3 - t0);
     f.stats.compute_seconds = std::max(0.0, (t3 - t0) - waited);
     f.stats.root = options_.result.gather ? options_.result.root : -1;
     f.stats.metadata_seconds = metadata;
@@ -470,10 +591,13 @@ class zbuffer_compositor {
   fill_plan fill_;
   std::vector<rect> owned_, unowned_;
   unowned_workspace unowned_ws_;
-  image<P> buffer_;
+  image<Wire> buffer_;
+  image<P> merged_;  // several partials composited on the rank (merge_partials)
+  std::optional<error> merge_error_;
+  bool merged_checked_ = false;
   exchange_workspace exchange_;
   gather_workspace gather_;
-  std::vector<P> scratch_;
+  std::vector<Wire> scratch_;
   stats_reduction_op stats_op_;
 };
 

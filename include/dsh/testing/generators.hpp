@@ -180,7 +180,8 @@ rc::Gen<P> gen_pixel() {
 
 // A valid colour + depth pixel (dsh/depth_pixel.hpp) with the z-buffer's
 // hard cases drawn often: the far pixel, equal depths (ties broken by the
-// colour), z = 0, -0.0 and 1, and colours that differ in one channel only.
+// colour), z = 0, -0.0 and 1, and colours that differ in one channel only
+// (24-bit depth: the same depths, quantized).
 template <depth_pixel_format P>
 rc::Gen<P> gen_depth_pixel() {
   return rc::gen::exec([] {
@@ -201,7 +202,8 @@ rc::Gen<P> gen_depth_pixel() {
     p.r = channel();
     p.g = channel();
     p.b = channel();
-    p.z = z;
+    if constexpr (std::is_same_v<std::remove_cvref_t<decltype(p.z)>, depth24>) p.z = depth24::quantize(z);
+    else p.z = z;
     return p;
   });
 }
