@@ -36,6 +36,11 @@ depth z = (t - (D - r)) / (2 r) (t along the ray, D the eye's distance to the
 box centre, r the box's bounding radius). No hit: colour 0, z = 1. Output:
 H x W x 4 (r, g, b, z), float64, whose float32 rounding dsh-render's
 composite equals exactly.
+
+Mixed scenes (--mode mixed --iso VALUE): the translucent volume as above, and
+an opaque isosurface inside it: the first sample whose value is >= VALUE adds
+the surface's shaded colour (as in --mode isosurface) with opacity 1, and the
+ray stops there. Output as --mode volume (premultiplied RGBA).
 """
 import argparse
 import json
@@ -306,26 +311,36 @@ def render_isosurface(vol, spacing, scene, iso):
     return out.reshape(height, width, 4)
 
 
-def render(vol, spacing, scene, early_termination=None):
+def render(vol, spacing, scene, early_termination=None, iso=None):
     """The whole ray cast: H x W x 4 premultiplied RGBA (float64); with scene "shading": true, each
-    sample's colour lit by lambert()."""
+    sample's colour lit by lambert(). With iso (a mixed scene): the first sample >= iso is an opaque
+    surface, its colour isosurface.colour x lambert() with opacity 1, and the ray stops there."""
     g = setup(vol, spacing, scene)
     width, height, s, o, d = (g[k] for k in ("width", "height", "s", "o", "d"))
     shading = bool(scene.get("shading", False))
     step = float(scene["step"])
     tf = scene["transfer_function"]
+    colour = np.asarray(scene.get("isosurface", {}).get("colour", [0.9, 0.9, 0.9]), dtype=np.float64)
     out = np.zeros((o.shape[0], 4))
 
     def visit(active, t, u, inside):
         if early_termination is not None:
             inside &= out[active, 3] < early_termination
         idx = active[inside]
+        hit = np.zeros(active.shape, dtype=bool)
         if idx.size:
             ui = u[inside]
-            c = classify(tf, trilinear(vol, ui), step, lambert(vol, ui, d[idx], s) if shading else None)
+            values = trilinear(vol, ui)
+            c = classify(tf, values, step, lambert(vol, ui, d[idx], s) if shading else None)
+            if iso is not None:
+                surface = values >= iso
+                if surface.any():
+                    c[surface, :3] = colour[None, :] * lambert(vol, ui[surface], d[idx[surface]], s)[:, None]
+                    c[surface, 3] = 1.0
+                hit[np.nonzero(inside)[0][surface]] = True
             transmit = 1.0 - out[idx, 3]
             out[idx] += transmit[:, None] * c
-        return None
+        return ~hit if iso is not None else None
 
     march(g, visit)
     return out.reshape(height, width, 4)
@@ -345,20 +360,21 @@ def main():
     p.add_argument("--out", required=True, help="H x W x 4 premultiplied RGBA float64 .npy")
     p.add_argument("--png", help="also write the 8-bit image over the scene background")
     p.add_argument("--early-termination", type=float, default=None, help="stop rays at this opacity")
-    p.add_argument("--mode", choices=["volume", "isosurface"], default="volume")
+    p.add_argument("--mode", choices=["volume", "isosurface", "mixed"], default="volume")
     p.add_argument("--iso", type=float, default=None, help="isosurface value (default: the scene's isosurface.value)")
     a = p.parse_args()
     try:
         vol, file_spacing = load_volume(a.volume)
         scene = load_scene(a.scene)
         spacing = scene.get("spacing") or file_spacing or {"x": 1.0, "y": 1.0, "z": 1.0}
-        if a.mode == "isosurface":
+        if a.mode in ("isosurface", "mixed"):
             iso = a.iso if a.iso is not None else scene.get("isosurface", {}).get("value")
             if iso is None:
-                raise SceneError("--mode isosurface needs a value: --iso VALUE or the scene's isosurface.value")
+                raise SceneError("--mode %s needs a value: --iso VALUE or the scene's isosurface.value" % a.mode)
+        if a.mode == "isosurface":
             img = render_isosurface(vol, spacing, scene, float(iso))
         else:
-            img = render(vol, spacing, scene, a.early_termination)
+            img = render(vol, spacing, scene, a.early_termination, float(iso) if a.mode == "mixed" else None)
     except (SceneError, OSError, KeyError) as e:
         print("raycast.py: error: %s" % e, file=sys.stderr)
         return 2

@@ -4,21 +4,28 @@
 //   mpiexec -n N build/bin/dsh-render --volume FILE --scene scene.json --method dsh-rf --tiles 8x8
 //           --wire rgba32f --out DIR [--grid BXxBYxBZ] [--orbit 24] [--early-termination 0.99]
 //           [--no-skip] [--threads T] [--cost-model LATENCY,PER_BYTE,PER_PIXEL,PER_PIECE]
-//           [--mode volume|isosurface] [--iso VALUE] [--decompose grid|interleaved] [--slabs K]
+//           [--mode volume|isosurface|mixed] [--iso VALUE] [--decompose grid|interleaved] [--slabs K]
 //
 // --mode volume (default): emission-absorption ray casting of translucent
 // blocks, composited with over in visibility order (dsh::mpi::compositor).
 // --mode isosurface: the first hit of the surface value >= VALUE, shaded
 // (raycast.hpp), composited by depth (dsh::mpi::zbuffer_compositor, colour +
-// float depth): no visibility order is needed, so the pieces may interleave
+// depth; --wire rgbz32f: float colour and depth, exact; rgb8z32f: 8-bit
+// colour rounded to nearest, float depth; rgb8z24: 8-bit colour, 24-bit
+// fixed-point depth on the wire): no visibility order is needed, so the pieces may interleave
 // along rays: --decompose interleaved cuts the volume into K slabs per rank
 // along z and gives rank q every n-th slab (q, q + n, ...), which only depth
-// compositing can merge (each rank first merges its own slabs by depth).
+// compositing can merge (a rank's slabs go to the compositor as several
+// partials, which it merges by depth on the rank first).
+// --mode mixed: the translucent volume with the opaque isosurface inside it
+// (raycast.hpp: the ray stops at the surface), composited with over in
+// visibility order like a volume: on the block grid that needs no depth.
 //
 // Volume: .npy, .npz or NIfTI (.nii, .nii.gz). Each rank reads only its
 // blocks plus a one-voxel ghost layer. Writes DIR/image.png (8-bit over the
 // background), DIR/image.npy (float32: premultiplied RGBA, or with
-// isosurfaces r, g, b and depth z) and DIR/stats.json.
+// isosurfaces r, g, b and depth z, the 8-bit wires' colour as c / 255) and
+// DIR/stats.json.
 // With --orbit N it renders N views 15 degrees apart about the body (z) axis,
 // writes the first view's images and reports averages over all views.
 // Failures on one rank (a block or a partial image it cannot allocate) are
@@ -27,6 +34,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -34,6 +42,7 @@
 #include <limits>
 #include <new>
 #include <optional>
+#include <span>
 #include <sstream>
 #include <string>
 #include <system_error>
@@ -183,8 +192,11 @@ int run(int argc, char** argv, int me, int n) {
   app.add_option("--scene", scene_path, "scene JSON")->required();
   app.add_option("--method", method, "dsh-rf, dsh-sf, bswap, radixk, direct or tree")->capture_default_str();
   app.add_option("--tiles", tiles, "TXxTY or auto")->capture_default_str();
-  app.add_option("--wire", wire, "rgba32f, rgba16f or rgba8 (isosurfaces: rgbz32f)")->capture_default_str();
-  app.add_option("--mode", mode, "volume (translucent, over) or isosurface (opaque first hit, z-buffer)")
+  app.add_option("--wire", wire, "rgba32f, rgba16f or rgba8 (isosurfaces: rgbz32f, rgb8z32f or rgb8z24)")
+      ->capture_default_str();
+  app.add_option("--mode", mode,
+                 "volume (translucent, over), isosurface (opaque first hit, z-buffer) or mixed (an opaque isosurface "
+                 "inside the translucent volume, over)")
       ->capture_default_str();
   app.add_option("--iso", iso_option, "isosurface value (default: the scene's isosurface.value)");
   app.add_option("--decompose", decompose, "grid (one block per rank) or interleaved (isosurfaces: every n-th z slab)")
@@ -211,8 +223,9 @@ int run(int argc, char** argv, int me, int n) {
   }
   // Checked before anything is rendered or written.
   if (orbit < 1) throw dsh::error(-1, "--orbit", std::to_string(orbit), "need at least 1 view");
-  if (mode != "volume" && mode != "isosurface") throw dsh::error(-1, "--mode", mode, "expected volume or isosurface");
-  const bool isosurface = mode == "isosurface";
+  if (mode != "volume" && mode != "isosurface" && mode != "mixed")
+    throw dsh::error(-1, "--mode", mode, "expected volume, isosurface or mixed");
+  const bool isosurface = mode == "isosurface", mixed = mode == "mixed";
   if (decompose != "grid" && decompose != "interleaved")
     throw dsh::error(-1, "--decompose", decompose, "expected grid or interleaved");
   const bool interleaved = decompose == "interleaved";
@@ -225,12 +238,16 @@ int run(int argc, char** argv, int me, int n) {
   if (!interleaved && app.count("--slabs") > 0)
     throw dsh::error(-1, "--slabs", std::to_string(slabs), "applies to --decompose interleaved only");
   if (slabs < 1) throw dsh::error(-1, "--slabs", std::to_string(slabs), "need at least 1 slab per rank");
-  if (isosurface && app.count("--wire") > 0 && wire != "rgbz32f")
-    throw dsh::error(-1, "--wire", wire, "isosurfaces composite colour + float depth: rgbz32f");
-  if (!isosurface && wire == "rgbz32f")
+  const bool depth_wire = wire == "rgbz32f" || wire == "rgb8z32f" || wire == "rgb8z24";
+  if (isosurface && app.count("--wire") > 0 && !depth_wire)
+    throw dsh::error(-1, "--wire", wire,
+                     "isosurfaces composite colour + depth: rgbz32f (float), rgb8z32f (8-bit colour) or rgb8z24 "
+                     "(8-bit colour, 24-bit depth)");
+  if (!isosurface && depth_wire)
     throw dsh::error(-1, "--wire", wire, "is a depth format: use it with --mode isosurface");
-  if (isosurface) wire = "rgbz32f";
-  if (!isosurface && iso_option) throw dsh::error(-1, "--iso", dsh::detail::to_text(*iso_option), "needs --mode isosurface");
+  if (isosurface && app.count("--wire") == 0) wire = "rgbz32f";
+  if (!isosurface && !mixed && iso_option)
+    throw dsh::error(-1, "--iso", dsh::detail::to_text(*iso_option), "needs --mode isosurface or mixed");
   if (isosurface && early <= 1)
     throw dsh::error(-1, "--early-termination", dsh::detail::to_text(early), "applies to --mode volume only");
 #ifdef _OPENMP
@@ -247,8 +264,8 @@ int run(int argc, char** argv, int me, int n) {
 #endif
   const scene sc = read_scene(scene_path);
   const std::optional<double> iso = iso_option ? iso_option : sc.isosurface.value;
-  if (isosurface && !iso)
-    throw dsh::error(-1, "--iso", "", "--mode isosurface needs a value: --iso VALUE or the scene's isosurface.value");
+  if ((isosurface || mixed) && !iso)
+    throw dsh::error(-1, "--iso", "", "--mode " + mode + " needs a value: --iso VALUE or the scene's isosurface.value");
   if (iso && !std::isfinite(*iso)) throw dsh::error(-1, "--iso", dsh::detail::to_text(*iso), "must be a finite number");
   const volume_info info = read_info(volume_path);
   volume_geometry g;
@@ -296,7 +313,7 @@ int run(int argc, char** argv, int me, int n) {
   std::string read_failure;
   try {
     for (std::size_t i = 0; i < extents.size(); ++i) {
-      const read_range e = block_read_range(g, extents[i], isosurface || sc.shading);
+      const read_range e = block_read_range(g, extents[i], isosurface || mixed || sc.shading);
       data[i] = read_block(volume_path, {e.lo[2], e.lo[1], e.lo[0]}, {e.hi[2], e.hi[1], e.hi[0]});
     }
   } catch (const std::exception&) {
@@ -324,9 +341,10 @@ int run(int argc, char** argv, int me, int n) {
   render_options ro;
   ro.skip_empty = !no_skip;
   ro.early_termination = early;
-  if (isosurface) {
+  if (isosurface || mixed) {
     ro.iso = iso;
     ro.iso_colour = sc.isosurface.colour;
+    ro.mixed = mixed;
   }
   std::vector<block_renderer> renderers;  // they refer to data's blocks, which stay where they are
   std::string renderer_failure;
@@ -358,19 +376,64 @@ int run(int argc, char** argv, int me, int n) {
   co.result = dsh::mpi::result::gather(0);
   // Volumes: over in visibility order; isosurfaces: the z-buffer.
   std::optional<dsh::mpi::compositor> compositor;
+  // Isosurfaces: one of three z-buffer compositors, by --wire.
   std::optional<dsh::mpi::zbuffer_compositor<dsh::rgbz32f>> zcompositor;
+  std::optional<dsh::mpi::zbuffer_compositor<dsh::rgb8z32f>> z8compositor;
+  std::optional<dsh::mpi::zbuffer_compositor<dsh::rgb8z32f, dsh::rgb8z24>> z24compositor;
   if (isosurface) {
-    zcompositor.emplace(MPI_COMM_WORLD, dsh::mpi::zbuffer_options{.method = co.method, .tiles = co.tiles, .k = {},
-                                                                  .result = co.result, .width = co.width,
-                                                                  .height = co.height, .validate = co.validate});
+    const dsh::mpi::zbuffer_options zo{.method = co.method, .tiles = co.tiles, .k = {}, .result = co.result,
+                                       .width = co.width, .height = co.height, .validate = co.validate};
+    if (wire == "rgbz32f") zcompositor.emplace(MPI_COMM_WORLD, zo);
+    else if (wire == "rgb8z32f") z8compositor.emplace(MPI_COMM_WORLD, zo);
+    else z24compositor.emplace(MPI_COMM_WORLD, zo);
   } else {
     compositor.emplace(MPI_COMM_WORLD, co);
   }
   const auto last_layout = [&]() -> const dsh::layout& {
-    return isosurface ? zcompositor->last_layout() : compositor->last_layout();
+    return zcompositor ? zcompositor->last_layout()
+           : z8compositor ? z8compositor->last_layout()
+           : z24compositor ? z24compositor->last_layout()
+                           : compositor->last_layout();
   };
   const auto last_schedule = [&]() -> const dsh::schedule& {
-    return isosurface ? zcompositor->last_schedule() : compositor->last_schedule();
+    return zcompositor ? zcompositor->last_schedule()
+           : z8compositor ? z8compositor->last_schedule()
+           : z24compositor ? z24compositor->last_schedule()
+                           : compositor->last_schedule();
+  };
+  // The depth composite of this rank's blocks' partials (several with
+  // interleaved slabs) as rgbz32f (8-bit colour read as c / 255), with its
+  // statistics: the float partials as they are, or their colour rounded to
+  // 8 bits (what a GL readback of the shaded surface gives).
+  const auto composite_depth = [&](const std::vector<dsh::image<dsh::rgbz32f>>& partials, dsh::mpi::frame_stats& st) {
+    if (zcompositor) {
+      std::vector<dsh::image_view<const dsh::rgbz32f>> views;
+      for (const auto& p : partials) views.push_back(p.const_view());
+      dsh::mpi::depth_frame<dsh::rgbz32f> f =
+          zcompositor->composite(std::span<const dsh::image_view<const dsh::rgbz32f>>(views));
+      st = f.stats;
+      return std::move(f.final_image);
+    }
+    auto byte = [](float c) { return std::uint8_t(std::nearbyint(std::clamp(c, 0.0f, 1.0f) * 255.0f)); };
+    std::vector<dsh::image<dsh::rgb8z32f>> partials8;
+    std::vector<dsh::image_view<const dsh::rgb8z32f>> views;
+    for (const auto& partial : partials) {
+      dsh::image<dsh::rgb8z32f>& p8 = partials8.emplace_back(partial.bounds());
+      for (std::size_t i = 0; i < partial.pixels().size(); ++i) {
+        const dsh::rgbz32f& p = partial.pixels()[i];
+        p8.pixels()[i] = dsh::rgb8z32f{byte(p.r), byte(p.g), byte(p.b), 0, p.z};  // far stays far
+      }
+    }
+    for (const auto& p : partials8) views.push_back(p.const_view());
+    const std::span<const dsh::image_view<const dsh::rgb8z32f>> span(views);
+    dsh::mpi::depth_frame<dsh::rgb8z32f> f = z8compositor ? z8compositor->composite(span) : z24compositor->composite(span);
+    st = f.stats;
+    dsh::image<dsh::rgbz32f> out(f.final_image.bounds());
+    for (std::size_t i = 0; i < out.pixels().size(); ++i) {
+      const dsh::rgb8z32f& q = f.final_image.pixels()[i];
+      out.pixels()[i] = {float(q.r) / 255.0f, float(q.g) / 255.0f, float(q.b) / 255.0f, q.z};
+    }
+    return out;
   };
 
   std::vector<double> render_s, composite_s, frame_s;
@@ -388,10 +451,11 @@ int run(int argc, char** argv, int me, int n) {
     MPI_Barrier(MPI_COMM_WORLD);
     const double t0 = MPI_Wtime();
     dsh::image<dsh::rgba32f> partial;
-    dsh::image<dsh::rgbz32f> zpartial;
+    std::vector<dsh::image<dsh::rgbz32f>> zpartials;  // one per block of this rank
     std::string render_failure;
     try {
-      if (isosurface) zpartial = first_hits(renderers, cam, counters);
+      if (isosurface)
+        for (const block_renderer& r : renderers) zpartials.push_back(r.render_isosurface(cam, counters));
       else partial = renderers[0].render(cam, counters);
     } catch (const std::exception&) {
       render_failure = failure_text("partial image");
@@ -404,8 +468,9 @@ int run(int argc, char** argv, int me, int n) {
     agree(render_failure, me, n);
     const double t1 = MPI_Wtime();
     dsh::mpi::frame f;
-    dsh::mpi::depth_frame<dsh::rgbz32f> zf;
-    if (isosurface) zf = zcompositor->composite(zpartial);
+    dsh::mpi::frame_stats zstats;
+    dsh::image<dsh::rgbz32f> zimage;
+    if (isosurface) zimage = composite_depth(zpartials, zstats);
     else f = compositor->composite(partial, position);
     const double t2 = MPI_Wtime();
     double times[3] = {t1 - t0, t2 - t1, t2 - t0};
@@ -413,9 +478,9 @@ int run(int argc, char** argv, int me, int n) {
     render_s.push_back(times[0]);
     composite_s.push_back(times[1]);
     frame_s.push_back(times[2]);
-    stats.push_back(isosurface ? zf.stats : f.stats);
+    stats.push_back(isosurface ? zstats : f.stats);
     if (view == 0) {
-      if (me == 0 && isosurface) first_zimage = std::move(zf.final_image);
+      if (me == 0 && isosurface) first_zimage = std::move(zimage);
       if (me == 0 && !isosurface) first_image = std::move(f.final_image.as<dsh::rgba32f>());
       // How often one pixel can be sent (and so quantized to the wire format):
       // the most task regions covering one pixel (enters the error bound).

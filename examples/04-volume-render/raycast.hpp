@@ -36,6 +36,14 @@
 // one ray never round to the same float depth. No hit: the far pixel (z = 1,
 // colour 0). reference/raycast.py (--mode isosurface) computes the same
 // doubles in the same order, so the composite equals it bit for bit.
+//
+// Mixed scenes (render_options::mixed): the translucent volume, and inside
+// it the opaque isosurface: the first owned sample >= the iso value adds the
+// surface's shaded colour with opacity 1 (shaded as an isosurface hit is)
+// and ends the segment. The ray's later blocks lie behind that sample, so
+// over in visibility order composites them to nothing: no depth is needed.
+// A macro-cell is empty only if the transfer function gives it no opacity
+// and no sample in it can reach the iso value.
 #pragma once
 
 #include <algorithm>
@@ -143,6 +151,8 @@ struct render_options {
   // those whose voxels all lie below it (no sample there can reach it).
   std::optional<double> iso;
   std::array<double, 3> iso_colour{0.9, 0.9, 0.9};
+  // Mixed scenes (render(), with iso): the surface inside the volume.
+  bool mixed = false;
 };
 
 // The voxels (x, y, z: lo, hi inclusive) a block reads: lo .. hi (the +1
@@ -333,8 +343,16 @@ class block_renderer {
                      std::int64_t& samples, std::int64_t& skipped) const {
     double c[4] = {0, 0, 0, 0};
     const double power = scene_.step;
+    const bool surface = options_.mixed && options_.iso;
     for_each_sample(ray, t0, delta, k_lo, k_hi, samples, skipped, [&](double, const std::int64_t i[3], const double f[3]) {
       const double v = trilinear(i, f);
+      if (surface && v >= *options_.iso) {  // the opaque surface: its shaded colour, opacity 1, and the ray ends
+        const double shade = lambert(i, f, ray.direction);
+        const double transmit = 1.0 - c[3];
+        for (int ch = 0; ch < 3; ++ch) c[ch] += transmit * (options_.iso_colour[std::size_t(ch)] * shade);
+        c[3] += transmit * 1.0;
+        return true;
+      }
       auto rgba = scene_.tf.at_x(scene_.tf.normalize(v));
       const double a = 1.0 - std::pow(1.0 - std::clamp(rgba[3], 0.0, 1.0), power);
       // The sample's colour lit as an isosurface's (not its opacity); a
@@ -423,7 +441,9 @@ class block_renderer {
           // magnitude); the margin keeps a rounded-up sample from reaching
           // an iso value just above vmax in a cell called empty.
           const double margin = 1e-12 * std::max(std::abs(double(vmin)), std::abs(double(vmax)));
-          const bool empty = options_.iso ? double(vmax) + margin < *options_.iso : scene_.tf.max_alpha(vmin, vmax) == 0.0;
+          const bool below = options_.iso && double(vmax) + margin < *options_.iso;
+          const bool clear = scene_.tf.max_alpha(vmin, vmax) == 0.0;
+          const bool empty = !options_.iso ? clear : options_.mixed ? clear && below : below;
           empty_[std::size_t((cz * cells_[1] + cy) * cells_[0] + cx)] = empty ? 1 : 0;
         }
   }
@@ -496,7 +516,9 @@ inline std::array<int, 3> choose_grid(int n, const volume_geometry& g) {
 }
 
 // Isosurfaces: this rank's blocks' first hits, merged by depth over the
-// union of their rects (one block: its image itself).
+// union of their rects (one block: its image itself). For dsh-bench-zbuffer,
+// which gives IceT and dsh the same one image per rank; dsh-render passes a
+// rank's blocks to the compositor as several partials instead.
 inline dsh::image<dsh::rgbz32f> first_hits(const std::vector<block_renderer>& renderers, const dsh::camera& cam,
                                     render_counters& counters) {
   if (renderers.size() == 1) return renderers[0].render_isosurface(cam, counters);

@@ -5,7 +5,12 @@ synthetic volume (orthographic) and the MNI152 template (perspective), every
 method, n in {1, 2, 3, 4, 8}, the block grid and interleaved slabs (rank q
 holds every n-th z slab, so its pieces interleave along rays with the other
 ranks'): the composite's colour and depth equal the oracle's, rounded to
-float32, bit for bit. Also: empty-space skipping changes no bit, the depth
+float32, bit for bit. With 8-bit colour (--wire rgb8z32f, and rgb8z24's
+24-bit fixed-point depth on the wire): the colour is the oracle's rounded to
+the nearest of 255 levels, and the depth the oracle's exactly (float depth)
+or within half a 24-bit step plus the float's rounding (rgb8z24; no two
+surfaces lie within a step of each other here, so no pixel takes another
+surface's colour). Also: empty-space skipping changes no bit, the depth
 channel is the far pixel exactly where nothing is hit, and the mode's
 misuses are clear errors. Environment as tests/render/test_render.py.
 """
@@ -87,6 +92,25 @@ def test_mni152_interleaved_equals_the_oracle_exactly(mni, tmp_path, method, n):
     assert_exact(img, mni["ref"])
 
 
+@pytest.mark.parametrize("wire", ["rgb8z32f", "rgb8z24"])
+@pytest.mark.parametrize("decompose", ["grid", "interleaved"])
+@pytest.mark.parametrize("n", [1, 3, 4])
+@pytest.mark.parametrize("method", METHODS)
+def test_8bit_colour_and_24bit_depth_within_their_bounds(synthetic, tmp_path, method, n, decompose, wire):
+    img, stats = rendered(synthetic, tmp_path, n, method=method, decompose=decompose, extra=["--wire", wire])
+    ref = synthetic["ref"]
+    assert stats["compositing"][0]["wire"] == wire
+    colour = (np.rint(np.clip(ref[..., :3], 0, 1) * 255) / 255).astype(np.float32)
+    assert np.array_equal(img[..., :3], colour)
+    if wire == "rgb8z32f":
+        assert np.array_equal(img[..., 3], ref[..., 3])
+    else:
+        step = 1.0 / (2**24 - 1)
+        err = np.abs(img[..., 3].astype(np.float64) - ref[..., 3].astype(np.float64))
+        assert err.max() <= step / 2 + 2**-25, err.max()  # half a step, plus the read-back float's rounding
+        assert np.array_equal(img[..., 3] == 1, ref[..., 3] == 1)  # the far plane exactly where nothing is hit
+
+
 def test_interleaved_pieces_overlap_along_rays(synthetic, tmp_path):
     # What makes depth necessary: with interleaved slabs every rank's rect
     # is (nearly) the whole projection, so the ranks' rects overlap heavily.
@@ -117,7 +141,7 @@ def test_interleaved_volume_is_a_clear_error(synthetic, tmp_path):
 
 
 @pytest.mark.parametrize("kw,words", [
-    (dict(extra=["--wire", "rgba8"]), ["--wire", "rgbz32f"]),
+    (dict(extra=["--wire", "rgba8"]), ["--wire", "rgbz32f", "rgb8z24"]),
     (dict(extra=["--slabs", "50"], decompose="interleaved"), ["--slabs", "voxel intervals along z"]),
     (dict(tiles="auto"), ["--tiles", "fixed tile grid"]),
     (dict(extra=["--iso", "nan"]), ["--iso", "finite"]),

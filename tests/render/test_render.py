@@ -5,6 +5,9 @@ wheel on PyPI), n in {1, 2, 3, 4, 8} ranks and every method:
   * rgba32f on the wire: max |dsh-render - oracle| <= 1e-5 on every channel;
   * rgba16f and rgba8: within the documented bound (docs/numerics.md);
   * the 8-bit PNG equals the oracle's 8-bit picture except pixels off by 1.
+Mixed scenes (--mode mixed: an opaque isosurface inside the translucent,
+shaded volume, the ray stopping at the surface; ordered over on the block
+grid): within 1e-5 of the oracle for every method, n in {1, 2, 4, 8}.
 Also: empty-space skipping changes no bit, early termination's error stays
 below 1 - threshold, .npy/.npz/.nii.gz give the same image, and a volume
 with NaN is a clear error.  Environment: DSH_RENDER (binary), DSH_TEST_DATA
@@ -123,6 +126,36 @@ def test_shaded_synthetic_within_1e_5(shaded, synthetic, tmp_path, n, method):
     # The lighting is there: colour changes, opacity does not.
     assert np.abs(shaded["ref"][..., :3] - synthetic["ref"][..., :3]).max() > 0.05
     assert np.array_equal(shaded["ref"][..., 3], synthetic["ref"][..., 3])
+
+
+# --- mixed scenes: an opaque isosurface inside the translucent volume -------------
+@pytest.fixture(scope="session")
+def mixed(synthetic, tmp_path_factory):
+    d = tmp_path_factory.mktemp("mixed")
+    scene = dict(json.load(open(synthetic["scene"])), shading=True, isosurface={"value": 50, "colour": [0.9, 0.3, 0.2]})
+    json.dump(scene, open(d / "scene.json", "w"))
+    ref = raycast.render(synthetic["data"].astype(np.float64), scene["spacing"], raycast.load_scene(scene), iso=50.0)
+    return dict(synthetic, scene=d / "scene.json", ref=ref)
+
+
+@pytest.mark.parametrize("n", [1, 2, 4, 8])
+@pytest.mark.parametrize("method", METHODS)
+def test_mixed_scene_within_1e_5(mixed, shaded, tmp_path, n, method):
+    img, stats = rendered(mixed["volume"], mixed["scene"], tmp_path, n, method=method, extra=["--mode", "mixed"])
+    err = np.abs(img - mixed["ref"]).max()
+    assert err <= 1e-5 and err <= bound(n, stats["max_sends_per_pixel"], "rgba32f"), err
+    assert stats["mode"] == "mixed"
+    # The surface is there: opaque where it is hit, and the volume in front of it is not.
+    opaque = mixed["ref"][..., 3] > 1 - 1e-12
+    assert 0.03 < opaque.mean() < 0.8 and (shaded["ref"][..., 3][opaque] < 1 - 1e-6).any()
+    assert np.abs(mixed["ref"] - shaded["ref"]).max() > 0.1
+
+
+def test_mixed_scene_needs_the_block_grid_and_a_value(mixed, synthetic, tmp_path):
+    r = render(mixed["volume"], mixed["scene"], tmp_path / "a", 2, extra=["--mode", "mixed", "--decompose", "interleaved"])
+    assert r.returncode == 2 and "--decompose" in r.stderr, r.stderr
+    r = render(synthetic["volume"], synthetic["scene"], tmp_path / "b", 2, extra=["--mode", "mixed"])
+    assert r.returncode == 2 and "--iso VALUE" in r.stderr, r.stderr
 
 
 def test_shaded_mni152_within_1e_5(mni, tmp_path):
