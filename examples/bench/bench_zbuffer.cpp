@@ -7,21 +7,26 @@
 //   mpiexec -n N dsh-bench-zbuffer-icet --volume CT.npy --scene scene.json --iso 300
 //        [--decompose grid|interleaved] [--slabs K] [--views 4] [--frames 4] [--warmup 1] [--rounds 2]
 //        [--methods dsh-rf:4x4,dsh-sf:4x4,bswap,radixk,direct,tree] [--icet-strategies bswap,radixk,tree,automatic]
-//        [--formats float,ubyte] [--only "NAME FORMAT"] [--no-compare] [--no-deliver] [--csv out.csv]
+//        (a method may end in /deliver or /nodeliver: its deliver_to_root, e.g. dsh-rf:4x4/nodeliver)
+//        [--formats float,ubyte,ubyte24] [--only "NAME FORMAT"] [--no-compare] [--deliver|--no-deliver] [--csv out.csv]
 //        [--label TEXT]   (printed after n, e.g. "SimGrid, modern platform: simulated time"; without it
 //                          n > 2 is labelled as contended real MPI on a 2-core machine)
 //
 // --only keeps the configurations whose "name format" contains the text
 // (for profiling one, e.g. perf record on each rank with many --frames);
 // --no-compare skips reading back and comparing the images (which a
-// profile would otherwise be full of); --no-deliver turns dsh's
-// deliver_to_root off.
+// profile would otherwise be full of); --deliver turns dsh's
+// deliver_to_root on (zbuffer_options' default: off), --no-deliver off.
 //
 // Partials: every rank renders its blocks' first hits with dsh-render's ray
 // caster (raycast.hpp, the same shading and depth), merged by depth on the
 // rank; "float" composites them as dsh::rgbz32f (16 bytes a pixel) against
 // IceT's RGBA float colour with float depth (20), "ubyte" as dsh::rgb8z32f
-// (8) against IceT's RGBA ubyte with float depth (8); the 8-bit colour is
+// (8) against IceT's RGBA ubyte with float depth (8), "ubyte24" as
+// rgb8z32f with 24-bit fixed depth on the wire (zbuffer_compositor<rgb8z32f,
+// rgb8z24>, 6 bytes; dsh only: IceT's depth is float, so its ratio is
+// against IceT's ubyte configurations when they ran), with the largest
+// colour and depth differences from ubyte's image printed; the 8-bit colour is
 // rounded before any timer, for both (what a GL readback gives). Both
 // gather the image, colour and depth, to rank 0 (IceT's one tile, displayed
 // by rank 0; ICET_COMPOSITE_ONE_BUFFER off), and both count the gather's
@@ -34,10 +39,18 @@
 // Every recorded gathered image is compared with the first dsh
 // configuration's of the same view (colour and depth; IceT's too).
 // Prints, per format, each configuration's median and the ratio of IceT's
-// best median to dsh's best (the goal: >= 1.5).
+// best median to dsh's best (the goal: >= 1.5), and where the time
+// goes: compute (a rank's seconds not blocked in MPI; the most of any rank,
+// the root's, the mean; IceT's is the sum of its own timers of the phases
+// that work on pixels, as dsh-bench-frames reports it) and, for dsh, the
+// phases of the slowest rank: before the exchange (the pixel check, the
+// records, planning, the working buffer), within it the records' exchange,
+// the exchange, the gather, and the whole (the call less its statistics'
+// reduction).
 #include <mpi.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -63,9 +76,10 @@ using namespace dsh_render;
 using dsh_bench::split;
 
 struct config {
-  std::string name, format;  // format: float or ubyte
+  std::string name, format;  // format: float, ubyte or ubyte24
   bool icet = false;
   dsh::strategy method{};
+  bool deliver = true;  // dsh: zbuffer_options::deliver_to_root
   dsh::mpi::tiles_spec tiles{1, 1};
 #ifdef DSH_WITH_ICET
   IceTEnum strategy = 0;
@@ -116,7 +130,7 @@ int run(int argc, char** argv, int me, int n) {
                                   label;
   double iso = NAN;
   int views = 4, frames = 4, warmup = 1, rounds = 2, slabs = 2;
-  bool compare = true, deliver = true;
+  bool compare = true, deliver = dsh::mpi::zbuffer_options{}.deliver_to_root;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -139,6 +153,7 @@ int run(int argc, char** argv, int me, int n) {
     else if (a == "--only") only = next();
     else if (a == "--no-compare") compare = false;
     else if (a == "--no-deliver") deliver = false;
+    else if (a == "--deliver") deliver = true;
     else if (a == "--label") label = next();
     else throw dsh::error(-1, "argument", a, "unknown (see the header of bench_zbuffer.cpp)");
   }
@@ -177,9 +192,19 @@ int run(int argc, char** argv, int me, int n) {
   // The configurations.
   std::vector<config> configs;
   for (const std::string& fmt : split(formats, ',')) {
-    if (fmt != "float" && fmt != "ubyte") throw dsh::error(-1, "--formats", fmt, "float or ubyte");
-    for (const std::string& m : split(methods, ',')) {
-      config c{m, fmt};
+    if (fmt != "float" && fmt != "ubyte" && fmt != "ubyte24")
+      throw dsh::error(-1, "--formats", fmt, "float, ubyte or ubyte24");
+    for (const std::string& spec : split(methods, ',')) {
+      config c{spec, fmt};
+      // METHOD[:CxR][/deliver|/nodeliver]: deliver_to_root for this one (else as --deliver says)
+      std::string m = spec;
+      c.deliver = deliver;
+      if (const auto slash = m.find('/'); slash != std::string::npos) {
+        const std::string d = m.substr(slash + 1);
+        if (d != "deliver" && d != "nodeliver") throw dsh::error(-1, "--methods", spec, "after / comes deliver or nodeliver");
+        c.deliver = d == "deliver";
+        m = m.substr(0, slash);
+      }
       const auto colon = m.find(':');
       c.method = dsh::find_strategy(m.substr(0, colon), "--methods");
       if (colon != std::string::npos) {
@@ -190,7 +215,7 @@ int run(int argc, char** argv, int me, int n) {
       configs.push_back(c);
     }
 #ifdef DSH_WITH_ICET
-    for (const std::string& st : split(icet_strategies, ',')) {
+    for (const std::string& st : split(fmt == "ubyte24" ? std::string() : icet_strategies, ',')) {  // IceT: float depth only
       config c{"icet-" + st, fmt, true};
       c.strategy = st == "bswap"     ? ICET_SINGLE_IMAGE_STRATEGY_BSWAP
                    : st == "radixk"  ? ICET_SINGLE_IMAGE_STRATEGY_RADIXK
@@ -207,16 +232,18 @@ int run(int argc, char** argv, int me, int n) {
   }
   std::vector<std::optional<dsh::mpi::zbuffer_compositor<dsh::rgbz32f>>> zf(configs.size());
   std::vector<std::optional<dsh::mpi::zbuffer_compositor<dsh::rgb8z32f>>> z8(configs.size());
+  std::vector<std::optional<dsh::mpi::zbuffer_compositor<dsh::rgb8z32f, dsh::rgb8z24>>> z24(configs.size());
   // Each configuration's frame, kept from frame to frame (composite_into),
   // as a renderer keeps its own: a steady frame allocates nothing.
   std::vector<dsh::mpi::depth_frame<dsh::rgbz32f>> ff(configs.size());
-  std::vector<dsh::mpi::depth_frame<dsh::rgb8z32f>> f8(configs.size());
+  std::vector<dsh::mpi::depth_frame<dsh::rgb8z32f>> f8(configs.size());  // ubyte and ubyte24
   for (std::size_t c = 0; c < configs.size(); ++c) {
     if (configs[c].icet) continue;
     const dsh::mpi::zbuffer_options o{.method = configs[c].method, .tiles = configs[c].tiles, .k = {},
                                       .result = dsh::mpi::result::gather(0), .width = sc.width, .height = sc.height,
-                                      .deliver_to_root = deliver};
+                                      .deliver_to_root = configs[c].deliver};
     if (configs[c].format == "float") zf[c].emplace(MPI_COMM_WORLD, o);
+    else if (configs[c].format == "ubyte24") z24[c].emplace(MPI_COMM_WORLD, o);
     else z8[c].emplace(MPI_COMM_WORLD, o);
   }
 #ifdef DSH_WITH_ICET
@@ -239,11 +266,18 @@ int run(int argc, char** argv, int me, int n) {
   if (me == 0 && !csv.empty()) {
     out = std::fopen(csv.c_str(), "w");
     if (!out) throw dsh::error(-1, "--csv", csv, "cannot write");
-    std::fprintf(out, "n,decompose,view,round,frame,config,format,seconds,bytes_sent_max,max_difference\n");
+    std::fprintf(out,
+                 "n,decompose,view,round,frame,config,format,seconds,bytes_sent_max,max_difference,compute_max,"
+                 "compute_root,compute_mean,plan_max,exchange_max,gather_max,metadata_max,total_max\n");
   }
   std::map<std::string, std::vector<double>> times;  // "config format" -> recorded frame seconds
   std::map<std::string, double> worst;               // the largest difference from the reference image
   std::map<std::string, double> bytes;
+  double depth24_z = 0;            // ubyte24's image against ubyte's: the largest depth difference
+  long long depth24_colour = 0;    // and the most pixels of another colour, over views
+  bool depth24_compared = false;
+  // "config format" -> per recorded frame: compute max, root, mean; dsh's plan, exchange, gather max
+  std::map<std::string, std::vector<std::array<double, 8>>> phases;
   std::mt19937 rng(12345);
   for (int v = 0; v < views; ++v) {
     dsh::orbit o = sc.camera;
@@ -281,17 +315,25 @@ int run(int argc, char** argv, int me, int n) {
       double bytes_sent = 0;
       MPI_Barrier(MPI_COMM_WORLD);
       double seconds = 0;
+      std::array<double, 8> ph{NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN};
+      auto dsh_phases = [&](const dsh::mpi::frame_stats& st) {
+        ph = {st.compute.max, st.compute_root, st.compute.mean, st.plan.max, st.exchange.max, st.gather.max, st.metadata.max,
+              st.total.max};
+      };
       if (!cf.icet) {
         const double t0 = MPI_Wtime();
         if (cf.format == "float") {
           zf[c]->composite_into(partial.const_view(), ff[c]);
           seconds = MPI_Wtime() - t0;
           bytes_sent = ff[c].stats.bytes_sent.max;
+          dsh_phases(ff[c].stats);
           if (me == 0 && record && compare) img = flatten(ff[c].final_image);
         } else {
-          z8[c]->composite_into(partial8.const_view(), f8[c]);
+          if (z24[c]) z24[c]->composite_into(partial8.const_view(), f8[c]);
+          else z8[c]->composite_into(partial8.const_view(), f8[c]);
           seconds = MPI_Wtime() - t0;
           bytes_sent = f8[c].stats.bytes_sent.max;
+          dsh_phases(f8[c].stats);
           if (me == 0 && record && compare) img = flatten(f8[c].final_image);
         }
       }
@@ -310,6 +352,18 @@ int run(int argc, char** argv, int me, int n) {
         icetGetIntegerv(ICET_BYTES_SENT, &sent);
         bytes_sent = double(sent);
         MPI_Allreduce(MPI_IN_PLACE, &bytes_sent, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+        double icet_compute = 0;  // its timers of the phases that work on pixels
+        for (const IceTEnum timer : {ICET_BUFFER_READ_TIME, ICET_BUFFER_WRITE_TIME, ICET_COMPRESS_TIME,
+                                     ICET_INTERLACE_TIME, ICET_BLEND_TIME}) {
+          IceTDouble t = 0;
+          icetGetDoublev(timer, &t);
+          icet_compute += double(t);
+        }
+        double cmax = 0, csum = 0, croot = me == 0 ? icet_compute : 0.0;
+        MPI_Allreduce(&icet_compute, &cmax, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+        MPI_Allreduce(&icet_compute, &csum, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+        MPI_Allreduce(MPI_IN_PLACE, &croot, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+        ph[0] = cmax, ph[1] = croot, ph[2] = csum / n;
         if (me == 0 && record && compare) {
           const IceTSizeType w = icetImageGetWidth(image), h = icetImageGetHeight(image);
           std::vector<float> c4(std::size_t(w) * std::size_t(h) * 4), z(std::size_t(w) * std::size_t(h));
@@ -333,14 +387,16 @@ int run(int argc, char** argv, int me, int n) {
       MPI_Allreduce(MPI_IN_PLACE, &seconds, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
       if (!record) return;
       times[key].push_back(seconds);
+      phases[key].push_back(ph);
       bytes[key] = std::max(bytes[key], bytes_sent);
       if (me == 0) {
         const auto ref = reference.find(cf.format);
         const double diff = ref == reference.end() || !compare ? NAN : max_difference(img, ref->second);
         worst[key] = std::max(worst[key], diff);
         if (out)
-          std::fprintf(out, "%d,%s,%d,%d,%d,%s,%s,%.9g,%.0f,%.3g\n", n, decompose.c_str(), v, round, k, cf.name.c_str(),
-                       cf.format.c_str(), seconds, bytes_sent, diff);
+          std::fprintf(out, "%d,%s,%d,%d,%d,%s,%s,%.9g,%.0f,%.3g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", n, decompose.c_str(), v,
+                       round, k, cf.name.c_str(), cf.format.c_str(), seconds, bytes_sent, diff, ph[0], ph[1], ph[2],
+                       ph[3], ph[4], ph[5], ph[6], ph[7]);
       }
     };
     // Each format's reference: its first dsh configuration's image (after a
@@ -349,8 +405,23 @@ int run(int argc, char** argv, int me, int n) {
       if (!configs[c].icet && reference.count(configs[c].format) == 0) {
         frame(c, false, -1, -1);
         reference.emplace(configs[c].format, configs[c].format == "float" ? flatten(zf[c]->composite(partial).final_image)
-                                                                          : flatten(z8[c]->composite(partial8).final_image));
+                                             : z24[c] ? flatten(z24[c]->composite(partial8).final_image)
+                                                      : flatten(z8[c]->composite(partial8).final_image));
       }
+    // 24-bit depth against float depth, the same 8-bit colour.
+    if (me == 0 && reference.count("ubyte") && reference.count("ubyte24")) {
+      const flat_image &fz = reference["ubyte"], &qz = reference["ubyte24"];
+      double dz = 0;
+      long long other_colour = 0;
+      for (std::size_t i = 0; i < fz.z.size(); ++i) {
+        dz = std::max(dz, double(std::abs(fz.z[i] - qz.z[i])));
+        other_colour += fz.rgb[3 * i] != qz.rgb[3 * i] || fz.rgb[3 * i + 1] != qz.rgb[3 * i + 1] ||
+                        fz.rgb[3 * i + 2] != qz.rgb[3 * i + 2];
+      }
+      depth24_z = std::max(depth24_z, dz);
+      depth24_colour = std::max(depth24_colour, other_colour);
+      depth24_compared = true;
+    }
     for (int round = 0; round < rounds; ++round) {
       std::vector<std::size_t> order(configs.size());
       for (std::size_t c = 0; c < order.size(); ++c) order[c] = c;
@@ -373,6 +444,13 @@ int run(int argc, char** argv, int me, int n) {
     std::printf("dsh-bench-zbuffer: n = %d%s, %s decomposition (%dx%dx%d), %dx%d, iso %g, %d views x %d rounds x %d frames\n",
                 n, where.c_str(), decompose.c_str(), b[0], b[1], b[2],
                 sc.width, sc.height, iso, views, rounds, frames);
+    std::map<std::string, std::pair<double, std::string>> icet_best;  // per format
+    for (const config& c : configs)
+      if (c.icet) {
+        const double m = median(times[c.name + " " + c.format]);
+        auto& best = icet_best[c.format];
+        if (best.second.empty() || m < best.first) best = {m, c.name};
+      }
     for (const std::string& fmt : split(formats, ',')) {
       double best_dsh = INFINITY, best_icet = INFINITY;
       std::string best_dsh_name, best_icet_name;
@@ -383,8 +461,27 @@ int run(int argc, char** argv, int me, int n) {
         const double m = median(times[key]);
         std::printf("    %-16s median %9.3f ms  busiest rank sent %10.0f bytes  max difference from dsh %.3g\n",
                     c.name.c_str(), m * 1e3, bytes[key], worst[key]);
+        auto phase = [&](std::size_t i) {
+          std::vector<double> v;
+          for (const auto& a : phases[key]) v.push_back(a[i]);
+          return median(v) * 1e3;
+        };
+        std::printf("      compute ms: max %.3f root %.3f mean %.3f", phase(0), phase(1), phase(2));
+        if (!c.icet)
+          std::printf("  slowest rank's ms: before the exchange %.3f (records %.3f) exchange %.3f gather %.3f; whole %.3f",
+                      phase(3), phase(6), phase(4), phase(5), phase(7));
+        std::printf("\n");
         if (c.icet && m < best_icet) best_icet = m, best_icet_name = c.name;
         if (!c.icet && m < best_dsh) best_dsh = m, best_dsh_name = c.name;
+      }
+      if (fmt == "ubyte24") {
+        if (depth24_compared)
+          std::printf("    against ubyte (float depth): depth differs by at most %.3g (a step: %.3g), %lld pixels of another colour\n",
+                      depth24_z, 1.0 / double(dsh::depth24::max), depth24_colour);
+        if (icet_best.count("ubyte")) {
+          best_icet = icet_best["ubyte"].first;
+          best_icet_name = icet_best["ubyte"].second + " ubyte";
+        }
       }
       if (std::isfinite(best_icet))
         std::printf("    IceT's best (%s) / dsh's best (%s) = %.2f  (goal >= 1.5)\n", best_icet_name.c_str(),

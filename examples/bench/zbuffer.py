@@ -3,17 +3,18 @@
 dsh-bench-zbuffer-icet (examples/bench/bench_zbuffer.cpp) and prints its tables.
 
     python3 examples/bench/zbuffer.py [--ranks 2,4] [--smpi 8,64] [--platform modern] [--views 4]
-                                      [--results results/zbuffer]
+                                      [--size 512] [--formats float,ubyte,ubyte24] [--results results/zbuffer]
 
 1. IceT from its source (../shared/third_party, as dsh-bench does: icet_build.py) natively and, with
    --smpi, for SimGrid; dsh's build/ configured with it (DSH_ICET_ROOT) and build-smpi/ likewise;
 2. the demo's head CT (reference/demo_data.py: Debian invesalius-examples, or its phantom, said so)
-   and the scene examples/bench/zbuffer-head-scene.json (its bone, HU >= 300, 512 x 512) with the
-   CT's spacing;
+   and the scene examples/bench/zbuffer-head-scene.json (its bone, HU >= 300, 512 x 512, or
+   --size x --size) with the CT's spacing;
 3. real MPI at each --ranks n (beyond 2 the ranks share 2 cores: contended, and labelled so) and
    SimGrid at each --smpi n on --platform (simulated time), the block grid and interleaved slabs
-   (2 z slabs per rank, or 1 where the CT has too few z intervals), float and 8-bit colour, one
-   run at a time. Each run's output and CSV go to --results.
+   (2 z slabs per rank, or 1 where the CT has too few z intervals), float and 8-bit colour (with
+   float depth, and with 24-bit depth on the wire: dsh only), one run at a time. Each run's output
+   and CSV go to --results, named PLATFORM-nN-DECOMPOSITION (and -SIZE unless 512).
 """
 import argparse
 import json
@@ -37,6 +38,8 @@ def main():
     p.add_argument("--views", type=int, default=4)
     p.add_argument("--frames", type=int, default=4)
     p.add_argument("--rounds", type=int, default=2)
+    p.add_argument("--size", type=int, default=512, help="image width and height (default: %(default)s)")
+    p.add_argument("--formats", default="float,ubyte,ubyte24", help="dsh-bench-zbuffer --formats (default: %(default)s)")
     p.add_argument("--results", default=os.path.join(ROOT, "results", "zbuffer"))
     p.add_argument("--icet-src", default=dsh_bench.DEFAULT_ICET)
     a = p.parse_args()
@@ -60,15 +63,17 @@ def main():
         subprocess.run([sys.executable, os.path.join(ROOT, "reference", "demo_data.py"), data], check=True)
     meta = json.load(open(os.path.join(data, "head.json")))
     scene = dict(json.load(open(os.path.join(HERE, "zbuffer-head-scene.json"))), spacing=meta["spacing"])
-    scene_path = os.path.join(a.results, "scene.json")
+    scene["image"] = [a.size, a.size]
+    suffix = "" if a.size == 512 else "-%d" % a.size
+    scene_path = os.path.join(a.results, "scene%s.json" % suffix)
     json.dump(scene, open(scene_path, "w"), indent=1)
     print("zbuffer.py: %s, %s voxels; results in %s" % (meta["source"], "x".join(map(str, meta["shape_zyx"])), a.results))
     args = ["--volume", os.path.join(data, "head.npy"), "--scene", scene_path, "--views", str(a.views),
-            "--frames", str(a.frames), "--rounds", str(a.rounds)]
+            "--frames", str(a.frames), "--rounds", str(a.rounds), "--formats", a.formats]
     runs = [("real", n) for n in (int(v) for v in a.ranks.split(",") if v)] + [(a.platform, n) for n in smpi]
     for plat, n in runs:
         for decompose in a.decompose.split(","):
-            name = "%s-n%d-%s" % (plat, n, decompose)
+            name = "%s-n%d-%s%s" % (plat, n, decompose, suffix)
             extra = args + ["--decompose", decompose, "--csv", os.path.join(a.results, name + ".csv")]
             if decompose == "interleaved":  # 2 slabs per rank, 1 where the CT's z intervals allow no more
                 slabs = min(2, (meta["shape_zyx"][0] - 1) // n)
