@@ -58,6 +58,8 @@
 #include <IceT.h>
 #include <IceTMPI.h>
 #include <sys/mman.h>
+
+#include "icet_timers.hpp"
 #endif
 
 #include "../04-volume-render/raycast.hpp"
@@ -683,17 +685,7 @@ int main(int argc, char** argv) {
                          std::chrono::duration<double>(std::chrono::steady_clock::now() - real1).count());
           IceTInt sent = 0;
           icetGetIntegerv(ICET_BYTES_SENT, &sent);
-          // IceT's compute: the sum of its own timers of the phases that
-          // work on pixels (reading and writing buffers, compressing, which
-          // is also its activity test, interlacing, blending); dsh's is its
-          // frame less its MPI waits, which also counts its bookkeeping.
-          double icet_compute = 0;
-          for (const IceTEnum timer : {ICET_BUFFER_READ_TIME, ICET_BUFFER_WRITE_TIME, ICET_COMPRESS_TIME,
-                                       ICET_INTERLACE_TIME, ICET_BLEND_TIME}) {
-            IceTDouble seconds_in = 0;
-            icetGetDoublev(timer, &seconds_in);
-            icet_compute += double(seconds_in);
-          }
+          const double icet_compute = icet_pixel_seconds();  // icet_timers.hpp
           double compute_max_other = 0, compute_sum = 0, compute_root = me == 0 ? icet_compute : 0.0;
           const double compute_other = me == 0 ? 0.0 : icet_compute;
           MPI_Allreduce(&compute_other, &compute_max_other, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);

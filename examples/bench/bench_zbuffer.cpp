@@ -62,6 +62,8 @@
 #ifdef DSH_WITH_ICET
 #include <IceT.h>
 #include <IceTMPI.h>
+
+#include "icet_timers.hpp"
 #endif
 
 #include "../04-volume-render/raycast.hpp"
@@ -352,13 +354,7 @@ int run(int argc, char** argv, int me, int n) {
         icetGetIntegerv(ICET_BYTES_SENT, &sent);
         bytes_sent = double(sent);
         MPI_Allreduce(MPI_IN_PLACE, &bytes_sent, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
-        double icet_compute = 0;  // its timers of the phases that work on pixels
-        for (const IceTEnum timer : {ICET_BUFFER_READ_TIME, ICET_BUFFER_WRITE_TIME, ICET_COMPRESS_TIME,
-                                     ICET_INTERLACE_TIME, ICET_BLEND_TIME}) {
-          IceTDouble t = 0;
-          icetGetDoublev(timer, &t);
-          icet_compute += double(t);
-        }
+        const double icet_compute = icet_pixel_seconds();  // icet_timers.hpp
         double cmax = 0, csum = 0, croot = me == 0 ? icet_compute : 0.0;
         MPI_Allreduce(&icet_compute, &cmax, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
         MPI_Allreduce(&icet_compute, &csum, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);

@@ -3,7 +3,8 @@
 dsh-bench-zbuffer-icet (examples/bench/bench_zbuffer.cpp) and prints its tables.
 
     python3 examples/bench/zbuffer.py [--ranks 2,4] [--smpi 8,64] [--platform modern] [--views 4]
-                                      [--size 512] [--formats float,ubyte,ubyte24] [--results results/zbuffer]
+                                      [--size 512] [--formats float,ubyte,ubyte24] [--methods LIST]
+                                      [--icet-strategies LIST] [--results results/zbuffer]
 
 1. IceT from its source (../shared/third_party, as dsh-bench does: icet_build.py) natively and, with
    --smpi, for SimGrid; dsh's build/ configured with it (DSH_ICET_ROOT) and build-smpi/ likewise;
@@ -40,6 +41,8 @@ def main():
     p.add_argument("--rounds", type=int, default=2)
     p.add_argument("--size", type=int, default=512, help="image width and height (default: %(default)s)")
     p.add_argument("--formats", default="float,ubyte,ubyte24", help="dsh-bench-zbuffer --formats (default: %(default)s)")
+    p.add_argument("--methods", default=None, help="dsh-bench-zbuffer --methods (default: its own)")
+    p.add_argument("--icet-strategies", default=None, help="dsh-bench-zbuffer --icet-strategies (default: its own)")
     p.add_argument("--results", default=os.path.join(ROOT, "results", "zbuffer"))
     p.add_argument("--icet-src", default=dsh_bench.DEFAULT_ICET)
     a = p.parse_args()
@@ -70,6 +73,10 @@ def main():
     print("zbuffer.py: %s, %s voxels; results in %s" % (meta["source"], "x".join(map(str, meta["shape_zyx"])), a.results))
     args = ["--volume", os.path.join(data, "head.npy"), "--scene", scene_path, "--views", str(a.views),
             "--frames", str(a.frames), "--rounds", str(a.rounds), "--formats", a.formats]
+    if a.methods:
+        args += ["--methods", a.methods]
+    if a.icet_strategies:
+        args += ["--icet-strategies", a.icet_strategies]
     runs = [("real", n) for n in (int(v) for v in a.ranks.split(",") if v)] + [(a.platform, n) for n in smpi]
     for plat, n in runs:
         for decompose in a.decompose.split(","):

@@ -128,23 +128,24 @@ struct depth_traits<rgbz32f> {
   }
 };
 
-template <>
-struct depth_traits<rgb8z32f> {
+// 8-bit colour channels, read as c / 255 (the two rgb8 formats' traits).
+struct rgb8_channels {
   using channel_type = std::uint8_t;
-  static constexpr std::string_view name = "rgb8z32f";
   [[nodiscard]] static constexpr float decode(std::uint8_t c) noexcept { return float(c) / 255.0f; }
   using colour_key = std::uint32_t;
+};
+
+template <>
+struct depth_traits<rgb8z32f> : rgb8_channels {
+  static constexpr std::string_view name = "rgb8z32f";
   [[nodiscard]] static constexpr colour_key colour_bits(const rgb8z32f& p) noexcept {
     return std::uint32_t(p.r) << 24 | std::uint32_t(p.g) << 16 | std::uint32_t(p.b) << 8 | p.unused;
   }
 };
 
 template <>
-struct depth_traits<rgb8z24> {
-  using channel_type = std::uint8_t;
+struct depth_traits<rgb8z24> : rgb8_channels {
   static constexpr std::string_view name = "rgb8z24";
-  [[nodiscard]] static constexpr float decode(std::uint8_t c) noexcept { return float(c) / 255.0f; }
-  using colour_key = std::uint32_t;
   [[nodiscard]] static constexpr colour_key colour_bits(const rgb8z24& p) noexcept {
     return std::uint32_t(p.r) << 16 | std::uint32_t(p.g) << 8 | std::uint32_t(p.b);
   }

@@ -333,3 +333,33 @@ TEST_CASE("24-bit depth: rgb8z24 messages round-trip, as active runs and raw", "
     if (e == dsh::encoding::raw) CHECK(msg.size() == std::size_t(dsh::raw_message_bytes(2, 14 * 3 + 7 * 4, 6)));
   }
 }
+
+TEST_CASE("z-buffer: zmin_into (four pixels at a time) equals the scalar rule on ties, signed zeros and far pixels",
+          "[zbuffer]") {
+  std::mt19937 rng(3);
+  const float depths[] = {0.0f, -0.0f, 1.0f, 0.5f, 0.25f, 0x1p-149f, 1.0f - 0x1p-24f};
+  auto z = [&] { return rng() % 2 ? depths[rng() % 7] : float(rng() % 8) / 8.0f; };
+  auto check = [&]<class P>(auto make) {
+    for (int trial = 0; trial < 400; ++trial) {
+      const std::size_t n = rng() % 19;
+      std::vector<P> src(n), dst(n);
+      for (std::size_t i = 0; i < n; ++i) {
+        src[i] = rng() % 5 == 0 ? dsh::far_pixel<P>() : make();
+        dst[i] = rng() % 5 == 0 ? dsh::far_pixel<P>() : rng() % 4 == 0 ? src[i] : make();
+        if (rng() % 3 == 0) dst[i].z = src[i].z;  // equal depths: the colour decides
+      }
+      std::vector<P> want = dst;
+      for (std::size_t i = 0; i < n; ++i) want[i] = dsh::zmin(src[i], dst[i]);
+      dsh::zmin_into(src.data(), dst.data(), n);
+      CHECK(std::memcmp(want.data(), dst.data(), n * sizeof(P)) == 0);
+    }
+  };
+  check.operator()<rgb8z32f>([&] {
+    const std::uint8_t levels[] = {0, 1, 128, 255};
+    return rgb8z32f{levels[rng() % 4], levels[rng() % 4], std::uint8_t(rng()), 0, z()};
+  });
+  check.operator()<rgbz32f>([&] {
+    const float levels[] = {0.0f, -0.0f, 1.0f, 0.5f, 2.0f, 0x1p-149f};
+    return rgbz32f{levels[rng() % 6], levels[rng() % 6], levels[rng() % 6], z()};
+  });
+}
