@@ -381,7 +381,7 @@ class zbuffer_compositor {
       std::swap(layout_, incoming_);
       schedule_ = std::move(s);
       hull_ = dsh::detail::buffer_hulls(layout_, schedule_)[std::size_t(rank())];
-      fill_ = plan_fill(layout_, schedule_, rank());
+      if constexpr (!quantized) fill_ = plan_fill(layout_, schedule_, rank());  // 24-bit depth fills the whole hull
       owned_.clear();
       for (const owner_region& o : schedule_.owners)
         if (o.owner == rank()) owned_.push_back(o.region);
