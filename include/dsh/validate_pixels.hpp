@@ -4,13 +4,18 @@
 // finite. These checks name the rank, the pixel, the channel and the value,
 // and cost one read of the pixels: rgba32f and rgba8 rows are checked 16 or
 // 32 pixels at a time with AVX2 where the CPU has it (asked at run time),
-// else four (SSE2), other formats pixel by pixel. The MPI compositor
-// runs them on every frame by default (options.check_pixels), in the same
-// row-by-row pass that finds the partial's active bounds
-// (checked_active_bounds).
+// else four (SSE2), other formats pixel by pixel, and rgba32f on the bits,
+// so that the verdict is the same in any floating-point mode. The MPI
+// compositor runs them on every frame by default (options.check_pixels), in
+// the same row-by-row pass that finds the partial's active bounds
+// (checked_active_bounds): one sequential sweep of the partial, which
+// measured cheaper than checking inside the frame's later reads
+// (docs/benchmarks.md, "The pixel check inside the frame's reads").
 #pragma once
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <string>
 #include <type_traits>
 
@@ -36,6 +41,21 @@ namespace dsh {
 
 namespace detail {
 
+// The checks decide on the bits of an rgba32f channel, never on float
+// comparisons, so that their verdict does not depend on the caller's
+// floating-point mode: under denormals-are-zero (the engines' flush_guard,
+// or a renderer built with -ffast-math) a float comparison reads a negative
+// subnormal as -0, which is valid. On the bits, with -0 read as +0, the
+// valid channels are 0 ... 0x3F800000 (1.0f) in the integer order, which is
+// the value order for them; negative values (sign bit set) and NaN and
+// infinities (above 0x7F800000) are all outside it.
+inline constexpr std::uint32_t one_bits = 0x3F800000u;
+// The channel's bits with -0 as +0.
+[[nodiscard]] inline std::uint32_t channel_bits(float c) noexcept {
+  const std::uint32_t b = std::bit_cast<std::uint32_t>(c);
+  return b == 0x80000000u ? 0u : b;
+}
+
 // Throws dsh::error if pixel p (at x, y) is not valid premultiplied input.
 template <class Q>
 void check_pixel(const Q& q, int x, int y, int rank) {
@@ -48,21 +68,27 @@ void check_pixel(const Q& q, int x, int y, int rank) {
     if constexpr (std::is_same_v<Q, rgba8>) return std::to_string(unsigned((&q.r)[ch]));
     else return detail::to_text(c[ch]);
   };
+  std::uint32_t b[4];
+  for (int ch = 0; ch < 4; ++ch) b[ch] = channel_bits(c[ch]);
   for (int ch = 0; ch < 4; ++ch) {
-    if (!std::isfinite(c[ch])) throw error(rank, field(ch), text(ch), "not a finite number");
-    if (c[ch] < 0) throw error(rank, field(ch), text(ch), "negative channel");
+    if ((b[ch] & 0x7F800000u) == 0x7F800000u) throw error(rank, field(ch), text(ch), "not a finite number");
+    if (b[ch] & 0x80000000u) throw error(rank, field(ch), text(ch), "negative channel");
   }
-  if (p.a > 1) throw error(rank, field(3), text(3), "alpha > 1");
+  if (b[3] > one_bits) throw error(rank, field(3), text(3), "alpha > 1");
   for (int ch = 0; ch < 3; ++ch)
-    if (c[ch] > p.a) throw error(rank, field(ch), text(ch), "premultiplied channel > alpha " + text(3));
+    if (b[ch] > b[3]) throw error(rank, field(ch), text(ch), "premultiplied channel > alpha " + text(3));
 }
 
 // Whether pixel q is valid (check_pixel would not throw).
 template <class Q>
 [[nodiscard]] bool valid_pixel(const Q& q) noexcept {
-  const rgba32f p = decode(q);
-  // Every comparison is false for NaN; an infinite channel fails one of them.
-  return p.a >= 0 && p.a <= 1 && p.r >= 0 && p.r <= p.a && p.g >= 0 && p.g <= p.a && p.b >= 0 && p.b <= p.a;
+  if constexpr (std::is_same_v<Q, rgba8>) {
+    return q.r <= q.a && q.g <= q.a && q.b <= q.a;  // bytes: what c / 255 <= a / 255 is, without decoding
+  } else {
+    const rgba32f p = decode(q);
+    const std::uint32_t a = channel_bits(p.a);
+    return a <= one_bits && channel_bits(p.r) <= a && channel_bits(p.g) <= a && channel_bits(p.b) <= a;
+  }
 }
 
 #if defined(DSH_DETAIL_AVX2_SCAN)
@@ -76,105 +102,134 @@ template <class Q>
 #endif
 }
 
-// How many leading pixels of row[0, n) are valid, counted in whole blocks
-// of 16 (rgba32f) or 32 (rgba8) pixels: the block holding the first invalid
-// pixel is left to the loops of first_invalid, which find that pixel. Two
-// rgba32f pixels or eight rgba8 pixels per 256-bit register, else the same
-// tests as the SSE2 loops below.
-[[gnu::target("avx2")]] inline int valid_blocks_avx2(const rgba32f* row, int n) noexcept {
-  const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
-  int i = 0;
-  for (; i + 16 <= n; i += 16) {
-    const float* f = &row[i].r;
-    __m256 all = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
-    for (int k = 0; k < 8; ++k) {
-      const __m256 v = _mm256_loadu_ps(f + 8 * k);
-      const __m256 a = _mm256_permute_ps(v, _MM_SHUFFLE(3, 3, 3, 3));  // each pixel's alpha, in its 128-bit lane
-      // 0 <= c, c <= a (for alpha: false only for NaN), a <= 1; NaN fails all (ordered compares).
-      all = _mm256_and_ps(all, _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(v, zero, _CMP_GE_OQ), _mm256_cmp_ps(v, a, _CMP_LE_OQ)),
-                                             _mm256_cmp_ps(a, one, _CMP_LE_OQ)));
-    }
-    if (_mm256_movemask_ps(all) != 0xFF) break;
+// Whether the 16 rgba32f (32 rgba8) pixels from p are all valid: two (eight)
+// pixels a 256-bit register. rgba32f, on the bits (channel_bits): -0 made
+// +0, then every channel <= 1.0f unsigned (which also rules out negative
+// values, NaN and infinities) and each colour channel <= its alpha (signed,
+// which is the value order once the first test holds). rgba8: each colour
+// byte less its alpha (saturating) is zero.
+[[gnu::target("avx2")]] inline bool valid_block_avx2(const rgba32f* p) noexcept {
+  const __m256i sign = _mm256_set1_epi32(int(0x80000000u));
+  __m256i most = _mm256_setzero_si256(), above = _mm256_setzero_si256();
+  const auto* v = reinterpret_cast<const __m256i*>(p);
+  for (int k = 0; k < 8; ++k) {
+    const __m256i x = _mm256_loadu_si256(v + k);
+    const __m256i y = _mm256_andnot_si256(_mm256_cmpeq_epi32(x, sign), x);  // -0 -> +0
+    most = _mm256_max_epu32(most, y);
+    above = _mm256_or_si256(above, _mm256_cmpgt_epi32(y, _mm256_shuffle_epi32(y, _MM_SHUFFLE(3, 3, 3, 3))));
   }
-  return i;
+  const __m256i one = _mm256_set1_epi32(int(one_bits));
+  const __m256i out_of_range = _mm256_xor_si256(_mm256_max_epu32(most, one), one);  // not 0 where most > 1.0f
+  return _mm256_testz_si256(_mm256_or_si256(out_of_range, above), _mm256_set1_epi32(-1)) != 0;
 }
-[[gnu::target("avx2")]] inline int valid_blocks_avx2(const rgba8* row, int n) noexcept {
-  const __m256i zero = _mm256_setzero_si256();
-  int i = 0;
-  for (; i + 32 <= n; i += 32) {
-    __m256i e = zero;
-    for (int k = 0; k < 4; ++k) {
-      // r, g, b <= a: each byte less its pixel's alpha (saturating) is zero.
-      const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + i + 8 * k));
-      __m256i a = _mm256_srli_epi32(v, 24);
-      a = _mm256_or_si256(a, _mm256_slli_epi32(a, 8));
-      a = _mm256_or_si256(a, _mm256_slli_epi32(a, 16));
-      e = _mm256_or_si256(e, _mm256_subs_epu8(v, a));
-    }
-    if (_mm256_movemask_epi8(_mm256_cmpeq_epi8(e, zero)) != -1) break;
+[[gnu::target("avx2")]] inline bool valid_block_avx2(const rgba8* p) noexcept {
+  // Each pixel's alpha byte in all four of its bytes (one shuffle), the
+  // alpha lane against itself: 0.
+  const __m256i alpha = _mm256_setr_epi8(3, 3, 3, 3, 7, 7, 7, 7, 11, 11, 11, 11, 15, 15, 15, 15, 3, 3, 3, 3, 7, 7, 7, 7,
+                                         11, 11, 11, 11, 15, 15, 15, 15);
+  __m256i e = _mm256_setzero_si256();
+  const auto* v = reinterpret_cast<const __m256i*>(p);
+  for (int k = 0; k < 4; ++k) {
+    const __m256i x = _mm256_loadu_si256(v + k);
+    e = _mm256_or_si256(e, _mm256_subs_epu8(x, _mm256_shuffle_epi8(x, alpha)));
   }
-  return i;
+  return _mm256_testz_si256(e, e) != 0;
+}
+// Whether every pixel of row[0, n) is valid, n >= the block: blocks, the
+// last one overlapping the one before instead of a tail loop.
+template <class Q>
+[[gnu::target("avx2")]] inline bool all_valid_avx2(const Q* row, int n) noexcept {
+  constexpr int block = std::is_same_v<Q, rgba32f> ? 16 : 32;
+  for (int i = 0;; i += block) {
+    if (!valid_block_avx2(row + (i + block <= n ? i : n - block))) return false;
+    if (i + block >= n) return true;
+  }
 }
 #endif
 
-// The first invalid pixel of row[0, n), or n when all are valid. rgba32f and
-// rgba8 rows go sixteen or thirty-two pixels at a time with AVX2 where the
-// CPU has it, then four at a time (SSE2); the same answer as the scalar loop
-// for every input.
+#if defined(__SSE2__)
+// Whether the four pixels from p are all valid, as valid_block_avx2 (SSE2
+// has neither the unsigned maximum nor the byte shuffle: signed compares
+// and shifts instead).
+inline bool valid_4_sse2(const rgba32f* p) noexcept {
+  const __m128i sign = _mm_set1_epi32(int(0x80000000u)), one = _mm_set1_epi32(int(one_bits)), zero = _mm_setzero_si128();
+  __m128i bad = zero;
+  const auto* v = reinterpret_cast<const __m128i*>(p);
+  for (int k = 0; k < 4; ++k) {
+    const __m128i x = _mm_loadu_si128(v + k);
+    const __m128i y = _mm_andnot_si128(_mm_cmpeq_epi32(x, sign), x);
+    // Signed: negative (sign set) below 0, NaN and infinities above 1.0f.
+    bad = _mm_or_si128(bad, _mm_or_si128(_mm_or_si128(_mm_cmpgt_epi32(zero, y), _mm_cmpgt_epi32(y, one)),
+                                         _mm_cmpgt_epi32(y, _mm_shuffle_epi32(y, _MM_SHUFFLE(3, 3, 3, 3)))));
+  }
+  return _mm_movemask_epi8(bad) == 0;
+}
+inline bool valid_4_sse2(const rgba8* p) noexcept {
+  const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+  __m128i a = _mm_srli_epi32(v, 24);
+  a = _mm_or_si128(a, _mm_slli_epi32(a, 8));
+  a = _mm_or_si128(a, _mm_slli_epi32(a, 16));
+  return _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_subs_epu8(v, a), _mm_setzero_si128())) == 0xFFFF;
+}
+#endif
+
+// Whether every pixel of row[0, n) is valid (first_invalid(row, n) == n):
+// rgba32f and rgba8 rows in blocks of 16 or 32 pixels with AVX2 where the
+// CPU has it, else of four (SSE2), the last block overlapping the one
+// before, so a row of four pixels or more has no tail loop. The check of a
+// row that is read anyway (check_row) asks this first.
+template <class Q>
+[[nodiscard]] bool row_valid(const Q* row, int n) noexcept {
+  if constexpr (std::is_same_v<Q, rgba32f> || std::is_same_v<Q, rgba8>) {
+#if defined(DSH_DETAIL_AVX2_SCAN)
+    if (n >= (std::is_same_v<Q, rgba32f> ? 16 : 32) && avx2_scan()) return all_valid_avx2(row, n);
+#endif
+#if defined(__SSE2__)
+    if (n >= 4) {
+      for (int i = 0;; i += 4) {
+        if (!valid_4_sse2(row + (i + 4 <= n ? i : n - 4))) return false;
+        if (i + 4 >= n) return true;
+      }
+    }
+#endif
+  }
+  for (int i = 0; i < n; ++i)
+    if (!valid_pixel(row[i])) return false;
+  return true;
+}
+
+// The first invalid pixel of row[0, n), or n when all are valid: whole
+// blocks of row_valid's tests up to the one holding it, then pixel by
+// pixel; the same answer as the scalar loop for every input.
 template <class Q>
 [[nodiscard]] int first_invalid(const Q* row, int n) noexcept {
   int i = 0;
-#if defined(DSH_DETAIL_AVX2_SCAN)
   if constexpr (std::is_same_v<Q, rgba32f> || std::is_same_v<Q, rgba8>) {
-    if (avx2_scan()) i = valid_blocks_avx2(row, n);
-  }
+#if defined(DSH_DETAIL_AVX2_SCAN)
+    constexpr int block = std::is_same_v<Q, rgba32f> ? 16 : 32;
+    if (avx2_scan())
+      while (i + block <= n && valid_block_avx2(row + i)) i += block;
 #endif
 #if defined(__SSE2__)
-  if constexpr (std::is_same_v<Q, rgba32f>) {
-    const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
-    auto ok = [&](const float* f) {
-      const __m128 v = _mm_loadu_ps(f);
-      const __m128 a = _mm_shuffle_ps(v, v, _MM_SHUFFLE(3, 3, 3, 3));
-      // 0 <= c, c <= a (a <= a for alpha: false only for NaN), a <= 1.
-      return _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(v, zero), _mm_cmple_ps(v, a)), _mm_cmple_ps(a, one));
-    };
-    for (; i + 8 <= n; i += 8) {  // eight pixels a step, their verdicts AND-ed into one test
-      const float* f = &row[i].r;
-      const __m128 all = _mm_and_ps(_mm_and_ps(_mm_and_ps(ok(f), ok(f + 4)), _mm_and_ps(ok(f + 8), ok(f + 12))),
-                                    _mm_and_ps(_mm_and_ps(ok(f + 16), ok(f + 20)), _mm_and_ps(ok(f + 24), ok(f + 28))));
-      if (_mm_movemask_ps(all) != 0xF) break;  // the loops below find which
-    }
-    for (; i + 4 <= n; i += 4) {
-      const float* f = &row[i].r;
-      const __m128 all = _mm_and_ps(_mm_and_ps(ok(f), ok(f + 4)), _mm_and_ps(ok(f + 8), ok(f + 12)));
-      if (_mm_movemask_ps(all) != 0xF) break;
-    }
-  } else if constexpr (std::is_same_v<Q, rgba8>) {
-    // r, g, b <= a: each byte less its pixel's alpha (saturating) is zero;
-    // sixteen pixels a step, their excesses OR-ed into one test.
-    const __m128i zero = _mm_setzero_si128();
-    auto excess = [](const rgba8* p) {
-      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
-      __m128i a = _mm_srli_epi32(v, 24);
-      a = _mm_or_si128(a, _mm_slli_epi32(a, 8));
-      a = _mm_or_si128(a, _mm_slli_epi32(a, 16));
-      return _mm_subs_epu8(v, a);
-    };
-    for (; i + 16 <= n; i += 16) {
-      const __m128i e = _mm_or_si128(_mm_or_si128(excess(row + i), excess(row + i + 4)),
-                                     _mm_or_si128(excess(row + i + 8), excess(row + i + 12)));
-      if (_mm_movemask_epi8(_mm_cmpeq_epi8(e, zero)) != 0xFFFF) break;
-    }
-    for (; i + 4 <= n; i += 4)
-      if (_mm_movemask_epi8(_mm_cmpeq_epi8(excess(row + i), zero)) != 0xFFFF) break;
-  }
+    while (i + 4 <= n && valid_4_sse2(row + i)) i += 4;
 #endif
+  }
   for (; i < n; ++i)
     if (!valid_pixel(row[i])) return i;
   return n;
 }
 
 }  // namespace detail
+
+// Throws check_pixel's error for the first invalid pixel of row y's part
+// [x0, x0 + n) (the pixels at row[0, n)), if any: row_valid first, the
+// scalar loop only to find which pixel.
+template <class Q>
+void check_row(const Q* row, int n, int x0, int y, int rank) {
+  if (detail::row_valid<Q>(row, n)) return;
+  const int bad = detail::first_invalid<Q>(row, n);
+  if (bad < n) detail::check_pixel(row[bad], x0 + bad, y, rank);
+}
 
 // Throws dsh::error for the first pixel with NaN/Inf, a negative channel,
 // alpha > 1, or a colour channel > alpha.
@@ -184,8 +239,7 @@ void validate_pixels(image_view<P> v, int rank = -1) {
   const rect b = v.bounds();
   for (int y = b.y0; y < b.y1; ++y) {
     const auto row = v.row(y);
-    const int bad = detail::first_invalid<Q>(row.data(), int(row.size()));
-    if (bad < int(row.size())) detail::check_pixel(row[std::size_t(bad)], b.x0 + bad, y, rank);
+    check_row<Q>(row.data(), int(row.size()), b.x0, y, rank);
   }
 }
 
@@ -197,9 +251,7 @@ template <blend_policy Blend = over_blend, class P>
   using Q = std::remove_const_t<P>;
   const int x0 = v.bounds().x0;
   return detail::active_bounds_with<Blend>(v, [&](const auto& row, int y) {
-    const int count = int(row.size());
-    const int bad = detail::first_invalid<Q>(row.data(), count);
-    if (bad < count) detail::check_pixel(row[std::size_t(bad)], x0 + bad, y, rank);
+    check_row<Q>(row.data(), int(row.size()), x0, y, rank);
   });
 }
 

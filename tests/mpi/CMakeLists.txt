@@ -60,6 +60,17 @@ else()
     set_tests_properties("mpi: z-buffer exchange and compositor, every method, gathered and distributed, bad input, n=${np}" PROPERTIES TIMEOUT 300
                          ENVIRONMENT "${DSH_MPI_ENV}")
   endforeach()
+  # The pixel check: no bad pixel gets past it, on any method, format or
+  # result kind, and every rank names each bad rank's first bad pixel.
+  add_executable(dsh-test-mpi-pixel-check test_pixel_check.cpp)
+  target_link_libraries(dsh-test-mpi-pixel-check PRIVATE dsh::mpi dsh_warnings)
+  foreach(np 1 2 3 5)
+    add_test(NAME "mpi: every bad pixel found, wherever it is, the same error everywhere n=${np}"
+             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS}
+                     $<TARGET_FILE:dsh-test-mpi-pixel-check> ${MPIEXEC_POSTFLAGS})
+    set_tests_properties("mpi: every bad pixel found, wherever it is, the same error everywhere n=${np}" PROPERTIES
+                         TIMEOUT 300 ENVIRONMENT "${DSH_MPI_ENV}")
+  endforeach()
   # dsh's compositor under dsh::testing's MPI property (as another project would check theirs).
   if(TARGET dsh::testing)
     add_executable(dsh-test-mpi-property test_property.cpp)

@@ -4,9 +4,11 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <random>
 #include <vector>
 
+#include "dsh/detail/denormals.hpp"
 #include "dsh/premultiply.hpp"
 #include "dsh/validate_pixels.hpp"
 
@@ -89,8 +91,30 @@ TEST_CASE("the SSE2 validity scans find the scalar loop's first invalid pixel", 
       return int(row.size());
     };
     INFO("trial " << trial << ", n = " << n);
-    CHECK(dsh::detail::first_invalid(f.data(), n) == scalar(f));
-    CHECK(dsh::detail::first_invalid(b.data(), n) == scalar(b));
+    const int want_f = scalar(f), want_b = scalar(b);
+    CHECK(dsh::detail::first_invalid(f.data(), n) == want_f);
+    CHECK(dsh::detail::first_invalid(b.data(), n) == want_b);
+    CHECK(dsh::detail::row_valid(f.data(), n) == (want_f == n));
+    CHECK(dsh::detail::row_valid(b.data(), n) == (want_b == n));
+    // The same verdicts under denormals-are-zero (the engines run their
+    // reads with it, and -ffast-math programs run with it throughout): the
+    // checks decide on the bits, so a negative subnormal stays negative.
+    {
+      const dsh::detail::flush_guard daz;
+      CHECK(dsh::detail::first_invalid(f.data(), n) == want_f);
+      CHECK(dsh::detail::row_valid(f.data(), n) == (want_f == n));
+      if (want_f < n) CHECK_THROWS_AS(dsh::detail::check_pixel(f[std::size_t(want_f)], 0, 0, 0), dsh::error);
+    }
+  }
+  // Spelled out: -0 is valid (it is zero), a negative subnormal is not.
+  const dsh::rgba32f minus_zero{-0.0f, -0.0f, -0.0f, 0.5f};
+  const dsh::rgba32f negative_tiny{-std::numeric_limits<float>::denorm_min(), 0, 0, 0.5f};
+  for (const bool daz : {false, true}) {
+    std::optional<dsh::detail::flush_guard> guard;
+    if (daz) guard.emplace();
+    CHECK(dsh::detail::valid_pixel(minus_zero));
+    CHECK(!dsh::detail::valid_pixel(negative_tiny));
+    CHECK_THROWS_WITH(dsh::detail::check_pixel(negative_tiny, 1, 2, 3), Catch::Contains("negative channel"));
   }
 }
 
