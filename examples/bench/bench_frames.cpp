@@ -10,6 +10,7 @@
 //        --csv out.csv [--grids all|BXxBYxBZ] [--early-termination T] [--save-view0 DIR]
 //        [--icet] [--icet-strategies bswap,radixk,radixkr,tree,automatic] [--icet-colors float,ubyte,ubyte-from-float]
 //        [--calibrate FILE.json] [--first-view K] [--no-dup] [--warmup W] [--collective-gather-from N]
+//        [--pairs]
 //
 // A config is method,tiles,wire,encoding[,gather|distributed[,final format[,input format]]];
 // tiles TXxTY, "auto" or "-"; ":tight" or ":loose" after a grid sets
@@ -346,7 +347,7 @@ int main(int argc, char** argv) {
   std::string icet_strategies = "bswap,radixk,radixkr,tree,automatic", icet_colors = "float,ubyte,ubyte-from-float";
   int views = 24, reps = 1, first_view = 0, warmup = 1, collective_gather_from = dsh::mpi::collective_gather_ranks;
   double early = 2.0;
-  bool with_icet = false, duplicate = true;
+  bool with_icet = false, duplicate = true, pairs = false;
   const bool trace = std::getenv("DSH_BENCH_TRACE") != nullptr;  // real-time progress on stderr
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -368,6 +369,11 @@ int main(int argc, char** argv) {
     else if (a == "--calibrate") calibrate_path = next();
     else if (a == "--collective-gather-from") collective_gather_from = std::stoi(next());
     else if (a == "--no-dup") duplicate = false;  // SimGrid: MPI_Comm_dup costs ~38 s of real time at 1024 ranks
+    // Configurations 2i and 2i + 1 (in --configs order) share a block, taking
+    // turns frame by frame: for an A/B of two settings (e.g. runs and
+    // runs:unchecked) whose difference is smaller than the host's drift from
+    // block to block; two compositors' buffers do not thrash the caches as 57 did.
+    else if (a == "--pairs") pairs = true;
     else {
       if (me == 0) std::fprintf(stderr, "dsh-bench-frames: unknown option %s\n", a.c_str());
       MPI_Finalize();
@@ -378,6 +384,8 @@ int main(int argc, char** argv) {
 #ifndef DSH_WITH_ICET
     if (with_icet) throw dsh::error(-1, "--icet", "", "this binary was built without IceT (use dsh-bench-icet)");
 #endif
+    if (pairs && split(configs_text, ';').size() % 2 != 0)
+      throw dsh::error(-1, "--pairs", configs_text, "needs an even number of configurations (2i and 2i + 1 alternate)");
     const scene sc = read_scene(scene_path);
     const volume_info info = read_info(volume_path);
     volume_geometry g;
@@ -730,14 +738,18 @@ int main(int argc, char** argv) {
         // The blocks: every configuration, dsh's and IceT's, in an order
         // shuffled per view (the same on every rank), composites W unrecorded
         // warm-up frames and then its recorded frames back to back.
-        const std::size_t units = configs.size() + icet_units;
+        const std::size_t dsh_units = pairs ? configs.size() / 2 : configs.size();
+        const std::size_t units = dsh_units + icet_units;
         for (const std::size_t u : block_order(units, v)) {
           for (int rep = -warmup; rep < reps; ++rep) {
-            if (u < configs.size()) {
+            if (u < dsh_units && pairs) {
+              dsh_frame(2 * u, rep);
+              dsh_frame(2 * u + 1, rep);
+            } else if (u < dsh_units) {
               dsh_frame(u, rep);
             } else {
 #ifdef DSH_WITH_ICET
-              icet_frame(icet_configs[u - configs.size()], rep);
+              icet_frame(icet_configs[u - dsh_units], rep);
 #endif
             }
           }

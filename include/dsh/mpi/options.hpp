@@ -92,7 +92,11 @@ struct options {
   // pixel on any rank is the same dsh::error on every rank, naming each
   // failing rank's first bad pixel, before any pixel moves. It reads every
   // pixel of the view once, in the pass that finds its active bounds
-  // (dsh/validate_pixels.hpp; SSE2 for rgba32f and rgba8). false skips it,
+  // (dsh/validate_pixels.hpp; AVX2 or SSE2 for rgba32f and rgba8): at most
+  // 5 % of a float frame and 4 % of an 8-bit one as measured (real MPI, n =
+  // 2, 512^2 and 2048^2: docs/benchmarks.md, "The pixel check inside the
+  // frame's reads", where checking inside the frame's later reads instead
+  // measured slower). false skips it,
   // for a renderer trusted to write valid pixels (a bad pixel then
   // composites to something undefined: a NaN alpha reads as transparent).
   bool check_pixels = true;
