@@ -301,11 +301,11 @@ TEST_CASE("24-bit depth: quantize_depths and read_back_depths (four pixels at a 
     std::vector<dsh::rgb8z24> fast(n), slow(n);
     dsh::quantize_depths(in.data(), fast.data(), n);
     for (std::size_t i = 0; i < n; ++i) slow[i] = dsh::depth_cast<dsh::rgb8z24>(in[i]);
-    CHECK(std::memcmp(fast.data(), slow.data(), n * sizeof(dsh::rgb8z24)) == 0);
+    CHECK((n == 0 || std::memcmp(fast.data(), slow.data(), n * sizeof(dsh::rgb8z24)) == 0));  // n = 0: data() may be null
     std::vector<rgb8z32f> back_fast(n), back_slow(n);
     dsh::read_back_depths(fast.data(), back_fast.data(), n);
     for (std::size_t i = 0; i < n; ++i) back_slow[i] = dsh::depth_cast<rgb8z32f>(fast[i]);
-    CHECK(std::memcmp(back_fast.data(), back_slow.data(), n * sizeof(rgb8z32f)) == 0);
+    CHECK((n == 0 || std::memcmp(back_fast.data(), back_slow.data(), n * sizeof(rgb8z32f)) == 0));
   }
 }
 
@@ -351,7 +351,7 @@ TEST_CASE("z-buffer: zmin_into (four pixels at a time) equals the scalar rule on
       std::vector<P> want = dst;
       for (std::size_t i = 0; i < n; ++i) want[i] = dsh::zmin(src[i], dst[i]);
       dsh::zmin_into(src.data(), dst.data(), n);
-      CHECK(std::memcmp(want.data(), dst.data(), n * sizeof(P)) == 0);
+      CHECK((n == 0 || std::memcmp(want.data(), dst.data(), n * sizeof(P)) == 0));  // n = 0: data() may be null
     }
   };
   check.operator()<rgb8z32f>([&] {
