@@ -76,15 +76,16 @@ def main():
                  "--volume", ct, "--scene", scene_path, "--views", str(a.views), "--reps", str(reps), "--pairs",
                  "--grids", "1x1x2" if a.ranks == 2 else "all", "--configs", ";".join(configs), "--csv", out])
             frames = [f for f in csv.DictReader(open(out)) if f["library"] == "dsh"]
+            per_view = {}  # (grid, view) -> config -> its frames
+            for f in frames:
+                per_view.setdefault((f["grid"], f["view"]), {}).setdefault(f["config"], []).append(f)
             for i, (label, _) in enumerate(CONFIGS):
                 checked, plain = str(2 * i), str(2 * i + 1)  # the CSV's config column is the index in --configs
                 row = {"size": size, "run": r, "config": label}
                 for name, field in FIELDS:
-                    per_view = {}
-                    for f in frames:
-                        per_view.setdefault((f["grid"], f["view"]), {}).setdefault(f["config"], []).append(float(f[field]))
-                    ratios = [statistics.median(v[checked]) / statistics.median(v[plain])
-                              for v in per_view.values() if checked in v and plain in v]
+                    def med(fs):
+                        return statistics.median(float(f[field]) for f in fs)
+                    ratios = [med(v[checked]) / med(v[plain]) for v in per_view.values() if checked in v and plain in v]
                     row[name] = statistics.median(ratios)
                     row[name + "_ms"] = statistics.median(float(f[field]) for f in frames if f["config"] == plain) * 1e3
                     row[name + "_range"] = (min(ratios), max(ratios))
