@@ -6,7 +6,8 @@
 //
 //   mpiexec -n N dsh-bench-frames --volume CT.npy --scene scene.json --views 24 --reps 1
 //        --configs "dsh-rf,8x8,rgba32f,runs;bswap,-,rgba32f,runs,distributed;dsh-rf,8x8,rgba8,runs,gather,rgba8;..."
-//        (an encoding ending in :unchecked, e.g. runs:unchecked, turns options.check_pixels off)
+//        (an encoding ending in :unchecked, e.g. runs:unchecked, turns options.check_pixels off;
+//        in :float, options.native_rgba8 off)
 //        --csv out.csv [--grids all|BXxBYxBZ] [--early-termination T] [--save-view0 DIR]
 //        [--icet] [--icet-strategies bswap,radixk,radixkr,tree,automatic] [--icet-colors float,ubyte,ubyte-from-float]
 //        [--calibrate FILE.json] [--first-view K] [--no-dup] [--warmup W] [--collective-gather-from N]
@@ -110,6 +111,7 @@ struct config {
   dsh::format final_format = dsh::format::rgba32f;
   dsh::format input = dsh::format::rgba32f;  // the partial handed to the compositor: float, or rounded to rgba8 before the timer
   bool check_pixels = true;                   // options.check_pixels (false: "runs:unchecked")
+  bool native_rgba8 = true;                   // options.native_rgba8 (false: "runs:float")
 };
 
 // The order in which the blocks of a view run (a block: one configuration's
@@ -399,12 +401,18 @@ int main(int argc, char** argv) {
       if (f.size() < 4 || f.size() > 7)
         throw dsh::error(-1, "--configs", c,
                          "expected method,tiles,wire,runs|raw[,gather|distributed[,final format[,input format]]]");
-      // "runs:unchecked": options.check_pixels = false (to measure what the check costs).
-      std::string encoding = f[3];
-      const bool unchecked = encoding.ends_with(":unchecked");
-      if (unchecked) encoding.resize(encoding.size() - std::string_view(":unchecked").size());
+      // "runs:unchecked": options.check_pixels = false (to measure what the check costs);
+      // "runs:float": options.native_rgba8 = false (the float working buffer with the rgba8 wire).
+      const auto flags = split(f[3], ':');
+      const std::string& encoding = flags.at(0);
+      bool unchecked = false, float_path = false;
+      for (std::size_t k = 1; k < flags.size(); ++k) {
+        if (flags[k] == "unchecked") unchecked = true;
+        else if (flags[k] == "float") float_path = true;
+        else throw dsh::error(-1, "--configs", c, "an encoding may end in :unchecked and :float only");
+      }
       if (encoding != "runs" && encoding != "raw")
-        throw dsh::error(-1, "--configs", c, "encoding must be runs or raw (either may end in :unchecked)");
+        throw dsh::error(-1, "--configs", c, "encoding must be runs or raw (either may end in :unchecked or :float)");
       if (f.size() >= 5 && f[4] != "gather" && f[4] != "distributed")
         throw dsh::error(-1, "--configs", c, "result must be gather or distributed");
       std::string tiles = f[1], tightness;
@@ -417,7 +425,8 @@ int main(int argc, char** argv) {
       configs.push_back({c, dsh::find_strategy(f[0], "--configs"), tiles, tightness, dsh::parse_format(f[2], "--configs"),
                          encoding == "runs", f.size() == 4 || f[4] == "gather",
                          f.size() >= 6 ? dsh::parse_format(f[5], "--configs") : dsh::format::rgba32f,
-                         f.size() == 7 ? dsh::parse_format(f[6], "--configs") : dsh::format::rgba32f, !unchecked});
+                         f.size() == 7 ? dsh::parse_format(f[6], "--configs") : dsh::format::rgba32f, !unchecked,
+                         !float_path});
       if (configs.back().input == dsh::format::rgba16f)
         throw dsh::error(-1, "--configs", c, "the input format is rgba32f or rgba8");
     }
@@ -433,6 +442,7 @@ int main(int argc, char** argv) {
       o.final_format = c.final_format;
       o.validate = false;
       o.check_pixels = c.check_pixels;
+      o.native_rgba8 = c.native_rgba8;
       o.width = sc.width;
       o.height = sc.height;
       o.duplicate_communicator = duplicate;

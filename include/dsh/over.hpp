@@ -213,4 +213,15 @@ template <pixel_format Accum, pixel_format Wire = Accum>
   return std::expm1(log_growth) * (1 + 1e-12);
 }
 
+// The same bound (E = max_c |err_c| + |err_alpha|) on the native 8-bit path
+// when the m inputs are rgba32f or rgba16f partials rounded to nearest rgba8
+// once as they are read (options.native_rgba8 with the rgba8 wire and an
+// rgba8 result), against the exact composite of the unrounded inputs. A
+// rounded input is within 0.5/255 on every channel (E <= 1/255), and still
+// valid (rounding is monotone, so c <= alpha stays), so the recursion above,
+// E <= E_front + t_front * E_back + 1/255, gives E <= m/255 + (m - 1)/255.
+[[nodiscard]] inline double rgba8_rounded_composite_error_bound(int m) noexcept {
+  return double(std::max(2 * m - 1, 0)) / 255.0 * (1 + 1e-12);
+}
+
 }  // namespace dsh

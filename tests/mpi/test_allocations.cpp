@@ -95,16 +95,18 @@ struct counts {
   long steady = 0, moving = 0;  // the most allocations any rank made in one frame
 };
 
-// Frames of one configuration; `native`: rgba8 partials, wire and result.
+// Frames of one configuration, with partials in P; `eight_bit`: the rgba8
+// wire and an rgba8 result, the native 8-bit path (rgba32f partials rounded
+// to rgba8 once, into a buffer kept between frames).
 template <class P>
-counts run(const dsh::strategy& method, bool gather, bool background, int me, int n) {
+counts run(const dsh::strategy& method, bool gather, bool background, int me, int n, bool eight_bit) {
   dsh::mpi::options o;
   o.method = method;
   o.tiles = {4, 3};
   o.width = width;
   o.height = height;
   o.result = gather ? dsh::mpi::result::gather(0) : dsh::mpi::result::distributed();
-  if constexpr (std::is_same_v<P, dsh::rgba8>) {
+  if (eight_bit) {
     o.wire = dsh::format::rgba8;
     o.final_format = dsh::format::rgba8;
   }
@@ -153,13 +155,14 @@ int main(int argc, char** argv) {
   for (const dsh::strategy& s : dsh::strategies)
     for (const bool gather : {true, false})
       for (const bool background : {false, true})
-        for (const bool native : {false, true}) {
-          const counts k = native ? run<dsh::rgba8>(s, gather, background, me, n)
-                                  : run<dsh::rgba32f>(s, gather, background, me, n);
+        for (const int input : {0, 1, 2}) {  // rgba32f, float path; rgba8, native; rgba32f rounded, native
+          const counts k = input == 1 ? run<dsh::rgba8>(s, gather, background, me, n, true)
+                                      : run<dsh::rgba32f>(s, gather, background, me, n, input == 2);
           if (me == 0)
             std::printf("  %-12s %-11s %-7s %-10s %6ld %6ld%s\n", std::string(s.name).c_str(),
-                        gather ? "gather(0)" : "distributed", native ? "rgba8" : "rgba32f", background ? "yes" : "no",
-                        k.steady, k.moving, k.steady != 0 ? "   <- FAIL: a steady frame allocated" : "");
+                        gather ? "gather(0)" : "distributed", input == 0 ? "rgba32f" : input == 1 ? "rgba8" : "f32->u8",
+                        background ? "yes" : "no", k.steady, k.moving,
+                        k.steady != 0 ? "   <- FAIL: a steady frame allocated" : "");
           failures += k.steady != 0;
         }
   if (me == 0) std::printf(failures ? "test_allocations: %d configurations FAILED\n" : "test_allocations: %d ranks, all steady frames allocation-free\n", failures ? failures : n);

@@ -97,6 +97,15 @@ dsh::image<P> converted(const dsh::image<dsh::rgba32f>& img) {
   return out;
 }
 
+// The pixels with alpha > 0 in every rank's partial, summed over ranks (a
+// test whose scene draws nothing would compare backgrounds only).
+long long drawn_pixels(MPI_Comm comm, const scene& s, int me) {
+  long long mine = 0, all = 0;
+  for (const dsh::rgba32f& p : s.frames[std::size_t(me)].pixels()) mine += p.a > 0;
+  MPI_Allreduce(&mine, &all, 1, MPI_LONG_LONG, MPI_SUM, comm);
+  return all;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -215,7 +224,8 @@ int main(int argc, char** argv) {
     // working buffer: the same image as the same pixels in rgba8 on the float
     // path (native_rgba8 off), bit for bit, gathered and distributed.
     {
-      const scene s = dsh_mpi_test::make_scene(37u, n, 48);
+      const scene s = dsh_mpi_test::make_scene(47u, n, 48, false, -1, 40, 30);  // draws on every rank, n = 1-5
+      check(drawn_pixels(world, s, me) > 0, "the scene draws nothing");
       const dsh::image<dsh::rgba8> mine8 = converted<dsh::rgba8>(s.frames[std::size_t(me)]);
       dsh::image<dsh::bgra8> bgra(mine8.bounds());
       for (std::size_t i = 0; i < mine8.pixels().size(); ++i) {
@@ -241,7 +251,8 @@ int main(int argc, char** argv) {
     // each pixel once. With native_rgba8 = false the same frame goes through
     // the float buffer: the float composite, rounded once.
     {
-      const scene s = dsh_mpi_test::make_scene(37u, n, 48);
+      const scene s = dsh_mpi_test::make_scene(47u, n, 48, false, -1, 40, 30);  // draws on every rank, n = 1-5
+      check(drawn_pixels(world, s, me) > 0, "the scene draws nothing");
       const dsh::image<dsh::rgba8> mine = converted<dsh::rgba8>(s.frames[std::size_t(me)]);
       std::vector<dsh::image<dsh::rgba8>> partials;
       for (const auto& fr : s.frames) partials.push_back(converted<dsh::rgba8>(fr));
@@ -258,10 +269,11 @@ int main(int argc, char** argv) {
                 const std::string what = "rgba8 partials, wire and result, " + std::string(m.name) +
                                          (enc == dsh::encoding::raw ? " raw" : " runs") + (gather ? " gather" : " distributed") +
                                          (opaque ? " background" : "") + (native ? " native" : " float buffer");
-                dsh::mpi::compositor c(world, {.method = m, .tiles = {3, 2}, .wire = dsh::format::rgba8, .encoding = enc,
-                                               .result = gather ? dsh::mpi::result::gather(root) : dsh::mpi::result::distributed(),
-                                               .width = s.width, .height = s.height, .final_format = dsh::format::rgba8,
-                                               .background = background, .native_rgba8 = native, .validate = true});
+                const dsh::mpi::options o{.method = m, .tiles = {3, 2}, .wire = dsh::format::rgba8, .encoding = enc,
+                                          .result = gather ? dsh::mpi::result::gather(root) : dsh::mpi::result::distributed(),
+                                          .width = s.width, .height = s.height, .final_format = dsh::format::rgba8,
+                                          .background = background, .native_rgba8 = native, .validate = true};
+                dsh::mpi::compositor c(world, o);
                 const dsh::mpi::frame g = c.composite(mine, s.order[std::size_t(me)]);
                 const dsh::engine_options eo{.encoding = enc};
                 dsh::image<dsh::rgba8> want(dsh::rect{0, 0, s.width, s.height});
@@ -283,7 +295,40 @@ int main(int argc, char** argv) {
                     for (int x = p.bounds().x0; x < p.bounds().x1 && same; ++x) same = p.at(x, y) == want.at(x, y);
                   check(same, what + ": owned piece differs from in-process");
                 }
+                if (native) {  // rgba32f partials: rounded to rgba8 once as they are read, then this same frame
+                  dsh::mpi::compositor c32(world, o);
+                  const dsh::mpi::frame g32 = c32.composite(s.frames[std::size_t(me)], s.order[std::size_t(me)]);
+                  if (gather && me == root)
+                    check(g32.final_image.as<dsh::rgba8>() == want, what + ", rgba32f partials: differs from in-process");
+                  check(g32.owned == g.owned, what + ", rgba32f partials: owned pieces differ from rgba8 partials'");
+                  check(g32.stats.bytes_copied.mean > g.stats.bytes_copied.mean,
+                        what + ", rgba32f partials: the rounded pixels are not counted as copied");
+                }
               }
+    }
+
+    // 2b'. rgba16f partials on the native 8-bit path: rounded to rgba8 once,
+    // the same frame as rgba8 partials rounded from them; with native_rgba8 =
+    // false, the float path (the float composite rounded to the rgba8 wire).
+    {
+      const scene s = dsh_mpi_test::make_scene(58u, n, 48, false, -1, 40, 30);  // draws on every rank, n = 1-5
+      check(drawn_pixels(world, s, me) > 0, "the scene draws nothing");
+      const dsh::image<dsh::rgba16f> half = converted<dsh::rgba16f>(s.frames[std::size_t(me)]);
+      dsh::image<dsh::rgba8> eight(half.bounds());
+      dsh::convert<dsh::rgba8, dsh::rgba16f>(half.pixels(), eight.pixels());
+      for (const dsh::strategy& m : {dsh::method::dsh_rf, dsh::method::bswap, dsh::method::tree})
+        for (const bool gather : {true, false}) {
+          const std::string what = "rgba16f partials, native rgba8, " + std::string(m.name) + (gather ? " gather" : " distributed");
+          const dsh::mpi::options o{.method = m, .tiles = {3, 2}, .wire = dsh::format::rgba8,
+                                    .result = gather ? dsh::mpi::result::gather(root) : dsh::mpi::result::distributed(),
+                                    .width = s.width, .height = s.height, .final_format = dsh::format::rgba8,
+                                    .background = {0.1f, 0.2f, 0.3f, 1.0f}, .validate = true};
+          dsh::mpi::compositor a(world, o), b(world, o);
+          const dsh::mpi::frame fa = a.composite(half, s.order[std::size_t(me)]);
+          const dsh::mpi::frame fb = b.composite(eight, s.order[std::size_t(me)]);
+          if (gather && me == root) check(fa.final_image == fb.final_image, what + ": differs from rgba8 partials");
+          if (!gather) check(fa.owned == fb.owned, what + ": owned pieces differ from rgba8 partials");
+        }
     }
 
     // 2c. A moving camera on one frame object (composite_into): the root takes
@@ -400,7 +445,9 @@ int main(int argc, char** argv) {
     }
 
     // 4. Final formats with a background: the float composite, the background
-    // behind it, rounded once; gathered and distributed.
+    // behind it, rounded once; gathered and distributed (the float path: the
+    // rgba8 wire with an rgba8 result is the native 8-bit path's by default,
+    // which section 2b checks).
     {
       const scene s = dsh_mpi_test::make_scene(51u, n, 48);
       const dsh::rgba32f background{0.2f, 0.3f, 0.1f, 1.0f};
@@ -412,7 +459,7 @@ int main(int argc, char** argv) {
             dsh::mpi::compositor c(world, {.method = dsh::method::dsh_rf, .tiles = {4, 4}, .wire = wire,
                                            .result = gather ? dsh::mpi::result::gather(root) : dsh::mpi::result::distributed(),
                                            .width = s.width, .height = s.height, .final_format = final_format,
-                                           .background = background, .tight_tiles = gather});
+                                           .background = background, .native_rgba8 = false, .tight_tiles = gather});
             const dsh::mpi::frame g = c.composite(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)]);
             const dsh::image<dsh::rgba32f> plain = in_process(c, s);
             check(g.stats.final_format == dsh::to_string(final_format), what + ": stats name the final format");

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include "dsh/convert.hpp"
 #include "dsh/detail/denormals.hpp"
 #include "dsh/plan.hpp"
 #include "dsh/serial/execute.hpp"
@@ -150,4 +151,55 @@ TEST_CASE("the native 8-bit path stays within (m - 1)/255 of the exact rational 
   CHECK(dsh::composite_error_bound<dsh::rgba8>(1) == 0.0);
   CHECK(dsh::composite_error_bound<dsh::rgba8>(9) == Approx(8.0 / 255));
   CHECK(dsh::composite_error_bound<dsh::rgba8>(9) < dsh::composite_error_bound<dsh::rgba32f, dsh::rgba8>(9, 8));
+}
+
+TEST_CASE("float partials rounded to rgba8 once stay within (2m - 1)/255 of the unrounded composite", "[numerics]") {
+  // The native 8-bit path with rgba32f partials (options.native_rgba8, the
+  // rgba8 wire and an rgba8 result): each partial rounded to rgba8, then the
+  // integer over; against the long-double composite of the float partials.
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  double worst = 0;
+  for (int m : {1, 2, 3, 5, 8, 12}) {
+    const auto l = stack(m);
+    for (int trial = 0; trial < 60; ++trial) {
+      std::vector<dsh::image<dsh::rgba32f>> p;
+      std::vector<dsh::image<dsh::rgba8>> rounded;
+      for (int q = 0; q < m; ++q) {
+        dsh::image<dsh::rgba32f> img(2, 1);
+        for (int x = 0; x < 2; ++x) {
+          // odd trials: every channel just below or above a rounding boundary (k + 1/2)/255
+          auto near_tie = [&](float cap) {
+            const int k = int(rng() % 255u);
+            const float v = (float(k) + 0.5f + (rng() % 2 ? 1e-3f : -1e-3f)) / 255.0f;
+            return std::min(v, cap);
+          };
+          const float a = trial % 2 ? near_tie(1.0f) : u(rng);
+          auto c = [&] { return trial % 2 ? near_tie(a) : a * u(rng); };
+          img.at(x, 0) = {c(), c(), c(), a};
+        }
+        dsh::image<dsh::rgba8> r(2, 1);
+        dsh::convert<dsh::rgba8, dsh::rgba32f>(img.pixels(), r.pixels());
+        p.push_back(std::move(img));
+        rounded.push_back(std::move(r));
+      }
+      for (const dsh::strategy& s : dsh::strategies) {
+        const dsh::schedule sch = dsh::make_plan(s, l, {.tile_columns = 2, .tile_rows = 1});
+        const auto got8 = dsh::serial::composite<dsh::rgba8, dsh::rgba8>(l, sch, rounded);
+        dsh::image<dsh::rgba32f> got(2, 1);
+        for (int x = 0; x < 2; ++x) {  // decoded exactly enough: k/255 in float is within 3e-8 of k/255
+          const dsh::rgba8 v = got8.at(x, 0);
+          got.at(x, 0) = {float(v.r) / 255.0f, float(v.g) / 255.0f, float(v.b) / 255.0f, float(v.a) / 255.0f};
+        }
+        const double e = norm_error(got, p);
+        worst = std::max(worst, e * 255.0 / double(2 * m - 1));
+        INFO("m " << m << " trial " << trial << " " << s.name);
+        CHECK(e <= dsh::rgba8_rounded_composite_error_bound(m) + 1e-7);
+      }
+    }
+  }
+  // the bound is reached within a factor 2 on these inputs, not vacuous
+  CHECK(worst > 0.5);
+  CHECK(dsh::rgba8_rounded_composite_error_bound(1) == Approx(1.0 / 255));
+  CHECK(dsh::rgba8_rounded_composite_error_bound(9) == Approx(17.0 / 255));
 }

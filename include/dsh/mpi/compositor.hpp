@@ -7,6 +7,7 @@
 //
 // Per frame, each step in its own header:
 //  1. local checks and active bounds (dsh/bounds.hpp, dsh/validate_pixels.hpp);
+//     float partials on the native 8-bit path rounded to rgba8 once;
 //  2. one MPI_Allgather of fixed records (record.hpp, metadata.hpp): every
 //     rank sees the same first problem — options that differ, a local error,
 //     positions that are not a permutation — and throws the same dsh::error
@@ -40,6 +41,7 @@
 
 #include "dsh/any_image.hpp"
 #include "dsh/blend.hpp"
+#include "dsh/convert.hpp"
 #include "dsh/cost_model.hpp"
 #include "dsh/image.hpp"
 #include "dsh/layout.hpp"
@@ -192,6 +194,27 @@ class basic_compositor {
                           std::string(pixel_traits<In>::name));
     }
     return image_view<const In>();
+  }
+
+  // Step 1b (options.native_rgba8, rgba32f or rgba16f partials, the rgba8
+  // wire and an rgba8 result: rounds_partials_to_rgba8): the active pixels
+  // rounded to nearest rgba8 once, in one pass, into a buffer kept between
+  // frames; the frame then runs as an rgba8 partial's. Running out of memory
+  // is held as step 1's errors are (reported in step 2, on every rank).
+  template <class In>
+  image_view<const rgba8> round_partial(image_view<const In> view, frame_record& mine) {
+    if (mine.failed || mine.active.empty()) return {};
+    try {
+      rounded_.reshape(mine.active);
+    } catch (const std::bad_alloc&) {
+      local_error_ = error(rank(), "rgba8 buffer", std::to_string(mine.active.area()) + " pixels", "out of memory");
+      mine.failed = 1;
+      return {};
+    }
+    const image_view<rgba8> out = rounded_.view();
+    for (int y = mine.active.y0; y < mine.active.y1; ++y)
+      convert<rgba8, In>(view.row(y, mine.active.x0, mine.active.x1), out.row(y));
+    return rounded_.const_view();
   }
 
   // Step 1: this rank's record; errors are held back until everyone knows.
@@ -431,6 +454,12 @@ class basic_compositor {
   std::vector<rect> unowned_;
   unowned_workspace unowned_ws_;
   any_image straight_;  // options.straight_alpha: this frame's partial, premultiplied
+  image<rgba8> rounded_;  // rounds_partials_to_rgba8: this frame's active pixels, rounded (round_partial)
+
+  // Steps 2-7 of a frame whose step 1 made `mine` (t0: when the frame began;
+  // copied: the bytes step 1 wrote, the rounded partial's).
+  template <class In>
+  void run_frame(image_view<const In> view, const frame_record& mine, frame& f, double t0, std::int64_t copied = 0);
 };
 
 template <blend_policy Blend>
@@ -450,28 +479,14 @@ void basic_compositor<Blend>::composite_into(image_view<P> local, int visibility
       local_error_ = std::move(read_error);
       mine.failed = 1;
     }
-    frame_times times;
-    const double m0 = MPI_Wtime();
-    exchange_records(comm_->get(), mine, record_ints_, records_);
-    const std::vector<frame_record>& records = records_;
-    times.metadata = MPI_Wtime() - m0;
-    times.metadata_bytes = std::int64_t(frame_record::ints * sizeof(int)) * size();  // sent 1, received n - 1
-    agree_on_records(records);
-    held_failure failure;  // local failures from here on, agreed in steps 4 and 7
-    plan_frame(view, records, my_tiles, failure, times);
-    prepare<In>(f, failure, times);
-    const double t1 = MPI_Wtime();
-    traffic t = run_exchange(view, failure);
-    const double t2 = MPI_Wtime();
-    t.note_copied(finish(f, failure, native_rgba8_frame<In>()));
-    const double t3 = MPI_Wtime();
-    // Compute: the frame less what this rank spent blocked in MPI (the
-    // metadata's collectives, the agreement, waiting for messages).
-    const double waited = times.metadata + times.agreement + buffers_.exchange.waited +
-                          (options_.result.gather ? buffers_.gather.waited : 0.0);
-    f.stats = frame_statistics(t, t1 - t0, t2 - t1, t3 - t2, t3 - t0, std::max(0.0, (t3 - t0) - waited), times, failure);
-    // Automatic tiles learn from this frame's time (reduced: the same on every rank).
-    if (options_.method.tiled && options_.tiles.automatic) auto_.observe(f.stats.composite.max);
+    if constexpr (std::is_same_v<In, rgba32f> || std::is_same_v<In, rgba16f>) {
+      if (rounds_partials_to_rgba8(options_, format_of_input<In>())) {
+        const image_view<const rgba8> rounded = round_partial(view, mine);
+        run_frame(rounded, mine, f, t0, rounded.bounds().area() * std::int64_t(sizeof(rgba8)));
+        return;
+      }
+    }
+    run_frame(view, mine, f, t0);
   } catch (...) {
     // Every rank gets here alike (the errors above are collective): the
     // next frame estimates tilings afresh on every rank, and plans afresh.
@@ -479,6 +494,35 @@ void basic_compositor<Blend>::composite_into(image_view<P> local, int visibility
     plan_valid_ = false;
     throw;
   }
+}
+
+template <blend_policy Blend>
+template <class In>
+void basic_compositor<Blend>::run_frame(image_view<const In> view, const frame_record& mine, frame& f, double t0,
+                                        std::int64_t copied) {
+  std::vector<tile_rect>& my_tiles = my_tiles_;
+  frame_times times;
+  const double m0 = MPI_Wtime();
+  exchange_records(comm_->get(), mine, record_ints_, records_);
+  const std::vector<frame_record>& records = records_;
+  times.metadata = MPI_Wtime() - m0;
+  times.metadata_bytes = std::int64_t(frame_record::ints * sizeof(int)) * size();  // sent 1, received n - 1
+  agree_on_records(records);
+  held_failure failure;  // local failures from here on, agreed in steps 4 and 7
+  plan_frame(view, records, my_tiles, failure, times);
+  prepare<In>(f, failure, times);
+  const double t1 = MPI_Wtime();
+  traffic t = run_exchange(view, failure);
+  const double t2 = MPI_Wtime();
+  t.note_copied(copied + finish(f, failure, native_rgba8_frame<In>()));
+  const double t3 = MPI_Wtime();
+  // Compute: the frame less what this rank spent blocked in MPI (the
+  // metadata's collectives, the agreement, waiting for messages).
+  const double waited = times.metadata + times.agreement + buffers_.exchange.waited +
+                        (options_.result.gather ? buffers_.gather.waited : 0.0);
+  f.stats = frame_statistics(t, t1 - t0, t2 - t1, t3 - t2, t3 - t0, std::max(0.0, (t3 - t0) - waited), times, failure);
+  // Automatic tiles learn from this frame's time (reduced: the same on every rank).
+  if (options_.method.tiled && options_.tiles.automatic) auto_.observe(f.stats.composite.max);
 }
 
 // The compositor with ordered premultiplied over.

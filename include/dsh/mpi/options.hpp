@@ -80,12 +80,16 @@ struct options {
                                               // once, to nearest, from the float composite
   rgba32f background{};                       // premultiplied; composited behind the result once,
                                               // by the rank that holds each final pixel
-  // rgba8 partials with the rgba8 wire and an rgba8 result: composite in
-  // rgba8 throughout, with no float pass (integer over rounded to nearest at
-  // every step, dsh/detail/over_rgba8.hpp; the background rounded to rgba8
-  // first). Its error is composite_error_bound<rgba8> (docs/numerics.md).
-  // false: a float working buffer, rounding to rgba8 on the wire and once at
-  // the end, which is the more accurate path (and the one for other inputs).
+  // The rgba8 wire with an rgba8 result: composite in rgba8 throughout, with
+  // no float pass (integer over rounded to nearest at every step,
+  // dsh/detail/over_rgba8.hpp; the background rounded to rgba8 first).
+  // rgba8 partials are read as they are; rgba32f and rgba16f partials are
+  // rounded to rgba8 once, in one pass over their active bounds, as IceT's
+  // ubyte mode reads a float image. Its error is composite_error_bound<rgba8>
+  // for rgba8 partials and rgba8_rounded_composite_error_bound for rounded
+  // ones (docs/numerics.md). false: a float working buffer, rounding to
+  // rgba8 on the wire and once at the end, which is the more accurate path
+  // (and the one for every other wire and result).
   bool native_rgba8 = true;
   // Check every frame that the partials are valid premultiplied pixels (no
   // NaN/Inf, no negative channel, alpha <= 1, channels <= alpha): a bad
@@ -155,6 +159,14 @@ struct options {
 // (options.native_rgba8): rgba8 partials, wire and result.
 [[nodiscard]] constexpr bool composites_in_rgba8(const options& o, format in) noexcept {
   return o.native_rgba8 && in == format::rgba8 && o.wire == format::rgba8 && o.final_format == format::rgba8;
+}
+
+// Whether a frame rounds its partials, in format `in`, to rgba8 before
+// anything else and then composites in rgba8 (options.native_rgba8):
+// rgba32f or rgba16f partials with the rgba8 wire and an rgba8 result.
+[[nodiscard]] constexpr bool rounds_partials_to_rgba8(const options& o, format in) noexcept {
+  return o.native_rgba8 && (in == format::rgba32f || in == format::rgba16f) && o.wire == format::rgba8 &&
+         o.final_format == format::rgba8;
 }
 
 // A planner's error about one of its plan_options (dsh/strategy.hpp), named
