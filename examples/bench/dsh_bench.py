@@ -84,6 +84,21 @@ ICET_CACHE = os.path.join(ROOT, ".cache", "icet")
 MPI_ENV = dict(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMPI_MCA_rmaps_base_oversubscribe="1",
                PRTE_MCA_rmaps_default_mapping_policy=":oversubscribe", OMP_NUM_THREADS="1")
 PHASES = ["real", "paper", "modern", "head", "sizes", "error"]
+
+
+# The SimGrid configuration of every simulated run, both libraries alike. smpi/test: SMPI
+# injects smpi/test seconds (default 1e-4, growing while nothing completes) into every MPI_Test,
+# and its MPI_Waitsome waits for one request and then calls test() on every other pending one,
+# so a Waitsome over k pending receives costs up to (k - 1) x 0.1 ms of simulated time, which
+# no real MPI spends (a test is ~0.1 us). dsh waits with MPI_Waitsome, IceT with MPI_Waitany:
+# at n = 16 on the modern cluster dsh's point-to-point gather took 1.5 ms instead of 0.17 and
+# its binary swap 1.74 ms against IceT's 0.41, while IceT's own times did not move with the
+# setting (docs/benchmarks.md, "SimGrid's MPI_Waitsome"). 1e-7: the cost of a real test.
+def smpi_config(compute):
+    return ["--cfg=smpi/host-speed:1Gf", "--cfg=smpi/simulate-computation:" + ("yes" if compute else "no"),
+            "--cfg=smpi/coll-selector:mpich", "--cfg=smpi/test:1e-7"]
+
+
 CLUSTERS = {"paper": ("paper-myrinet2000.xml", "hosts-paper.txt", True),
             "modern": ("modern-100g.xml", "hosts-modern.txt", True)}
 GRID = {8: "2x2x2", 16: "2x2x4", 32: "2x4x4", 64: "4x4x4", 128: "4x4x8", 256: "8x8x4", 512: "8x8x8", 1024: "8x8x16"}
@@ -588,8 +603,7 @@ def main():
             xml, hosts, compute = CLUSTERS[spec["platform"]]
             binary = os.path.join(BUILD_SMPI, "bin", "dsh-bench-" + spec["binary"])
             cmd = ["smpirun", "-np", str(spec["n"]), "-platform", os.path.join(PLATFORMS, xml), "-hostfile",
-                   os.path.join(PLATFORMS, hosts), "--cfg=smpi/host-speed:1Gf",
-                   "--cfg=smpi/simulate-computation:" + ("yes" if compute else "no"), "--cfg=smpi/coll-selector:mpich"]
+                   os.path.join(PLATFORMS, hosts), *smpi_config(compute)]
             env = {"TMPDIR": os.path.join(tmp, name)}  # its own: SimGrid copies the privatized libraries there per rank
             os.makedirs(env["TMPDIR"], exist_ok=True)
             if spec["binary"] == "icet":  # each simulated rank its own copy of IceT's globals

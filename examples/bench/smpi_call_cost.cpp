@@ -11,7 +11,7 @@
 //   smpicxx -O2 examples/bench/smpi_call_cost.cpp -o /tmp/smpi_call_cost
 //   smpirun -np 1024 -platform examples/bench/platforms/paper-myrinet2000.xml
 //     -hostfile examples/bench/platforms/hosts-paper.txt --cfg=smpi/host-speed:1Gf
-//     --cfg=smpi/simulate-computation:yes --cfg=smpi/coll-selector:mpich
+//     --cfg=smpi/simulate-computation:yes --cfg=smpi/coll-selector:mpich --cfg=smpi/test:1e-7
 //     --log=root.thres:critical /tmp/smpi_call_cost 4096 0 64
 // (one command line; the bench's own SimGrid runs use these flags, docs/benchmarks/runs.md)
 // usage: smpi_call_cost GATHER_BYTES PEERS PEER_BYTES   (PEERS = 0: the gather only)

@@ -98,8 +98,7 @@ def main():
                 libs = icet_build.libraries(icet_smpi)
                 extra += ["--label", "SimGrid:%s-platform:simulated-time" % plat]  # smpirun re-splits arguments at spaces
                 cmd = ["smpirun", "-np", str(n), "-platform", os.path.join(dsh_bench.PLATFORMS, xml), "-hostfile",
-                       os.path.join(dsh_bench.PLATFORMS, hosts), "--cfg=smpi/host-speed:1Gf",
-                       "--cfg=smpi/simulate-computation:" + ("yes" if compute else "no"), "--cfg=smpi/coll-selector:mpich",
+                       os.path.join(dsh_bench.PLATFORMS, hosts), *dsh_bench.smpi_config(compute),
                        "--cfg=smpi/privatize-libs:" + ";".join(libs), "--log=root.thres:critical",
                        os.path.join(dsh_bench.BUILD_SMPI, "bin", "dsh-bench-zbuffer-icet"), *extra]
                 env = {"LD_LIBRARY_PATH": os.path.dirname(libs[0])}
