@@ -64,6 +64,11 @@ inline constexpr tiles_spec auto_tiles{1, 1, true};
 // 5.41. At n = 1024 (2 views) one MPI_Gatherv wins on the modern cluster
 // (best of the two 3.92 ms against 4.74) and loses a little on the paper one
 // (65.6 against 61.9), where a receive per owner costs the root a call each.
+// Those runs used SimGrid's default smpi/test, which charges 0.1 ms for each
+// pending request that a point-to-point gather's MPI_Waitsome tests, and
+// MPI_Gatherv nothing; with 1e-7 (the benchmark's setting since) point to point is still
+// faster at n = 64 on both clusters (docs/benchmarks.md, "SimGrid's
+// MPI_Waitsome"); n = 256 and 1024 are not rechecked.
 inline constexpr int collective_gather_ranks = 512;
 
 struct options {
