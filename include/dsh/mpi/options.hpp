@@ -160,18 +160,24 @@ struct options {
   std::optional<dsh::cost_model> cost_model{};
 };
 
-// Whether a frame whose partials are in format `in` composites in rgba8
-// (options.native_rgba8): rgba8 partials, wire and result.
+// Whether the options put a frame on the native 8-bit path
+// (options.native_rgba8 with the rgba8 wire and an rgba8 result), whatever
+// its partials' format.
+[[nodiscard]] constexpr bool native_rgba8_path(const options& o) noexcept {
+  return o.native_rgba8 && o.wire == format::rgba8 && o.final_format == format::rgba8;
+}
+
+// Whether a frame whose partials are in format `in` composites in rgba8 as
+// they are: rgba8 partials on the native 8-bit path.
 [[nodiscard]] constexpr bool composites_in_rgba8(const options& o, format in) noexcept {
-  return o.native_rgba8 && in == format::rgba8 && o.wire == format::rgba8 && o.final_format == format::rgba8;
+  return in == format::rgba8 && native_rgba8_path(o);
 }
 
 // Whether a frame rounds its partials, in format `in`, to rgba8 before
-// anything else and then composites in rgba8 (options.native_rgba8):
-// rgba32f or rgba16f partials with the rgba8 wire and an rgba8 result.
+// anything else and then composites in rgba8: rgba32f or rgba16f partials
+// on the native 8-bit path.
 [[nodiscard]] constexpr bool rounds_partials_to_rgba8(const options& o, format in) noexcept {
-  return o.native_rgba8 && (in == format::rgba32f || in == format::rgba16f) && o.wire == format::rgba8 &&
-         o.final_format == format::rgba8;
+  return (in == format::rgba32f || in == format::rgba16f) && native_rgba8_path(o);
 }
 
 // A planner's error about one of its plan_options (dsh/strategy.hpp), named
