@@ -122,10 +122,19 @@ template <blend_policy Blend, class Q>
 }  // namespace detail
 
 namespace detail {
+// Does nothing: active_bounds_with's default each_span.
+struct no_span {
+  template <class Span>
+  void operator()(int, int, Span) const noexcept {}
+};
+
 // active_bounds, calling each_row(row, y) on every row before scanning it
-// (dsh/validate_pixels.hpp's checked_active_bounds checks it there).
-template <blend_policy Blend, class P, class EachRow>
-[[nodiscard]] rect active_bounds_with(image_view<P> v, EachRow&& each_row) {
+// (dsh/validate_pixels.hpp's checked_active_bounds checks it there), and
+// each_span(y, x, pixels) on every row with an active pixel, pixels being
+// the row from its first active pixel (at column x) to its last, while the
+// row is still in cache (the compositor rounds float partials there).
+template <blend_policy Blend, class P, class EachRow, class EachSpan = no_span>
+[[nodiscard]] rect active_bounds_with(image_view<P> v, EachRow&& each_row, EachSpan&& each_span = {}) {
   using Q = std::remove_const_t<P>;
   const rect b = v.bounds();
   int x0 = INT_MAX, y0 = INT_MAX, x1 = INT_MIN, y1 = INT_MIN;
@@ -136,6 +145,7 @@ template <blend_policy Blend, class P, class EachRow>
     const int first = detail::first_active<Blend, Q>(row.data(), count);
     if (first == count) continue;
     const int last = first + detail::last_active<Blend, Q>(row.data() + first, count - first);
+    each_span(y, b.x0 + first, row.subspan(std::size_t(first), std::size_t(last - first + 1)));
     x0 = std::min(x0, b.x0 + first);
     x1 = std::max(x1, b.x0 + last + 1);
     y0 = std::min(y0, y);
@@ -145,10 +155,12 @@ template <blend_policy Blend, class P, class EachRow>
 }
 }  // namespace detail
 
-// The smallest rect holding every active pixel of v (empty if none).
-template <blend_policy Blend = over_blend, class P>
-[[nodiscard]] rect active_bounds(image_view<P> v) {
-  return detail::active_bounds_with<Blend>(v, [](const auto&, int) {});
+// The smallest rect holding every active pixel of v (empty if none); with
+// each_span, each_span(y, x, pixels) on each row's first-to-last active
+// pixels (detail::active_bounds_with) as they are found.
+template <blend_policy Blend = over_blend, class P, class EachSpan = detail::no_span>
+[[nodiscard]] rect active_bounds(image_view<P> v, EachSpan&& each_span = {}) {
+  return detail::active_bounds_with<Blend>(v, [](const auto&, int) {}, each_span);
 }
 
 // Tight active bounds of v within each tile of t that it touches, as

@@ -245,14 +245,14 @@ void validate_pixels(image_view<P> v, int rank = -1) {
 
 // active_bounds<Blend>(v) and validate_pixels(v, rank) in one pass, row by
 // row: each row is checked in full, then scanned in from both ends for its
-// first and last active pixel while it is still in cache.
-template <blend_policy Blend = over_blend, class P>
-[[nodiscard]] rect checked_active_bounds(image_view<P> v, int rank = -1) {
+// first and last active pixel while it is still in cache (and with
+// each_span, active_bounds' each_span called on them there).
+template <blend_policy Blend = over_blend, class P, class EachSpan = detail::no_span>
+[[nodiscard]] rect checked_active_bounds(image_view<P> v, int rank = -1, EachSpan&& each_span = {}) {
   using Q = std::remove_const_t<P>;
   const int x0 = v.bounds().x0;
-  return detail::active_bounds_with<Blend>(v, [&](const auto& row, int y) {
-    check_row<Q>(row.data(), int(row.size()), x0, y, rank);
-  });
+  return detail::active_bounds_with<Blend>(
+      v, [&](const auto& row, int y) { check_row<Q>(row.data(), int(row.size()), x0, y, rank); }, each_span);
 }
 
 // Checks rank q's partial image against the layout: the view covers the

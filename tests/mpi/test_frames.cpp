@@ -339,11 +339,16 @@ int main(int argc, char** argv) {
       const int w = 40, h = 30;
       const unsigned camera[] = {51u, 52u, 53u, 51u, 54u, 55u};
       for (const dsh::strategy& m : {dsh::method::dsh_rf, dsh::method::bswap, dsh::method::direct})
-        for (const int path : {0, 1, 2})  // float result from float; native rgba8; rgba8 result from float
+        // float result from float; native rgba8; rgba8 result from float
+        // through float; float partials rounded onto the native rgba8 path
+        // (record_rounded: into last frame's buffer when the drawn area
+        // fits it, else reshaped and read again; both happen here)
+        for (const int path : {0, 1, 2, 3})
           for (const bool opaque : {false, true}) {
             const dsh::rgba32f background = opaque ? dsh::rgba32f{0.2f, 0.3f, 0.1f, 1.0f} : dsh::rgba32f{};
             const dsh::format fin = path == 0 ? dsh::format::rgba32f : dsh::format::rgba8;
-            dsh::mpi::compositor c(world, {.method = m, .tiles = {3, 2}, .wire = path == 1 ? dsh::format::rgba8 : dsh::format::rgba32f,
+            const bool rgba8_wire = path == 1 || path == 3;
+            dsh::mpi::compositor c(world, {.method = m, .tiles = {3, 2}, .wire = rgba8_wire ? dsh::format::rgba8 : dsh::format::rgba32f,
                                            .result = dsh::mpi::result::gather(root), .width = w, .height = h,
                                            .final_format = fin, .background = background, .validate = true});
             dsh::mpi::frame moving;
@@ -355,22 +360,31 @@ int main(int argc, char** argv) {
                     for (int x = 0; x < w; ++x)
                       if (x >= 11 || y >= 9) img.at(x, y) = dsh::rgba32f{};
               const std::string what = "moving camera, frame " + std::to_string(k) + ", " + std::string(m.name) +
-                                       (path == 0 ? " float" : path == 1 ? " native rgba8" : " rgba8 result") +
+                                       (path == 0   ? " float"
+                                        : path == 1 ? " native rgba8"
+                                        : path == 2 ? " rgba8 result"
+                                                    : " float partials, native rgba8") +
                                        (opaque ? " background" : "");
-              if (path == 1) {
+              if (rgba8_wire) {
                 const dsh::image<dsh::rgba8> mine = converted<dsh::rgba8>(s.frames[std::size_t(me)]);
-                c.composite_into(mine.const_view(), s.order[std::size_t(me)], moving);
-                if (me != root) continue;
-                std::vector<dsh::image<dsh::rgba8>> partials;
-                for (const auto& fr : s.frames) partials.push_back(converted<dsh::rgba8>(fr));
-                std::vector<dsh::image_view<const dsh::rgba8>> v;
-                for (const auto& p : partials) v.push_back(p.const_view());
-                const auto acc = dsh::serial::composite<dsh::rgba8, dsh::rgba8, dsh::rgba8>(
-                    c.last_layout(), c.last_schedule(), std::span<const dsh::image_view<const dsh::rgba8>>(v));
-                dsh::image<dsh::rgba8> want(dsh::rect{0, 0, w, h});
-                const dsh::rgba8 bg = dsh::convert<dsh::rgba8>(background);
-                for (std::size_t i = 0; i < acc.pixels().size(); ++i) want.pixels()[i] = dsh::over(acc.pixels()[i], bg);
-                check(moving.final_image.as<dsh::rgba8>() == want, what + ": differs from in-process");
+                // Path 3 composites each view twice: the second frame rounds
+                // into the buffer the first shaped (a static camera's frames).
+                for (int again = 0; again < (path == 3 ? 2 : 1); ++again) {
+                  if (path == 1) c.composite_into(mine.const_view(), s.order[std::size_t(me)], moving);
+                  else c.composite_into(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)], moving);
+                  if (me != root) continue;
+                  std::vector<dsh::image<dsh::rgba8>> partials;
+                  for (const auto& fr : s.frames) partials.push_back(converted<dsh::rgba8>(fr));
+                  std::vector<dsh::image_view<const dsh::rgba8>> v;
+                  for (const auto& p : partials) v.push_back(p.const_view());
+                  const auto acc = dsh::serial::composite<dsh::rgba8, dsh::rgba8, dsh::rgba8>(
+                      c.last_layout(), c.last_schedule(), std::span<const dsh::image_view<const dsh::rgba8>>(v));
+                  dsh::image<dsh::rgba8> want(dsh::rect{0, 0, w, h});
+                  const dsh::rgba8 bg = dsh::convert<dsh::rgba8>(background);
+                  for (std::size_t i = 0; i < acc.pixels().size(); ++i) want.pixels()[i] = dsh::over(acc.pixels()[i], bg);
+                  check(moving.final_image.as<dsh::rgba8>() == want,
+                        what + (again ? ", again" : "") + ": differs from in-process");
+                }
                 continue;
               }
               c.composite_into(s.frames[std::size_t(me)].const_view(), s.order[std::size_t(me)], moving);
@@ -386,6 +400,51 @@ int main(int argc, char** argv) {
                       what + ": differs from in-process");
             }
           }
+    }
+
+    // 2c'. Float partials rounded onto the native rgba8 path, frame after
+    // frame on one compositor (record_rounded): a frame whose drawn area
+    // fits the buffer the last frame shaped rounds into it, over the last
+    // frame's pixels, and zeroes what no row's span covers (here whole rows
+    // and the parts between two squares); a larger one reshapes it. Every
+    // frame must be bit for bit the frame of the same partials rounded to
+    // rgba8 beforehand, composited by a fresh compositor.
+    {
+      const int w = 200, h = 160;
+      struct box {
+        int x0, y0, x1, y1;
+      };
+      const std::vector<std::vector<box>> frames = {
+          {{50, 40, 150, 120}},                       // shapes the buffer
+          {{52, 42, 60, 50}, {140, 110, 148, 118}},   // two squares inside it
+          {{0, 0, w, h}},                             // the whole screen: reshaped
+          {{52, 42, 60, 50}, {140, 110, 148, 118}},   // inside, over the whole screen's pixels
+          {{0, 70, w, 72}}};                          // two rows across it
+      for (const dsh::strategy& m : {dsh::method::dsh_rf, dsh::method::bswap, dsh::method::direct})
+        for (const bool gather : {true, false}) {
+          const dsh::mpi::options o{.method = m, .tiles = {3, 2}, .wire = dsh::format::rgba8,
+                                    .result = gather ? dsh::mpi::result::gather(root) : dsh::mpi::result::distributed(),
+                                    .width = w, .height = h, .final_format = dsh::format::rgba8,
+                                    .background = {0.1f, 0.2f, 0.3f, 1.0f}, .validate = true};
+          dsh::mpi::compositor c(world, o);
+          dsh::mpi::frame kept;
+          for (std::size_t k = 0; k < frames.size(); ++k) {
+            dsh::image<dsh::rgba32f> mine(dsh::rect{0, 0, w, h});
+            for (const box& b : frames[k])
+              for (int y = b.y0; y < b.y1; ++y)
+                for (int x = b.x0; x < b.x1; ++x) {
+                  const float a = 0.2f + 0.6f * float((x * 7 + y * 3 + me * 11) % 17) / 16.0f;
+                  mine.at(x, y) = dsh::rgba32f{a * 0.9f, a * 0.5f * float(me + 1) / float(n), a * 0.25f, a};
+                }
+            c.composite_into(mine.const_view(), me, kept);
+            dsh::mpi::compositor fresh(world, o);
+            const dsh::mpi::frame want = fresh.composite(converted<dsh::rgba8>(mine), me);
+            const std::string what = "float partials rounded, frame " + std::to_string(k) + ", " + std::string(m.name) +
+                                     (gather ? " gather" : " distributed");
+            if (gather && me == root) check(kept.final_image == want.final_image, what + ": differs from rgba8 partials");
+            if (!gather) check(kept.owned == want.owned, what + ": owned pieces differ from rgba8 partials'");
+          }
+        }
     }
 
     // 2d. A window that changes (issue 24): one compositor and one frame

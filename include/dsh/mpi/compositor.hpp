@@ -35,8 +35,10 @@
 #include <memory>
 #include <new>
 #include <optional>
+#include <span>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "dsh/any_image.hpp"
@@ -196,34 +198,89 @@ class basic_compositor {
     return image_view<const In>();
   }
 
-  // Step 1b (options.native_rgba8, rgba32f or rgba16f partials, the rgba8
-  // wire and an rgba8 result: rounds_partials_to_rgba8): the active pixels
-  // rounded to nearest rgba8 once, in one pass, into a buffer kept between
-  // frames; the frame then runs as an rgba8 partial's. Running out of memory
-  // is held as step 1's errors are (reported in step 2, on every rank).
+  // Step 1 with rounding (options.native_rgba8, rgba32f or rgba16f
+  // partials, the rgba8 wire and an rgba8 result: rounds_partials_to_rgba8):
+  // the record, and the active pixels rounded to nearest rgba8 once, into a
+  // buffer kept between frames; the frame then runs as an rgba8 partial's.
+  // The rounding rides on the record's pass (make_record's each_span): each
+  // row's span of active pixels is rounded while the row is in cache, into
+  // rounded_ as the last frame left it shaped. When every span lies inside
+  // that shape, the active rect's pixels outside the spans are zeroed and
+  // the frame reads the active rect of rounded_; the float partial is read
+  // once. Otherwise (the first frame, a drawn area that grew) rounded_ is
+  // reshaped to the active rect widened by a margin (a moving camera's rect
+  // drifts) and the active rect rounded again from the view: the same
+  // pixels, read twice. With fixed tight tiles the record's per-tile pass
+  // does not hand out spans, and the rounding is always that second read.
+  // Running out of memory is held as step 1's errors are (reported in step
+  // 2, on every rank).
   template <class In>
-  image_view<const rgba8> round_partial(image_view<const In> view, frame_record& mine) {
-    if (mine.failed || mine.active.empty()) return {};
+  image_view<const rgba8> record_rounded(image_view<const In> view, int visibility_position, std::int64_t frame_number,
+                                         std::optional<error>& read_error, frame_record& mine) {
+    const rect vb = view.bounds();
+    const rect shape = rounded_.bounds();
+    bool inside = !shape.empty() && !fixed_tight_tiles(options_);
     try {
-      rounded_.reshape(mine.active);
+      rounded_spans_.assign(std::size_t(vb.height()), std::pair<int, int>{0, 0});
     } catch (const std::bad_alloc&) {
-      local_error_ = error(rank(), "rgba8 buffer", std::to_string(mine.active.area()) + " pixels", "out of memory");
-      mine.failed = 1;
-      return {};
+      inside = false;
     }
     const image_view<rgba8> out = rounded_.view();
-    for (int y = mine.active.y0; y < mine.active.y1; ++y)
-      convert<rgba8, In>(view.row(y, mine.active.x0, mine.active.x1), out.row(y));
-    return rounded_.const_view();
+    auto each_span = [&](int y, int x, std::span<const In> pixels) {
+      if (!inside) return;
+      const int x1 = x + int(pixels.size());
+      rounded_spans_[std::size_t(y - vb.y0)] = {x, x1};
+      if (shape.contains(rect{x, y, x1, y + 1})) convert<rgba8, In>(pixels, out.row(y, x, x1));
+      else inside = false;
+    };
+    mine = local_record(view, visibility_position, my_tiles_, frame_number, each_span);
+    hold_read_error(read_error, mine);
+    if (mine.failed || mine.active.empty()) return {};
+    const rect a = mine.active;
+    if (inside) {
+      for (int y = a.y0; y < a.y1; ++y) {  // the active rect's pixels no span wrote
+        const auto [x0, x1] = rounded_spans_[std::size_t(y - vb.y0)];
+        const std::span<rgba8> row = out.row(y, a.x0, a.x1);
+        if (x1 <= x0) {
+          std::fill(row.begin(), row.end(), rgba8{});
+        } else {
+          std::fill(row.begin(), row.begin() + (x0 - a.x0), rgba8{});
+          std::fill(row.begin() + (x1 - a.x0), row.end(), rgba8{});
+        }
+      }
+      return rounded_.const_view().subview(a);
+    }
+    const int mx = std::max(8, vb.width() / 16), my = std::max(8, vb.height() / 16);
+    try {
+      rounded_.reshape(intersect(rect{a.x0 - mx, a.y0 - my, a.x1 + mx, a.y1 + my}, vb));
+    } catch (const std::bad_alloc&) {
+      try {
+        rounded_.reshape(a);
+      } catch (const std::bad_alloc&) {
+        local_error_ = error(rank(), "rgba8 buffer", std::to_string(a.area()) + " pixels", "out of memory");
+        mine.failed = 1;
+        return {};
+      }
+    }
+    const image_view<rgba8> again = rounded_.view();
+    for (int y = a.y0; y < a.y1; ++y) convert<rgba8, In>(view.row(y, a.x0, a.x1), again.row(y, a.x0, a.x1));
+    return rounded_.const_view().subview(a);
   }
 
   // Step 1: this rank's record; errors are held back until everyone knows.
-  template <class In>
+  template <class In, class EachSpan = dsh::detail::no_span>
   frame_record local_record(image_view<const In> view, int visibility_position, std::vector<tile_rect>& my_tiles,
-                            std::int64_t frame_number) {
+                            std::int64_t frame_number, EachSpan&& each_span = {}) {
     local_error_.reset();
     return make_record<Blend>(options_, fingerprint_, options_error_, rank(), view, visibility_position, my_tiles,
-                              local_error_, frame_number);
+                              local_error_, frame_number, each_span);
+  }
+  // Step 0's problem, held as step 1's (when step 1 found none).
+  void hold_read_error(std::optional<error>& read_error, frame_record& mine) {
+    if (read_error && !local_error_) {
+      local_error_ = std::move(read_error);
+      mine.failed = 1;
+    }
   }
 
   // Step 2: the same verdict on every rank.
@@ -454,7 +511,8 @@ class basic_compositor {
   std::vector<rect> unowned_;
   unowned_workspace unowned_ws_;
   any_image straight_;  // options.straight_alpha: this frame's partial, premultiplied
-  image<rgba8> rounded_;  // rounds_partials_to_rgba8: this frame's active pixels, rounded (round_partial)
+  image<rgba8> rounded_;  // rounds_partials_to_rgba8: this frame's active pixels, rounded (record_rounded)
+  std::vector<std::pair<int, int>> rounded_spans_;  // record_rounded: each row's rounded span [x0, x1)
 
   // Steps 2-7 of a frame whose step 1 made `mine` (t0: when the frame began;
   // copied: the bytes step 1 wrote, the rounded partial's).
@@ -471,21 +529,18 @@ void basic_compositor<Blend>::composite_into(image_view<P> local, int visibility
     const double t0 = MPI_Wtime();
     std::optional<error> read_error;
     const image_view<const In> view = read_partial(image_view<const In>(local), read_error);
-    std::vector<tile_rect>& my_tiles = my_tiles_;
-    my_tiles.clear();
-    frame_record mine = local_record(view, visibility_position, my_tiles,
-                                     frame_number.value_or(frame_record::no_frame_number));
-    if (read_error && !local_error_) {
-      local_error_ = std::move(read_error);
-      mine.failed = 1;
-    }
+    my_tiles_.clear();
+    const std::int64_t number = frame_number.value_or(frame_record::no_frame_number);
     if constexpr (std::is_same_v<In, rgba32f> || std::is_same_v<In, rgba16f>) {
       if (rounds_partials_to_rgba8(options_, format_of_input<In>())) {
-        const image_view<const rgba8> rounded = round_partial(view, mine);
+        frame_record mine;
+        const image_view<const rgba8> rounded = record_rounded(view, visibility_position, number, read_error, mine);
         run_frame(rounded, mine, f, t0, rounded.bounds().area() * std::int64_t(sizeof(rgba8)));
         return;
       }
     }
+    frame_record mine = local_record(view, visibility_position, my_tiles_, number);
+    hold_read_error(read_error, mine);
     run_frame(view, mine, f, t0);
   } catch (...) {
     // Every rank gets here alike (the errors above are collective): the

@@ -89,8 +89,9 @@ struct options {
   // no float pass (integer over rounded to nearest at every step,
   // dsh/detail/over_rgba8.hpp; the background rounded to rgba8 first).
   // rgba8 partials are read as they are; rgba32f and rgba16f partials are
-  // rounded to rgba8 once, in one pass over their active bounds, as IceT's
-  // ubyte mode reads a float image. Its error is composite_error_bound<rgba8>
+  // rounded to rgba8 once, in the pass that checks them and finds their
+  // active bounds (a second pass over the active bounds when they outgrow
+  // last frame's), as IceT's ubyte mode reads a float image. Its error is composite_error_bound<rgba8>
   // for rgba8 partials and rgba8_rounded_composite_error_bound for rounded
   // ones (docs/numerics.md). false: a float working buffer, rounding to
   // rgba8 on the wire and once at the end, which is the more accurate path

@@ -78,12 +78,17 @@ struct frame_record {
 // Rank me's record for a frame: its view checked against the screen (and its
 // pixels, unless options.check_pixels is off), the bounds of its active pixels — per
 // fixed tile into my_tiles with fixed tight tiles. A problem is held in
-// local_error (the record says failed) until every rank knows.
-template <blend_policy Blend, class In>
+// local_error (the record says failed) until every rank knows. Without
+// fixed tight tiles, each_span(y, x, pixels) is called on each row's span
+// from its first active pixel to its last in the same pass (active_bounds);
+// with them it is not called at all (fixed_tight_tiles(o): the caller reads
+// the active pixels itself).
+template <blend_policy Blend, class In, class EachSpan = dsh::detail::no_span>
 [[nodiscard]] frame_record make_record(const options& o, std::uint32_t fingerprint, const std::optional<error>& options_error,
                                        int me, image_view<const In> view, int visibility_position,
                                        std::vector<tile_rect>& my_tiles, std::optional<error>& local_error,
-                                       std::int64_t frame_number = frame_record::no_frame_number) {
+                                       std::int64_t frame_number = frame_record::no_frame_number,
+                                       EachSpan&& each_span = {}) {
   frame_record r;
   r.visibility_position = visibility_position;
   r.fingerprint = fingerprint;
@@ -102,7 +107,7 @@ template <blend_policy Blend, class In>
       my_tiles = active_bounds_per_tile<Blend>(view, fixed_tiling(o));
       for (const tile_rect& tr : my_tiles) r.active = unite(r.active, tr.bounds);
     } else {
-      r.active = check ? checked_active_bounds<Blend>(view, me) : active_bounds<Blend>(view);
+      r.active = check ? checked_active_bounds<Blend>(view, me, each_span) : active_bounds<Blend>(view, each_span);
     }
   } catch (const error& e) {
     // The options' problems are every rank's (the same options everywhere):
