@@ -50,6 +50,16 @@ if(DSH_HAVE_MF16C)
   catch_discover_tests(dsh-unit-f16c TEST_PREFIX "unit f16c: " PROPERTIES TIMEOUT 300)
 endif()
 
+# --- with AVX2 (x86 -mavx2) the integer rgba8 over blends eight pixels a
+# step; it must match the scalar kernel (and so the portable build) bit for bit.
+check_cxx_compiler_flag(-mavx2 DSH_HAVE_MAVX2)
+if(DSH_HAVE_MAVX2)
+  add_executable(dsh-unit-avx2 avx2/test_over_rgba8_avx2.cpp $<TARGET_OBJECTS:dsh_catch_main>)
+  target_compile_options(dsh-unit-avx2 PRIVATE -mavx2)
+  target_link_libraries(dsh-unit-avx2 PRIVATE dsh_test_support)
+  catch_discover_tests(dsh-unit-avx2 TEST_PREFIX "unit avx2: " PROPERTIES TIMEOUT 300)
+endif()
+
 # --- every public header compiles on its own, twice included. One translation
 # unit per header; FORBID lists "MACRO:what" pairs, and a header after which
 # MACRO is defined pulled in `what`.
