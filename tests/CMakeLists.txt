@@ -39,26 +39,24 @@ add_executable(dsh-property property/test_properties.cpp $<TARGET_OBJECTS:dsh_ca
 target_link_libraries(dsh-property PRIVATE dsh_test_support dsh::testing rapidcheck_catch rapidcheck)
 catch_discover_tests(dsh-property TEST_PREFIX "property: " PROPERTIES TIMEOUT 600 ENVIRONMENT "RC_PARAMS=max_success=1000")
 
-# --- with F16C (x86 -mf16c) the rgba16f block conversions use hardware
-# instructions; they must match the portable ones bit for bit.
+# --- kernels built for an instruction set beyond the portable build's: each
+# must give the portable kernels' bits. With F16C (x86 -mf16c) the rgba16f
+# block conversions use hardware instructions; with AVX2 (-mavx2) the integer
+# rgba8 over blends eight pixels a step. A test whose CPU lacks the
+# instructions says so and compares nothing.
 include(CheckCXXCompilerFlag)
-check_cxx_compiler_flag(-mf16c DSH_HAVE_MF16C)
-if(DSH_HAVE_MF16C)
-  add_executable(dsh-unit-f16c f16c/test_half_f16c.cpp $<TARGET_OBJECTS:dsh_catch_main>)
-  target_compile_options(dsh-unit-f16c PRIVATE -mf16c)
-  target_link_libraries(dsh-unit-f16c PRIVATE dsh_test_support)
-  catch_discover_tests(dsh-unit-f16c TEST_PREFIX "unit f16c: " PROPERTIES TIMEOUT 300)
-endif()
-
-# --- with AVX2 (x86 -mavx2) the integer rgba8 over blends eight pixels a
-# step; it must match the scalar kernel (and so the portable build) bit for bit.
-check_cxx_compiler_flag(-mavx2 DSH_HAVE_MAVX2)
-if(DSH_HAVE_MAVX2)
-  add_executable(dsh-unit-avx2 avx2/test_over_rgba8_avx2.cpp $<TARGET_OBJECTS:dsh_catch_main>)
-  target_compile_options(dsh-unit-avx2 PRIVATE -mavx2)
-  target_link_libraries(dsh-unit-avx2 PRIVATE dsh_test_support)
-  catch_discover_tests(dsh-unit-avx2 TEST_PREFIX "unit avx2: " PROPERTIES TIMEOUT 300)
-endif()
+function(dsh_add_isa_test isa source)
+  string(TOUPPER ${isa} upper)
+  check_cxx_compiler_flag(-m${isa} DSH_HAVE_M${upper})
+  if(DSH_HAVE_M${upper})
+    add_executable(dsh-unit-${isa} ${source} $<TARGET_OBJECTS:dsh_catch_main>)
+    target_compile_options(dsh-unit-${isa} PRIVATE -m${isa})
+    target_link_libraries(dsh-unit-${isa} PRIVATE dsh_test_support)
+    catch_discover_tests(dsh-unit-${isa} TEST_PREFIX "unit ${isa}: " PROPERTIES TIMEOUT 300)
+  endif()
+endfunction()
+dsh_add_isa_test(f16c f16c/test_half_f16c.cpp)
+dsh_add_isa_test(avx2 avx2/test_over_rgba8_avx2.cpp)
 
 # --- every public header compiles on its own, twice included. One translation
 # unit per header; FORBID lists "MACRO:what" pairs, and a header after which

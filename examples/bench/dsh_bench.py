@@ -63,6 +63,7 @@ import os
 import platform as pyplatform
 import resource
 import shlex
+import signal
 import shutil
 import subprocess
 import sys
@@ -135,16 +136,35 @@ def say(msg):
     print("[%6.1f s] %s" % (time.time() - START, msg), flush=True)
 
 
-def run(cmd, env=None, cwd=None, log=None):
+def run(cmd, env=None, cwd=None, log=None, limit_s=None):
     """Runs cmd; the result has stdout, stderr, returncode, cpu_s (user + system seconds of the
     command and the processes it waited for: a SimGrid run's single-core time, whatever the load)
-    and rss_gb (the largest resident set of it and those processes: a SimGrid run's memory)."""
+    and rss_gb (the largest resident set of it and those processes: a SimGrid run's memory).
+    With limit_s, a command still running after limit_s seconds is killed with everything it
+    started and reported as failed (a hang shows as that, not as a benchmark that never ends)."""
     e = dict(os.environ, **MPI_ENV, **(env or {}))
     t0 = time.time()
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
-        p = subprocess.Popen(cmd, env=e, cwd=cwd, stdout=out, stderr=err, text=True)
-        _, status, usage = os.wait4(p.pid, 0)
+        p = subprocess.Popen(cmd, env=e, cwd=cwd, stdout=out, stderr=err, text=True, start_new_session=limit_s is not None)
+        timed_out = False
+        try:
+            while True:
+                pid, status, usage = os.wait4(p.pid, 0 if limit_s is None else os.WNOHANG)
+                if pid:
+                    break
+                if time.time() - t0 > limit_s:
+                    timed_out = True
+                    os.killpg(p.pid, signal.SIGKILL)
+                    _, status, usage = os.wait4(p.pid, 0)
+                    break
+                time.sleep(1)
+        except KeyboardInterrupt:  # its own session does not get the terminal's ^C: pass it on
+            if limit_s is not None:
+                os.killpg(p.pid, signal.SIGKILL)
+            raise
         p.returncode = os.waitstatus_to_exitcode(status)
+        if timed_out:
+            err.write("\ndsh-bench: killed after %.0f s, past its limit of %.0f s (a hang?)\n" % (time.time() - t0, limit_s))
         out.seek(0)
         err.seek(0)
         r = subprocess.CompletedProcess(cmd, p.returncode, out.read(), err.read())
@@ -156,7 +176,8 @@ def run(cmd, env=None, cwd=None, log=None):
                                                       r.stdout, r.stderr, time.time() - t0, r.returncode))
     if r.returncode != 0:
         e = RuntimeError("command failed (%d): %s\n%s" % (r.returncode, " ".join(cmd), (r.stdout + r.stderr)[-3000:]))
-        e.killed = r.returncode in (137, -9) or "Killed" in r.stdout + r.stderr  # SIGKILL: the kernel's OOM killer
+        # SIGKILL: the kernel's OOM killer, unless this function killed it for its time
+        e.killed = not timed_out and (r.returncode in (137, -9) or "Killed" in r.stdout + r.stderr)
         e.rss_gb = r.rss_gb
         raise e
     return r
@@ -621,7 +642,8 @@ def main():
         say("%s: n = %d, %s, %s, %s" % (name, spec["n"], spec["size"], spec["dataset"],
                                         "dsh and IceT" if "--icet" in args else "dsh"))
         t0, load0 = time.time(), os.getloadavg()[0]
-        r = run(cmd, env=env, log=log)
+        # 20 times its estimate, at least 30 minutes: real n = 4 once hung for good (design.md)
+        r = run(cmd, env=env, log=log, limit_s=max(1800.0, 20.0 * spec.get("est_cpu_s", 0.0)))
         wall, load1 = time.time() - t0, os.getloadavg()[0]
         check = [line for line in r.stdout.splitlines() if line.startswith("check:")]
         with lock:

@@ -11,7 +11,8 @@
 // wire_in_stage_order a rank's sends of stage k leave after its earlier ones
 // have left and its receives of stage k are posted once its earlier ones are
 // in (posting everything ahead made messages of several stages share links,
-// docs/design.md); otherwise every receive is posted first.
+// docs/design.md), or all of them before it blocks waiting for its sends;
+// otherwise every receive is posted first.
 //
 // The executor never blocks on its own except in Transport::wait_sends: the
 // driver reports completed receives (arrived), then calls resume(). The MPI
@@ -214,6 +215,13 @@ class exchange_run {
     if (first_unposted_ < n_out_ && p_.flow.out[first_unposted_].stage < stage) return false;
     if (stage == posting_stage_) return true;
     if (!block) return false;  // ready pieces go first
+    // Every receive is posted before blocking. Blocked, this rank handles
+    // no arrival, so it would post no later stage's receive; a peer blocked
+    // on its own send to this rank then waits for ever, and so, through the
+    // ranks waiting on that peer, may this rank (real MPI n = 4 hung so, its
+    // sends large enough to wait for their receives). With every receive
+    // posted, a blocked rank's peers can always complete their sends to it.
+    while (next_stage_in_ < n_in_) post_next_stage();
     tr_.wait_sends();
     posting_stage_ = stage;
     return true;

@@ -9,7 +9,11 @@ add_executable(dsh-test-mpi-errors test_errors.cpp)
 # files would: every frame, format and error it checks goes through them.
 add_executable(dsh-test-mpi-frames test_frames.cpp compositor_instances.cpp)
 target_compile_definitions(dsh-test-mpi-frames PRIVATE DSH_EXTERN_COMPOSITOR)
-foreach(t dsh-test-mpi-compositor dsh-test-mpi-errors dsh-test-mpi-frames)
+# The no-deadlock test sends with MPI_Issend (DSH_MPI_SYNCHRONOUS_SENDS): no
+# frame may depend on MPI buffering its messages.
+add_executable(dsh-test-mpi-no-deadlock test_no_deadlock.cpp compositor_instances.cpp)
+target_compile_definitions(dsh-test-mpi-no-deadlock PRIVATE DSH_EXTERN_COMPOSITOR DSH_MPI_SYNCHRONOUS_SENDS)
+foreach(t dsh-test-mpi-compositor dsh-test-mpi-errors dsh-test-mpi-frames dsh-test-mpi-no-deadlock)
   target_link_libraries(${t} PRIVATE dsh::mpi dsh_warnings)
 endforeach()
 
@@ -100,6 +104,13 @@ else()
     endif()
     set_tests_properties("mpi: bad input on one rank, same error everywhere n=${np}" PROPERTIES TIMEOUT 30
                          ENVIRONMENT "${DSH_MPI_ENV}")
+    if(np GREATER_EQUAL 3)
+      add_test(NAME "mpi: large messages in varying arrival orders, no hang n=${np}"
+               COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS}
+                       $<TARGET_FILE:dsh-test-mpi-no-deadlock> ${MPIEXEC_POSTFLAGS})
+      set_tests_properties("mpi: large messages in varying arrival orders, no hang n=${np}" PROPERTIES TIMEOUT 120
+                           ENVIRONMENT "${DSH_MPI_ENV}")
+    endif()
   endforeach()
 endif()
 

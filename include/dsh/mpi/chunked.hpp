@@ -69,7 +69,13 @@ class chunked_sends {
     for (;;) {
       const std::size_t take = std::min(limit_, bytes - at);
       requests_.emplace_back();
+#if defined(DSH_MPI_SYNCHRONOUS_SENDS)
+      // A test's build: every send completes only once its receive is
+      // posted, as MPI allows of any send, so that no test passes by buffering.
+      detail::check(MPI_Issend(data + at, int(take), MPI_BYTE, dst, tag, comm_, &requests_.back()), "MPI_Issend");
+#else
       detail::check(MPI_Isend(data + at, int(take), MPI_BYTE, dst, tag, comm_, &requests_.back()), "MPI_Isend");
+#endif
       at += take;
       if (take < limit_) return;  // the final chunk: shorter than the limit, possibly empty
     }
