@@ -157,7 +157,7 @@ def run(cmd, env=None, cwd=None, log=None, limit_s=None):
                     os.killpg(p.pid, signal.SIGKILL)
                     _, status, usage = os.wait4(p.pid, 0)
                     break
-                time.sleep(1)
+                time.sleep(0.1)  # a run's wall time is measured around this: wake often
         except KeyboardInterrupt:  # its own session does not get the terminal's ^C: pass it on
             if limit_s is not None:
                 os.killpg(p.pid, signal.SIGKILL)
