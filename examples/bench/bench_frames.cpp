@@ -7,7 +7,7 @@
 //   mpiexec -n N dsh-bench-frames --volume CT.npy --scene scene.json --views 24 --reps 1
 //        --configs "dsh-rf,8x8,rgba32f,runs;bswap,-,rgba32f,runs,distributed;dsh-rf,8x8,rgba8,runs,gather,rgba8;..."
 //        (an encoding ending in :unchecked, e.g. runs:unchecked, turns options.check_pixels off;
-//        in :float, options.native_rgba8 off)
+//        in :float, options.native_rgba8 off; in :nodeliver, options.deliver_to_root off)
 //        --csv out.csv [--grids all|BXxBYxBZ] [--early-termination T] [--save-view0 DIR]
 //        [--icet] [--icet-strategies bswap,radixk,radixkr,tree,automatic] [--icet-colors float,ubyte,ubyte-from-float]
 //        [--calibrate FILE.json] [--first-view K] [--no-dup] [--warmup W] [--collective-gather-from N]
@@ -112,6 +112,7 @@ struct config {
   dsh::format input = dsh::format::rgba32f;  // the partial handed to the compositor: float, or rounded to rgba8 before the timer
   bool check_pixels = true;                   // options.check_pixels (false: "runs:unchecked")
   bool native_rgba8 = true;                   // options.native_rgba8 (false: "runs:float")
+  bool deliver_to_root = true;                // options.deliver_to_root (false: "runs:nodeliver")
 };
 
 // The order in which the blocks of a view run (a block: one configuration's
@@ -402,17 +403,20 @@ int main(int argc, char** argv) {
         throw dsh::error(-1, "--configs", c,
                          "expected method,tiles,wire,runs|raw[,gather|distributed[,final format[,input format]]]");
       // "runs:unchecked": options.check_pixels = false (to measure what the check costs);
-      // "runs:float": options.native_rgba8 = false (the float working buffer with the rgba8 wire).
+      // "runs:float": options.native_rgba8 = false (the float working buffer with the rgba8 wire);
+      // "runs:nodeliver": options.deliver_to_root = false (tiles reach the root by the gather alone).
       const auto flags = split(f[3], ':');
       const std::string& encoding = flags.at(0);
-      bool unchecked = false, float_path = false;
+      bool unchecked = false, float_path = false, no_delivery = false;
       for (std::size_t k = 1; k < flags.size(); ++k) {
         if (flags[k] == "unchecked") unchecked = true;
         else if (flags[k] == "float") float_path = true;
-        else throw dsh::error(-1, "--configs", c, "an encoding may end in :unchecked and :float only");
+        else if (flags[k] == "nodeliver") no_delivery = true;
+        else throw dsh::error(-1, "--configs", c, "an encoding may end in :unchecked, :float and :nodeliver only");
       }
       if (encoding != "runs" && encoding != "raw")
-        throw dsh::error(-1, "--configs", c, "encoding must be runs or raw (either may end in :unchecked or :float)");
+        throw dsh::error(-1, "--configs", c,
+                         "encoding must be runs or raw (either may end in :unchecked, :float or :nodeliver)");
       if (f.size() >= 5 && f[4] != "gather" && f[4] != "distributed")
         throw dsh::error(-1, "--configs", c, "result must be gather or distributed");
       std::string tiles = f[1], tightness;
@@ -426,7 +430,7 @@ int main(int argc, char** argv) {
                          encoding == "runs", f.size() == 4 || f[4] == "gather",
                          f.size() >= 6 ? dsh::parse_format(f[5], "--configs") : dsh::format::rgba32f,
                          f.size() == 7 ? dsh::parse_format(f[6], "--configs") : dsh::format::rgba32f, !unchecked,
-                         !float_path});
+                         !float_path, !no_delivery});
       if (configs.back().input == dsh::format::rgba16f)
         throw dsh::error(-1, "--configs", c, "the input format is rgba32f or rgba8");
     }
@@ -443,6 +447,7 @@ int main(int argc, char** argv) {
       o.validate = false;
       o.check_pixels = c.check_pixels;
       o.native_rgba8 = c.native_rgba8;
+      o.deliver_to_root = c.deliver_to_root;
       o.width = sc.width;
       o.height = sc.height;
       o.duplicate_communicator = duplicate;

@@ -113,7 +113,7 @@ void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string&
             if (deliver)
               check(hc.final_image.as<dsh::rgba32f>() == f.final_image.as<dsh::rgba32f>(),
                     how + ": the gather by one MPI_Gatherv changed the image");
-            if (m.plans_tile_subsets && !dsh::mpi::root_plans_every_tile(own.settings(), n)) {
+            if (m.plans_tile_subsets && !dsh::mpi::root_plans_every_tile(own.settings())) {
               const dsh::schedule& rs = own.last_schedule();
               const std::vector<int> part = dsh::tiles_taking_part(
                   m, own.last_layout(), dsh::tiling(s.width, s.height, rs.tile_columns, rs.tile_rows), me);

@@ -326,7 +326,7 @@ class basic_compositor {
       }
     }
     const bool own_tiles = options_.method.tiled && plans_own_tiles(options_) &&
-                           !(rank() == root && root_plans_every_tile(options_, size()));
+                           !(rank() == root && root_plans_every_tile(options_));
     // Planning, reshaping and checking reach the same verdict on every rank
     // that plans a tile (they see the same inputs for it); running out of
     // memory is local. Both are held and agreed on in step 4. The plan is
@@ -376,7 +376,7 @@ class basic_compositor {
   template <class In>
   void prepare(frame& f, held_failure& failure, frame_times& times) {
     std::vector<std::size_t>& sizes = buffers_.root_gather_sizes;
-    const bool sized = options_.result.gather && !root_knows_owners(options_, size());
+    const bool sized = options_.result.gather && !root_knows_owners(options_);
     if (sized) {
       std::size_t mine = 0;
       if (!failure.any())

@@ -106,7 +106,7 @@ struct frame_buffers {
       // gather.hpp), with a transparent background: outside last frame's
       // drawn bounds that image holds the identity already, so its fill
       // (which with the result in the buffer's format covers the root's
-      // owner regions, with deliver_to every tile) is clipped to those and
+      // owner regions) is clipped to those and
       // this frame's drawn bounds, where stale or new pixels may be.
       std::optional<rect> canvas_clip;
       if (root_gathers && o.final_format == accum && (fills_regions || native) && Blend::is_identity(o.background)) {

@@ -17,14 +17,18 @@
 
 namespace dsh::mpi {
 
-// With a float wire and a gathered result, tiles end at the root where the
-// schedule allows (deliver_to_root); a root that plans only its own tiles
-// (root_knows_owners, metadata.hpp) reshapes just those, leaving the others'
-// owners to the gather.
+// With a float wire and a gathered result, the tiles the root takes part in
+// end at it where the schedule allows (deliver_to_root); the other tiles'
+// owners send them in the gather. Every rank reshapes the tiles it plans
+// alike, whether it plans its own or, a validating root, every tile.
+// (Routing every tile through the root inside the exchange made the root
+// composite the whole screen: at n = 64, DSH-RF 8x8, 512x512 CT, it took
+// 0.72-0.89 ms against 0.47-0.56 for the root's tiles only on the modern
+// cluster, 13.1-13.7 against 9.6-10.6 ms on the paper one; docs/design.md.)
 [[nodiscard]] inline schedule frame_plan(const options& o, const layout& l, const plan_options& po) {
   schedule s = make_plan(o.method, l, po);
   if (o.result.gather && o.deliver_to_root && o.wire == format::rgba32f)
-    s = deliver_to(l, std::move(s), o.result.root, true, !root_knows_owners(o, l.size()));
+    s = deliver_to(l, std::move(s), o.result.root, true, /*root_tiles_only=*/true);
   if (o.method.tiled) sort_tasks_by_tile(s);  // messages list their pieces alike on both ends
   return s;
 }

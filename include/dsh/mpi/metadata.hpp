@@ -239,26 +239,23 @@ inline std::int64_t share_tight_rects_sparse(MPI_Comm comm, layout& l, const std
   return o.method.tiled && o.method.plans_tile_subsets && (o.result.gather || !o.validate);
 }
 
-// Whether, under o on `ranks` ranks, a gathering root plans every tile while
-// the other ranks plan their own: to validate the whole schedule, or with no
-// tight rects to learn, below options::collective_gather_from, and with a fixed grid
-// of no more tiles than ranks (each delivered tile is a message into the
-// root: at n = 64, paper cluster, DSH-RF 8x8 gathered went from 51.8 to 42.1
-// ms with whole delivery, 16x16 from 47.8 to 56.8). Otherwise the root
-// plans its own tiles like any rank, and learns the other owners' regions
-// from their gather messages (gather.hpp), so no rank's metadata or
-// planning grows with the whole screen.
-[[nodiscard]] inline bool root_plans_every_tile(const options& o, int ranks) noexcept {
-  const bool few_tiles = !o.tiles.automatic && std::int64_t(o.tiles.columns) * o.tiles.rows <= ranks;
-  return plans_own_tiles(o) && o.result.gather &&
-         (o.validate || (!o.tight_tiles && ranks < o.collective_gather_from && few_tiles));
+// Whether, under o, a gathering root plans every tile while
+// the other ranks plan their own: only to validate the whole schedule.
+// Otherwise the root plans its own tiles like any rank, and learns the other
+// owners' regions from their gather messages (gather.hpp), so no rank's
+// metadata or planning grows with the whole screen. (Until 2026-12-24 a root
+// without tight rects, below options::collective_gather_from and with a
+// fixed grid of at most n tiles, planned every tile too, so that deliver_to
+// could end every tile at it inside the exchange; measured on the engine of
+// that day, that cost more than the gather it saved: docs/design.md, step 3.)
+[[nodiscard]] inline bool root_plans_every_tile(const options& o) noexcept {
+  return plans_own_tiles(o) && o.result.gather && o.validate;
 }
 
-// Whether, under o on `ranks` ranks, a gathering root's plan holds every
-// owner region (it plans the whole screen), so that it knows every gather
-// message's size.
-[[nodiscard]] inline bool root_knows_owners(const options& o, int ranks) noexcept {
-  return !plans_own_tiles(o) || root_plans_every_tile(o, ranks);
+// Whether, under o, a gathering root's plan holds every owner region (it
+// plans the whole screen), so that it knows every gather message's size.
+[[nodiscard]] inline bool root_knows_owners(const options& o) noexcept {
+  return !plans_own_tiles(o) || root_plans_every_tile(o);
 }
 
 // Collective: the tight rects each rank plans with under o, sparse or to
@@ -267,7 +264,7 @@ inline std::int64_t share_tight_rects(MPI_Comm comm, layout& l, const std::vecto
                                       const std::vector<tile_rect>& mine, const tiling& t, const options& o) {
   if (!plans_own_tiles(o)) return share_tight_rects(comm, l, records, mine, t);
   return share_tight_rects_sparse(comm, l, records, mine, t, o.method,
-                                  root_plans_every_tile(o, int(records.size())) ? o.result.root : -1);
+                                  root_plans_every_tile(o) ? o.result.root : -1);
 }
 
 }  // namespace dsh::mpi

@@ -48,11 +48,11 @@ struct tiles_spec {
 };
 inline constexpr tiles_spec auto_tiles{1, 1, true};
 
-// The default of options::collective_gather_from. Below this many ranks a
-// gathering root that needs no tight rects plans every tile (dsh::deliver_to
-// then ends every tile at the root inside the exchange), and the gather goes
-// point to point; from it on the root plans its own tiles and the gather is
-// one MPI_Gatherv (gather.hpp, metadata.hpp). Measured under SimGrid
+// The default of options::collective_gather_from. Below this many ranks the
+// gather goes point to point; from it on it is one MPI_Gatherv (gather.hpp).
+// (Below it, until 2026-12-24, a gathering root without tight rects also
+// planned every tile, so that dsh::deliver_to ended every tile at it; no
+// longer: metadata.hpp, root_plans_every_tile.) Measured under SimGrid
 // (gathered rgba32f, total to the root, medians over frames): at n = 64 point
 // to point and whole-screen delivery were faster (paper cluster, 512^2:
 // binary swap's gather 25 ms against 38, DSH-RF 2x2's 0.1 against 38). At
@@ -131,11 +131,12 @@ struct options {
   // with raw encoding, where a rank's rect is mostly empty in many tiles.
   bool tight_tiles = false;
   // With result::gather and the rgba32f wire, reshape the schedule with
-  // dsh::deliver_to: a tile's last transfer out of the root is reversed, and
-  // tiles the root has no pixels in are sent to it inside the exchange, so
-  // such tiles need no gather message; same image. Narrower wires keep the
-  // planner's schedule (a reversed transfer would quantize pixels the owner
-  // received once more; the gather is lossless). false: never reshape.
+  // dsh::deliver_to in the tiles the root takes part in: a tile's last
+  // transfer out of the root is reversed, so the tile needs no gather message;
+  // same image. The other tiles come in the gather (frame_plan.hpp).
+  // Narrower wires keep the planner's schedule (a reversed transfer would
+  // quantize pixels the owner received once more; the gather is lossless).
+  // false: never reshape.
   bool deliver_to_root = true;
   // Work on a duplicate of the communicator (own tags and error handler).
   // false: use it directly (dsh then uses the tags of dsh/mpi/tags.hpp, 5001,
