@@ -247,11 +247,13 @@ def versus(n, quick, sweep=False):
                      result="gather", final="rgba8,rgba8")]
     if n >= 1024:  # each frame of each costs seconds of real time to simulate here: the slowest and the redundant out
         floats = [f for f in floats if f not in (("dsh-rf", "1x1"), ("dsh-sf", "2x2"), ("tree", "-"))]
-    if quick:
+    if quick:  # 8x8 in 8 bits too: on the modern cluster at n = 64 it beat 2x2 by 15 % (docs/benchmarks.md)
         floats = [("dsh-rf", "8x8"), ("dsh-rf", "2x2"), ("bswap", "-"), ("radixk", "-")]
-        eight = [configs([("dsh-rf", "2x2")], result="gather", final="rgba8"),
-                 configs([("dsh-rf", "2x2"), ("bswap", "-")], [("rgba8", "runs")], result="gather", final="rgba8"),
-                 configs([("dsh-rf", "2x2"), ("bswap", "-")], [("rgba8", "runs")], result="gather", final="rgba8,rgba8")]
+        eight = [configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8")], result="gather", final="rgba8"),
+                 configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8"), ("bswap", "-")], [("rgba8", "runs")], result="gather",
+                         final="rgba8"),
+                 configs([("dsh-rf", "2x2"), ("dsh-rf", "8x8"), ("bswap", "-")], [("rgba8", "runs")], result="gather",
+                         final="rgba8,rgba8")]
     # the paper's protocol beside it (result distributed), for the D shape and the bounds at this size
     dist = [configs([("dsh-rf", "4x4"), ("dsh-rf", "16x16"), ("bswap", "-"), ("radixk", "-")])] if sweep else []
     return ";".join([configs(floats, result="gather")] + eight + dist)
