@@ -12,6 +12,7 @@
 //        [--icet] [--icet-strategies bswap,radixk,radixkr,tree,automatic] [--icet-colors float,ubyte,ubyte-from-float]
 //        [--calibrate FILE.json] [--first-view K] [--no-dup] [--warmup W] [--collective-gather-from N]
 //        [--pairs]
+//   DSH_BENCH_PERF_CTL=PREFIX: perf record on around the timed calls only (perf_switch below)
 //
 // A config is method,tiles,wire,encoding[,gather|distributed[,final format[,input format]]];
 // tiles TXxTY, "auto" or "-"; ":tight" or ":loose" after a grid sets
@@ -113,6 +114,48 @@ struct config {
   bool check_pixels = true;                   // options.check_pixels (false: "runs:unchecked")
   bool native_rgba8 = true;                   // options.native_rgba8 (false: "runs:float")
   bool deliver_to_root = true;                // options.deliver_to_root (false: "runs:nodeliver")
+};
+
+// Profiling the timed call only: with DSH_BENCH_PERF_CTL=PREFIX, a rank r
+// for which the FIFOs PREFIX<r>.ctl and PREFIX<r>.ack exist switches its
+//   perf record -D -1 --control=fifo:PREFIX<r>.ctl,PREFIX<r>.ack ...
+// on around each compositing call (dsh's and IceT's, warm-up frames too) and
+// off after it, so that the profile leaves out the renderer and the
+// benchmark's own checks (docs/benchmarks.md says how to run it).
+class perf_switch {
+ public:
+  explicit perf_switch(int rank) {
+    const char* prefix = std::getenv("DSH_BENCH_PERF_CTL");
+    if (prefix == nullptr) return;
+    const std::string base = prefix + std::to_string(rank);
+    if (!std::filesystem::exists(base + ".ctl") || !std::filesystem::exists(base + ".ack")) return;
+    ctl_ = std::fopen((base + ".ctl").c_str(), "w");
+    ack_ = ctl_ ? std::fopen((base + ".ack").c_str(), "r") : nullptr;
+    if (ctl_ == nullptr || ack_ == nullptr) fail("rank " + std::to_string(rank) + ": cannot open " + base + ".ctl and .ack");
+  }
+  perf_switch(const perf_switch&) = delete;
+  perf_switch& operator=(const perf_switch&) = delete;
+  ~perf_switch() {
+    if (ctl_) std::fclose(ctl_);
+    if (ack_) std::fclose(ack_);
+  }
+  // perf answers each command with "ack" once it holds.
+  void set(bool on) {
+    if (ctl_ == nullptr) return;
+    std::fputs(on ? "enable\n" : "disable\n", ctl_);
+    std::fflush(ctl_);
+    char reply[16];
+    if (std::fgets(reply, sizeof reply, ack_) == nullptr) fail("perf closed its ack FIFO");
+  }
+
+ private:
+  [[noreturn]] static void fail(const std::string& why) {
+    std::fprintf(stderr, "dsh-bench-frames: DSH_BENCH_PERF_CTL: %s\n", why.c_str());
+    MPI_Abort(MPI_COMM_WORLD, 2);
+    std::abort();
+  }
+  std::FILE* ctl_ = nullptr;
+  std::FILE* ack_ = nullptr;
 };
 
 // The order in which the blocks of a view run (a block: one configuration's
@@ -345,6 +388,7 @@ int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
   int me = 0, n = 1;
   MPI_Comm_rank(MPI_COMM_WORLD, &me);
+  perf_switch perf(me);  // DSH_BENCH_PERF_CTL: perf record on around the timed calls only
   MPI_Comm_size(MPI_COMM_WORLD, &n);
   std::string volume_path, scene_path, configs_text, csv_path, grids_text = "all", save_dir, calibrate_path;
   std::string icet_strategies = "bswap,radixk,radixkr,tree,automatic", icet_colors = "float,ubyte,ubyte-from-float";
@@ -634,10 +678,12 @@ int main(int argc, char** argv) {
           MPI_Barrier(MPI_COMM_WORLD);
           dsh::mpi::frame& f = frames[c];
           const auto real1 = std::chrono::steady_clock::now();
+          perf.set(true);
           if (configs[c].input == dsh::format::rgba8)
             comps[c]->composite_into(partial8, position, f);
           else
             comps[c]->composite_into(partial, position, f);
+          perf.set(false);
           if (trace && me == 0)
             std::fprintf(stderr, "trace: %s composited in %.2f s real\n", configs[c].text.c_str(),
                          std::chrono::duration<double>(std::chrono::steady_clock::now() - real1).count());
@@ -691,6 +737,7 @@ int main(int argc, char** argv) {
                                                                        : static_cast<const void*>(icet_ubyte.data());
           MPI_Barrier(MPI_COMM_WORLD);
           const auto real1 = std::chrono::steady_clock::now();
+          perf.set(true);
           const double c0 = MPI_Wtime();
           if (ic.convert_in_timer) {  // the float partial's rect into IceT's bottom-up ubyte tile, with dsh's SSE2 encode
             const dsh::rect r = dsh::intersect(partial.bounds(), dsh::rect{0, 0, sc.width, sc.height});
@@ -703,6 +750,7 @@ int main(int argc, char** argv) {
           }
           IceTImage image = icetCompositeImage(buffer, nullptr, valid_viewport, identity, identity, background);
           double seconds = MPI_Wtime() - c0;
+          perf.set(false);
           if (trace && me == 0)
             std::fprintf(stderr, "trace: %s %s composited in %.2f s real\n", ic.name.c_str(), ic.wire().c_str(),
                          std::chrono::duration<double>(std::chrono::steady_clock::now() - real1).count());
