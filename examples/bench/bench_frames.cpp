@@ -11,7 +11,7 @@
 //        --csv out.csv [--grids all|BXxBYxBZ] [--early-termination T] [--save-view0 DIR]
 //        [--icet] [--icet-strategies bswap,radixk,radixkr,tree,automatic] [--icet-colors float,ubyte,ubyte-from-float]
 //        [--calibrate FILE.json] [--first-view K] [--no-dup] [--warmup W] [--collective-gather-from N]
-//        [--pairs]
+//        [--pairs] [--rounds R]
 //   DSH_BENCH_PERF_CTL=PREFIX: perf record on around the timed calls only (perf_switch below)
 //
 // A config is method,tiles,wire,encoding[,gather|distributed[,final format[,input format]]];
@@ -28,7 +28,10 @@
 // (block_order), composites W warm-up frames (default 1; unrecorded: a
 // renderer's first frame allocates the buffers that later frames reuse, and
 // both libraries are measured in that steady state) and then --reps recorded
-// frames back to back. One CSV row per recorded
+// frames back to back; --rounds R (default 1) runs a view's blocks R times,
+// each round in a fresh shuffle, so that a slow spell of the host's (it moved
+// whole blocks by a fifth, docs/benchmarks.md) falls on every configuration
+// alike; a row's rep counts on across rounds. One CSV row per recorded
 // frame: the maxima (and means)
 // over ranks from the compositor's statistics, the view's active pixels
 // (summed and max over ranks, and of the composite) for the alpha-beta-gamma
@@ -166,10 +169,12 @@ class perf_switch {
 // docs/benchmarks.md). Blocks rather than single frames interleaved: 57
 // configurations taking turns frame by frame thrashed each other's caches
 // (0.53 ms alone, 2.08 ms interleaved, with 16 ms outliers; TOOLCHAIN.md).
-std::vector<std::size_t> block_order(std::size_t units, int view) {
+// Round r > 0 of a view (--rounds) is shuffled afresh; round 0's order is
+// what it was before rounds existed.
+std::vector<std::size_t> block_order(std::size_t units, int view, int round = 0) {
   std::vector<std::size_t> order(units);
   for (std::size_t i = 0; i < units; ++i) order[i] = i;
-  std::uint64_t state = (std::uint64_t(std::uint32_t(view)) << 32) ^ 0x5eedull;
+  std::uint64_t state = ((std::uint64_t(std::uint32_t(view)) << 32) ^ 0x5eedull) + std::uint64_t(round) * 0xd1b54a32d192ed03ull;
   auto next = [&state] {
     std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
     z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
@@ -392,7 +397,7 @@ int main(int argc, char** argv) {
   MPI_Comm_size(MPI_COMM_WORLD, &n);
   std::string volume_path, scene_path, configs_text, csv_path, grids_text = "all", save_dir, calibrate_path;
   std::string icet_strategies = "bswap,radixk,radixkr,tree,automatic", icet_colors = "float,ubyte,ubyte-from-float";
-  int views = 24, reps = 1, first_view = 0, warmup = 1, collective_gather_from = dsh::mpi::collective_gather_ranks;
+  int views = 24, reps = 1, rounds = 1, first_view = 0, warmup = 1, collective_gather_from = dsh::mpi::collective_gather_ranks;
   double early = 2.0;
   bool with_icet = false, duplicate = true, pairs = false;
   const bool trace = std::getenv("DSH_BENCH_TRACE") != nullptr;  // real-time progress on stderr
@@ -407,6 +412,7 @@ int main(int argc, char** argv) {
     else if (a == "--views") views = std::stoi(next());
     else if (a == "--first-view") first_view = std::stoi(next());  // views first..first+views-1: a long run in parts
     else if (a == "--reps") reps = std::stoi(next());
+    else if (a == "--rounds") rounds = std::stoi(next());
     else if (a == "--warmup") warmup = std::stoi(next());
     else if (a == "--early-termination") early = std::stod(next());
     else if (a == "--save-view0") save_dir = next();
@@ -433,6 +439,8 @@ int main(int argc, char** argv) {
 #endif
     if (pairs && split(configs_text, ';').size() % 2 != 0)
       throw dsh::error(-1, "--pairs", configs_text, "needs an even number of configurations (2i and 2i + 1 alternate)");
+    if (rounds < 1 || reps < 1)
+      throw dsh::error(-1, rounds < 1 ? "--rounds" : "--reps", std::to_string(rounds < 1 ? rounds : reps), "must be at least 1");
     const scene sc = read_scene(scene_path);
     const volume_info info = read_info(volume_path);
     volume_geometry g;
@@ -672,8 +680,9 @@ int main(int argc, char** argv) {
         // whose layout changed: the compositor plans and compiles afresh. Its
         // row says so (layout_changed = 1; analyze.py keeps it apart), so the
         // tables show a moving camera's frame beside a steady one.
+        int round = 0;  // of this view's blocks (--rounds)
         auto dsh_frame = [&](std::size_t c, int rep) {
-          const bool changed = rep == -warmup && v > first_view && c != reference;
+          const bool changed = rep == -warmup && round == 0 && v > first_view && c != reference;
           const bool record = rep >= 0 || changed;
           MPI_Barrier(MPI_COMM_WORLD);
           dsh::mpi::frame& f = frames[c];
@@ -703,7 +712,8 @@ int main(int argc, char** argv) {
             }
             std::fprintf(out.f, "dsh,%d,%s,%d,%d,%zu,%s,%s,%dx%d,%s,%s,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%.0f,%d,%s,"
                          "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%s,%.9g,%.9g,%.9g,%d\n",
-                         n, grid_text.c_str(), v, rep, c, std::string(configs[c].method.name).c_str(),
+                         n, grid_text.c_str(), v, rep < 0 ? rep : rep + round * reps, c,
+                         std::string(configs[c].method.name).c_str(),
                          (configs[c].tiles + configs[c].tightness).c_str(), s.tile_columns, s.tile_rows, std::string(dsh::to_string(configs[c].wire)).c_str(),
                          configs[c].runs ? "runs" : "raw", early_text.c_str(), render_s, s.plan.max, s.exchange.max,
                          s.gather.max, s.composite.max, s.total.max, s.bytes_sent.max, s.bytes_sent.mean, s.pixels_sent.max,
@@ -714,7 +724,7 @@ int main(int argc, char** argv) {
                          extra.metadata_bytes_max, extra.metadata_bytes_mean, extra.bytes_copied_max,
                          extra.bytes_copied_mean, extra.plan_reused, std::string(dsh::to_string(configs[c].input)).c_str(),
                          extra.compute_root, extra.compute_busiest_other, extra.compute_mean, changed ? 1 : 0);
-            if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0 && configs[c].gather) {
+            if (!save_dir.empty() && v == 0 && rep == 0 && round == 0 && gi == 0 && configs[c].gather) {
               std::string name = configs[c].text;
               std::replace(name.begin(), name.end(), ',', '_');
               std::ofstream img(save_dir + "/" + name + ".f32", std::ios::binary);
@@ -786,12 +796,13 @@ int main(int argc, char** argv) {
             if (worst == icet_worst.end()) worst = icet_worst.insert(icet_worst.end(), {ic.name + " " + wire, 0.0});
             if (!std::isnan(diff)) worst->second = std::max(worst->second, diff);
             std::fprintf(out.f, "icet,%d,%s,%d,%d,-1,%s,-,1x1,%s,active-pixels,%s,%.9g,0,%.9g,0,%.9g,%.9g,%.0f,%.1f,0,0,0,0,0,gather,"
-                         "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,nan,nan,nan,nan,nan,nan,nan,%s,%.9g,%.9g,%.9g,0\n", n, grid_text.c_str(), v, rep, ic.name.c_str(), wire.c_str(),
+                         "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,nan,nan,nan,nan,nan,nan,nan,%s,%.9g,%.9g,%.9g,0\n", n, grid_text.c_str(), v,
+                         rep + round * reps, ic.name.c_str(), wire.c_str(),
                          early_text.c_str(), render_s, seconds, seconds, seconds, bytes_max, bytes_sum / n,
                          ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "rgba32f" : "rgba8", sc.width, sc.height, active.sum,
                          active.max, active.composite, diff, ic.color == ICET_IMAGE_COLOR_RGBA_UBYTE && !ic.convert_in_timer ? "rgba8" : "rgba32f",
                          compute_root, compute_max_other, compute_sum / n);
-            if (!save_dir.empty() && v == 0 && rep == 0 && gi == 0) {
+            if (!save_dir.empty() && v == 0 && rep == 0 && round == 0 && gi == 0) {
               std::ofstream img(save_dir + "/" + ic.name + "_" + wire + ".f32", std::ios::binary);
               img.write(reinterpret_cast<const char*>(rgba.data()), std::streamsize(rgba.size() * sizeof(float)));
             }
@@ -803,20 +814,21 @@ int main(int argc, char** argv) {
         // warm-up frames and then its recorded frames back to back.
         const std::size_t dsh_units = pairs ? configs.size() / 2 : configs.size();
         const std::size_t units = dsh_units + icet_units;
-        for (const std::size_t u : block_order(units, v)) {
-          for (int rep = -warmup; rep < reps; ++rep) {
-            if (u < dsh_units && pairs) {
-              dsh_frame(2 * u, rep);
-              dsh_frame(2 * u + 1, rep);
-            } else if (u < dsh_units) {
-              dsh_frame(u, rep);
-            } else {
+        for (round = 0; round < rounds; ++round)
+          for (const std::size_t u : block_order(units, v, round)) {
+            for (int rep = -warmup; rep < reps; ++rep) {
+              if (u < dsh_units && pairs) {
+                dsh_frame(2 * u, rep);
+                dsh_frame(2 * u + 1, rep);
+              } else if (u < dsh_units) {
+                dsh_frame(u, rep);
+              } else {
 #ifdef DSH_WITH_ICET
-              icet_frame(icet_configs[u - dsh_units], rep);
+                icet_frame(icet_configs[u - dsh_units], rep);
 #endif
+              }
             }
           }
-        }
       }
     }
     if (me == 0) {

@@ -287,19 +287,20 @@ def estimate_cpu_s(spec):
     """A SimGrid run's CPU seconds, from a model fitted to the 53 SimGrid runs of the full run of
     6c8afee (2026-12-18, 2-core VM; within 0.73-1.38x of each, median 0.95): 3 s to start; per view
     and grid a render of 5.0 s per million pixels (0.4 of it for the head CT); per recorded or
-    warm-up frame (views x (reps + warm-up) per grid, plus the reference's frame per view) of a dsh configuration
+    warm-up frame (views x rounds x (reps + warm-up) per grid, plus the reference's frame per view) of a dsh configuration
     0.148 s x (n / 64)^1.35 + 0.61 s per million pixels, of an IceT one
     0.095 s x (n / 64)^2.05 + 0.015 s per million pixels. Real-MPI runs: their measured wall time
     on an idle VM, roughly."""
     if spec["platform"] == "real":
-        return {2: 71.0, 4: 88.0, 8: 41.0}.get(spec["n"], 90.0)
+        rounds = int(spec["args"][spec["args"].index("--rounds") + 1]) if "--rounds" in spec["args"] else 1
+        return {2: 71.0, 4: 88.0, 8: 41.0}.get(spec["n"], 90.0) * (0.4 + 0.6 * rounds)
     args = spec["args"]
     value = lambda flag, default: args[args.index(flag) + 1] if flag in args else default  # noqa: E731
     w, h = (int(v) for v in spec["size"].split("x"))
     mpix = w * h / 1e6
-    views, reps = int(value("--views", "1")), int(value("--reps", "1"))
+    views, reps, rounds = int(value("--views", "1")), int(value("--reps", "1")), int(value("--rounds", "1"))
     warmup = int(value("--warmup", "1"))
-    frames = views * (reps + warmup)  # bench_frames' blocks: warm-up and recorded frames per configuration, view and grid
+    frames = views * rounds * (reps + warmup)  # bench_frames' blocks: warm-up and recorded frames per configuration, view and grid
     grids = grid_count(spec["n"], value("--grids", "all"))
     dsh_configs = len(value("--configs", "").split(";"))
     colours = len(value("--icet-colors", "float,ubyte,ubyte-from-float").split(","))
@@ -388,6 +389,19 @@ def run_simgrid(specs, jobs, limit, execute):
     return failures
 
 
+# Rounds of each view's blocks in the runs of dsh against IceT (bench_frames --rounds): the host's
+# slow spells move whole blocks, so a configuration's frames are spread over the run in 3 blocks
+# per view rather than 1. Five runs of one modern n = 16 command each way (2026-12-24, idle VM):
+# IceT ÷ dsh float 1.20-1.62 with one block of 4 frames per view, 1.37-1.49 with 3 rounds of 2
+# (8-bit 1.23-1.39 and 1.29-1.39; docs/benchmarks.md). Not where a frame costs seconds of real
+# time to simulate (n >= 1024, sizes above 512x512): 3 rounds would take 1.8x as long.
+VERSUS_ROUNDS = 3
+
+
+def versus_rounds(n, size="512x512"):
+    return VERSUS_ROUNDS if n < 1024 and size == "512x512" else 1
+
+
 def versus_reps(n, size="512x512", quick=False):
     """Recorded frames per block in the SimGrid runs of dsh against IceT: a simulated frame's
     compute is measured CPU time, which varies by 10-40 % from frame to frame at n = 16 and 64
@@ -398,6 +412,8 @@ def versus_reps(n, size="512x512", quick=False):
     and 2: 11 of 33 ratios moved by more than 10 %, the most at those sizes, 12-40 %)."""
     if quick and size != "512x512":
         return 6
+    if versus_rounds(n, size) > 1:
+        return 2  # per block: 3 rounds of 2 frames
     return 2 if n >= 1024 or size == "3840x2160" else 4
 
 
@@ -407,10 +423,11 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
     q = a.quick
     runs = []
 
-    def add(name, plat, n, binary, views, reps, grids, cfg, icet, size="512x512", dataset="ct-body", extra=(), view0=False):
+    def add(name, plat, n, binary, views, reps, grids, cfg, icet, size="512x512", dataset="ct-body", extra=(), view0=False,
+            rounds=1):
         volume, scene_file = a.volumes[dataset], a.scene_for(size, dataset)
         args = ["--volume", volume, "--scene", scene_file, "--views", str(views), "--reps", str(reps), "--grids", grids,
-                "--configs", cfg] + (["--icet"] if icet else []) + list(extra)
+                "--configs", cfg] + (["--rounds", str(rounds)] if rounds > 1 else []) + (["--icet"] if icet else []) + list(extra)
         if view0:  # every gathered image of view 0, for the errors against the NumPy oracle (analyze.py)
             args += ["--save-view0", os.path.join(a.results, "view0", name)]
         w, h = (int(v) for v in size.split("x"))
@@ -429,7 +446,7 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
             formats = configs([("dsh-rf", "8x8"), ("bswap", "-"), ("radixk", "-")], wires[1:] if not q else [wires[2]])
             cfg = ";".join([versus(n, q), sweep, formats])
             add("real-512x512-n%d" % n, "real", n, "icet" if have_icet_real else "frames", 4 if q else 8, 2, "all",
-                cfg, have_icet_real, view0=True)
+                cfg, have_icet_real, view0=True, rounds=versus_rounds(n))
         if have_icet_real and not q:
             add("real-512x512-n8", "real", 8, "icet", 12, 2, "2x2x2", versus(8, False), True)
     icet_bin = "icet" if have_icet_smpi else "frames"
@@ -450,7 +467,7 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
             # quick: 4 views (two quick runs of 8d26130 with 2: ratios at n = 16 and 64 moved by up to 20 %)
             add("%s-512x512-n%d-icet" % (plat, n), plat, n, icet_bin, 4 if q else {1024: 2, 256: 2}.get(n, 6),
                 versus_reps(n), GRID[n] if (q or big) else "all", versus(n, q), have_icet_smpi,
-                extra=["--no-dup", "--icet-strategies", icet_strategies(n, "512x512")])
+                extra=["--no-dup", "--icet-strategies", icet_strategies(n, "512x512")], rounds=versus_rounds(n))
     if "head" in a.only and a.smpi and "ct-head" in a.volumes:
         # the second dataset, the same protocol at n = 64, 256, 1024 (quick: 64)
         for plat in ("paper", "modern"):
@@ -461,7 +478,8 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
                 if n < 1024:  # against IceT at 64 and 256: at 1024 ~5 CPU-minutes more than the budget has
                     add("%s-512x512-n%d-head-icet" % (plat, n), plat, n, icet_bin, 4 if q else 2, versus_reps(n), GRID[n],
                         versus(n, True),
-                        have_icet_smpi, dataset="ct-head", extra=["--no-dup", "--icet-strategies", icet_strategies(n, "512x512")])
+                        have_icet_smpi, dataset="ct-head", extra=["--no-dup", "--icet-strategies", icet_strategies(n, "512x512")],
+                        rounds=versus_rounds(n))
     if "sizes" in a.only and a.smpi:
         # image sizes users have: each view rendered once, every configuration composites it
         for plat in ("paper", "modern"):
