@@ -395,14 +395,15 @@ def run_simgrid(specs, jobs, limit, execute):
 # IceT ÷ dsh float 1.20-1.62 with one block of 4 frames per view, 1.37-1.49 with 3 rounds of 2
 # (8-bit 1.23-1.39 and 1.29-1.39; docs/benchmarks.md). Not where a frame costs seconds of real
 # time to simulate (n >= 1024, sizes above 512x512): 3 rounds would take 1.8x as long.
+# --rounds overrides it (1: the protocol before, one block of 4 frames per view).
 VERSUS_ROUNDS = 3
 
 
-def versus_rounds(n, size="512x512"):
-    return VERSUS_ROUNDS if n < 1024 and size == "512x512" else 1
+def versus_rounds(n, size="512x512", rounds=VERSUS_ROUNDS):
+    return rounds if n < 1024 and size == "512x512" else 1
 
 
-def versus_reps(n, size="512x512", quick=False):
+def versus_reps(n, size="512x512", quick=False, rounds=VERSUS_ROUNDS):
     """Recorded frames per block in the SimGrid runs of dsh against IceT: a simulated frame's
     compute is measured CPU time, which varies by 10-40 % from frame to frame at n = 16 and 64
     (two --quick runs of b2a1c30 with one recorded frame per block: 16 of 33 headline ratios
@@ -412,8 +413,8 @@ def versus_reps(n, size="512x512", quick=False):
     and 2: 11 of 33 ratios moved by more than 10 %, the most at those sizes, 12-40 %)."""
     if quick and size != "512x512":
         return 6
-    if versus_rounds(n, size) > 1:
-        return 2  # per block: 3 rounds of 2 frames
+    if versus_rounds(n, size, rounds) > 1:
+        return 2  # per block: rounds of 2 frames
     return 2 if n >= 1024 or size == "3840x2160" else 4
 
 
@@ -446,7 +447,7 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
             formats = configs([("dsh-rf", "8x8"), ("bswap", "-"), ("radixk", "-")], wires[1:] if not q else [wires[2]])
             cfg = ";".join([versus(n, q), sweep, formats])
             add("real-512x512-n%d" % n, "real", n, "icet" if have_icet_real else "frames", 4 if q else 8, 2, "all",
-                cfg, have_icet_real, view0=True, rounds=versus_rounds(n))
+                cfg, have_icet_real, view0=True, rounds=versus_rounds(n, rounds=a.rounds))
         if have_icet_real and not q:
             add("real-512x512-n8", "real", 8, "icet", 12, 2, "2x2x2", versus(8, False), True)
     icet_bin = "icet" if have_icet_smpi else "frames"
@@ -466,8 +467,8 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
             add("%s-512x512-n%d-sweep" % (plat, n), plat, n, "frames", views, 1, grids, configs(items), False, extra=["--no-dup"])
             # quick: 4 views (two quick runs of 8d26130 with 2: ratios at n = 16 and 64 moved by up to 20 %)
             add("%s-512x512-n%d-icet" % (plat, n), plat, n, icet_bin, 4 if q else {1024: 2, 256: 2}.get(n, 6),
-                versus_reps(n), GRID[n] if (q or big) else "all", versus(n, q), have_icet_smpi,
-                extra=["--no-dup", "--icet-strategies", icet_strategies(n, "512x512")], rounds=versus_rounds(n))
+                versus_reps(n, rounds=a.rounds), GRID[n] if (q or big) else "all", versus(n, q), have_icet_smpi,
+                extra=["--no-dup", "--icet-strategies", icet_strategies(n, "512x512")], rounds=versus_rounds(n, rounds=a.rounds))
     if "head" in a.only and a.smpi and "ct-head" in a.volumes:
         # the second dataset, the same protocol at n = 64, 256, 1024 (quick: 64)
         for plat in ("paper", "modern"):
@@ -476,10 +477,10 @@ def plan_runs(a, have_icet_real, have_icet_smpi):
                 add("%s-512x512-n%d-head-sweep" % (plat, n), plat, n, "frames", views, 1, GRID[n],
                     configs(d_sweep([16, 64, 256], n)), False, dataset="ct-head", extra=["--no-dup"])
                 if n < 1024:  # against IceT at 64 and 256: at 1024 ~5 CPU-minutes more than the budget has
-                    add("%s-512x512-n%d-head-icet" % (plat, n), plat, n, icet_bin, 4 if q else 2, versus_reps(n), GRID[n],
+                    add("%s-512x512-n%d-head-icet" % (plat, n), plat, n, icet_bin, 4 if q else 2, versus_reps(n, rounds=a.rounds), GRID[n],
                         versus(n, True),
                         have_icet_smpi, dataset="ct-head", extra=["--no-dup", "--icet-strategies", icet_strategies(n, "512x512")],
-                        rounds=versus_rounds(n))
+                        rounds=versus_rounds(n, rounds=a.rounds))
     if "sizes" in a.only and a.smpi:
         # image sizes users have: each view rendered once, every configuration composites it
         for plat in ("paper", "modern"):
@@ -509,6 +510,9 @@ def main():
     p.add_argument("--only", default=None, help="comma list of phases: " + ",".join(PHASES) + " (default: all)")
     p.add_argument("--ranks", default=None,
                    help="comma list of n: only the runs of the phases at these rank counts (e.g. 256; default: all)")
+    p.add_argument("--rounds", type=int, default=VERSUS_ROUNDS,
+                   help="rounds of each view's blocks in the runs against IceT at 512x512, n < 1024 (default %d; 1: one block "
+                        "of 4 frames per view, the protocol before)" % VERSUS_ROUNDS)
     p.add_argument("--jobs", type=int, default=1,
                    help="SimGrid runs at a time, within --memory (default 1: a rank's simulated compute is the CPU time it "
                         "measured, which a second simulation beside it inflates through memory contention; ratios of record "
@@ -526,6 +530,8 @@ def main():
         a.ranks = None if a.ranks is None else {int(x) for x in a.ranks.split(",")}
     except ValueError:
         sys.exit("dsh-bench: --ranks %s: expected a comma list of rank counts, e.g. 64,256" % a.ranks)
+    if a.rounds < 1:
+        sys.exit("dsh-bench: --rounds %d: must be at least 1" % a.rounds)
     unknown = a.only - set(PHASES)
     if unknown:
         sys.exit("dsh-bench: unknown phase(s) %s; phases: %s" % (", ".join(sorted(unknown)), ", ".join(PHASES)))

@@ -46,10 +46,12 @@ namespace dsh {
 // (for a lossy wire: an added transfer would quantize those pixels once more,
 // the gather sends them in float). root_tiles_only = true touches only the
 // tiles the root takes part in (its rect overlaps them, or a transfer of
-// them involves it) and leaves every other tile to the gather: for a root
-// that plans only its own tiles (dsh/participation.hpp), which cannot know
-// the transfers of tiles it is not in. Whether a tile is the root's follows
-// from the tile's own inputs, so every rank that plans it decides alike.
+// them involves it) and leaves every other tile to the gather: needed by a
+// root that plans only its own tiles (dsh/participation.hpp), which cannot
+// know the transfers of tiles it is not in, and used by frame_plan for every
+// root, a validating one too (ending every tile at the root made it
+// composite the whole screen). Whether a tile is the root's follows from the
+// tile's own inputs, so every rank that plans it decides alike.
 [[nodiscard]] inline schedule deliver_to(const layout& l, schedule s, int root, bool add_transfers = true,
                                          bool root_tiles_only = false) {
   if (root < 0 || root >= s.ranks)

@@ -6,8 +6,8 @@
 // That quotient is never a tie (2 (255 - a_f) b is even, 255 (2k + 1) odd),
 // and round(x / 255) = (y + (y >> 8)) >> 8 with y = x + 128 for 0 <= x <= 255²,
 // so every channel costs a 16-bit multiply, an add and a high multiply (the
-// vector kernels; IceT's 8-bit blend truncates the quotient instead). The sum saturates at 255, as
-// the float path's encode clamps. Those float steps are off the exact value by
+// vector kernels; IceT's 8-bit blend truncates the quotient instead). The sum
+// saturates at 255, as the float path's encode clamps. Those float steps are off the exact value by
 // less than 2^-16 and a channel's exact value is at least 1/510 from a
 // rounding boundary, so the float path rounds to the same integer: these
 // kernels return the float path's bits for every input (a test checks all
