@@ -113,7 +113,9 @@ void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string&
             if (deliver)
               check(hc.final_image.as<dsh::rgba32f>() == f.final_image.as<dsh::rgba32f>(),
                     how + ": the gather by one MPI_Gatherv changed the image");
-            if (m.plans_tile_subsets && !dsh::mpi::root_plans_every_tile(own.settings())) {
+            check(own.last_roles() == dsh::mpi::roles_of(own.settings(), me, dsh::format::rgba32f),
+                  how + ": the frame's roles are not roles_of its options");
+            if (own.last_roles().plans_only_own_tiles) {
               const dsh::schedule& rs = own.last_schedule();
               const std::vector<int> part = dsh::tiles_taking_part(
                   m, own.last_layout(), dsh::tiling(s.width, s.height, rs.tile_columns, rs.tile_rows), me);
@@ -159,6 +161,50 @@ void run_scene(const scene& s, checker& check, MPI_Comm comm, const std::string&
 // tiles, with a transparent and an opaque background. Every rank's pieces
 // are sent to rank 0, which checks that they cover the screen, each pixel
 // once, and that each piece equals the gathered image (background included).
+// roles_of on a table of options (pure; the frames above check that every
+// frame runs with the roles of its options).
+void roles_table(checker& check) {
+  using dsh::format;
+  using dsh::mpi::roles_of;
+  dsh::mpi::options o;
+  o.method = dsh::method::dsh_rf;
+  o.result = dsh::mpi::result::gather(2);
+  o.validate = true;  // a validating root plans every tile; the others their own; the root knows every owner
+  auto r = roles_of(o, 2, format::rgba32f);
+  check(r.gathered && r.root && r.plans_every_tile && !r.plans_only_own_tiles && !r.learns_gather_sizes,
+        "roles: validating root");
+  r = roles_of(o, 0, format::rgba32f);
+  check(!r.root && r.plans_only_own_tiles && !r.plans_every_tile && !r.learns_gather_sizes, "roles: validating non-root");
+  o.validate = false;  // the root plans its own tiles like any rank, and learns the gather's sizes first
+  r = roles_of(o, 2, format::rgba32f);
+  check(r.root && r.plans_only_own_tiles && !r.plans_every_tile && r.learns_gather_sizes, "roles: root without validation");
+  check(r.delivers_to_root && r.result_is_buffer && !r.composites_in_rgba8 && !r.rounds_partials, "roles: float root");
+  o.method = dsh::method::bswap;  // plans the whole screen on every rank: the root knows every owner
+  r = roles_of(o, 2, format::rgba32f);
+  check(!r.plans_only_own_tiles && !r.plans_every_tile && !r.learns_gather_sizes, "roles: binary swap root");
+  o.method = dsh::method::dsh_rf;
+  o.wire = format::rgba8;  // a lossy wire: no deliver_to; a float buffer with an rgba8 result is not the result
+  o.final_format = format::rgba8;
+  o.native_rgba8 = false;
+  r = roles_of(o, 2, format::rgba32f);
+  check(!r.delivers_to_root && !r.composites_in_rgba8 && !r.result_is_buffer, "roles: rgba8 wire, float path");
+  o.native_rgba8 = true;  // the native 8-bit path: rgba8 partials as they are, float ones rounded first
+  r = roles_of(o, 2, format::rgba8);
+  check(r.composites_in_rgba8 && !r.rounds_partials && r.result_is_buffer, "roles: native path, rgba8 partials");
+  r = roles_of(o, 2, format::rgba32f);
+  check(r.composites_in_rgba8 && r.rounds_partials && r.result_is_buffer, "roles: native path, float partials");
+  r = roles_of(o, 1, format::rgba16f);
+  check(r.composites_in_rgba8 && r.rounds_partials && !r.root && !r.result_is_buffer, "roles: native path, non-root");
+  o.result = dsh::mpi::result::distributed();
+  r = roles_of(o, 2, format::rgba8);
+  check(!r.gathered && !r.root && !r.learns_gather_sizes && !r.delivers_to_root && !r.result_is_buffer &&
+            r.plans_only_own_tiles,
+        "roles: distributed");
+  o.validate = true;  // every rank validates the whole schedule: every rank plans every tile
+  r = roles_of(o, 2, format::rgba8);
+  check(!r.plans_only_own_tiles, "roles: distributed, validating");
+}
+
 void every_pixel_owned(checker& check, MPI_Comm comm) {
   int me = 0, n = 1;
   MPI_Comm_rank(comm, &me);
@@ -332,6 +378,7 @@ int main(int argc, char** argv) {
       run_scene(scene_for(unsigned(1000 * n + seed), max_side), check, MPI_COMM_WORLD, "seed " + std::to_string(seed), true, all);
     run_scene(scene_for(7u, max_side, true), check, MPI_COMM_WORLD, "all empty", false, all);
     pair_in_several_stages(check, MPI_COMM_WORLD);
+    roles_table(check);
     every_pixel_owned(check, MPI_COMM_WORLD);
     // Each rank replays the whole schedule in process here, 48 times per
     // scene: at 256 simulated ranks that alone ran past the test's timeout.

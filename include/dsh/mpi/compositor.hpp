@@ -6,6 +6,9 @@
 //   dsh::mpi::frame f = c.composite(local_view, visibility_position);   // f.final_image on rank 0
 //
 // Per frame, each step in its own header:
+//  0. this rank's roles in the frame (which tiles it plans, which buffer it
+//     composites in, whether the root learns the gather's sizes), decided
+//     in one place from the options and the partial's format (roles.hpp);
 //  1. local checks and active bounds (dsh/bounds.hpp, dsh/validate_pixels.hpp);
 //     float partials on the native 8-bit path rounded to rgba8 once;
 //  2. one MPI_Allgather of fixed records (record.hpp, metadata.hpp): every
@@ -60,6 +63,7 @@
 #include "dsh/mpi/metadata.hpp"
 #include "dsh/mpi/options.hpp"
 #include "dsh/mpi/record.hpp"
+#include "dsh/mpi/roles.hpp"
 #include "dsh/message_limits.hpp"
 #include "dsh/participation.hpp"
 #include "dsh/premultiply.hpp"
@@ -120,6 +124,7 @@ class basic_compositor {
   // them), as the whole screen's plan has them (dsh/participation.hpp).
   [[nodiscard]] const layout& last_layout() const noexcept { return layout_; }
   [[nodiscard]] const schedule& last_schedule() const noexcept { return schedule_; }
+  [[nodiscard]] const frame_roles& last_roles() const noexcept { return roles_; }  // the last frame's (roles.hpp)
   // Scores of every candidate tiling when tiles are automatic (the latest):
   // the cost model's estimates, corrected by the fit to the frames measured
   // so far (dsh/tile_search.hpp); the same on every rank.
@@ -310,7 +315,6 @@ class basic_compositor {
                   held_failure& failure, frame_times& times) {
     layout& l = incoming_;  // kept between frames for its allocations
     layout_from_records(records, options_.width, options_.height, l, seen_);
-    const int root = options_.result.gather ? options_.result.root : -1;
     tiling t;
     if (options_.method.tiled) {
       if (!options_.tiles.automatic) {
@@ -325,8 +329,7 @@ class basic_compositor {
         t = auto_.choose<Blend>(comm_->get(), options_, l, view, records, model, estimate, my_tiles, failure);
       }
     }
-    const bool own_tiles = options_.method.tiled && plans_own_tiles(options_) &&
-                           !(rank() == root && root_plans_every_tile(options_));
+    const bool own_tiles = roles_.plans_only_own_tiles;
     // Planning, reshaping and checking reach the same verdict on every rank
     // that plans a tile (they see the same inputs for it); running out of
     // memory is local. Both are held and agreed on in step 4. The plan is
@@ -376,7 +379,7 @@ class basic_compositor {
   template <class In>
   void prepare(frame& f, held_failure& failure, frame_times& times) {
     std::vector<std::size_t>& sizes = buffers_.root_gather_sizes;
-    const bool sized = options_.result.gather && !root_knows_owners(options_);
+    const bool sized = roles_.learns_gather_sizes;
     if (sized) {
       std::size_t mine = 0;
       if (!failure.any())
@@ -391,8 +394,8 @@ class basic_compositor {
       times.metadata_bytes += std::int64_t(sizeof(unsigned long long)) * (rank() == options_.result.root ? size() - 1 : 1);
     }
     attempt(failure, rank(), "buffers", [&] {
-      buffers_.template reserve<In, Blend>(options_, layout_, schedule_, rank(), size(), f, sized ? &sizes : nullptr,
-                                           reused_);
+      buffers_.template reserve<In, Blend>(options_, roles_, layout_, schedule_, rank(), size(), f,
+                                           sized ? &sizes : nullptr, reused_);
     });
     const double a0 = MPI_Wtime();
     agree(comm_->get(), failure.own);
@@ -423,7 +426,7 @@ class basic_compositor {
       return t;
     };
     if constexpr (std::is_same_v<In, rgba8>) {
-      if (native_rgba8_frame<In>()) return run_in_place(buffers_.working8, std::type_identity<rgba8>{});
+      if (roles_.composites_in_rgba8) return run_in_place(buffers_.working8, std::type_identity<rgba8>{});
     }
     if constexpr (std::is_same_v<In, rgba32f>) {
       return visit_format(options_.wire, [&]<class W>() { return run_in_place(buffers_.working, std::type_identity<W>{}); });
@@ -436,12 +439,6 @@ class basic_compositor {
       t.note_copied(copied);
       return t;
     }
-  }
-
-  // Whether this frame runs the native 8-bit path (options.native_rgba8).
-  template <class In>
-  [[nodiscard]] bool native_rgba8_frame() const noexcept {
-    return composites_in_rgba8(options_, format_of_input<In>());
   }
 
   // Step 6: the result, in the final format, with the background, from the
@@ -497,6 +494,7 @@ class basic_compositor {
   plan_options plan_options_;  // what schedule_ was planned with
   bool plan_valid_ = false;    // schedule_ is the plan of layout_ and plan_options_
   bool reused_ = false;        // this frame reused it
+  frame_roles roles_;          // this frame's, set first (dsh/mpi/roles.hpp)
   auto_tiles_state auto_;
   std::optional<cost_model> model_;
   frame_buffers buffers_;
@@ -527,12 +525,13 @@ void basic_compositor<Blend>::composite_into(image_view<P> local, int visibility
   using In = std::remove_const_t<P>;
   try {
     const double t0 = MPI_Wtime();
+    roles_ = roles_of(options_, rank(), format_of_input<In>());
     std::optional<error> read_error;
     const image_view<const In> view = read_partial(image_view<const In>(local), read_error);
     my_tiles_.clear();
     const std::int64_t number = frame_number.value_or(frame_record::no_frame_number);
     if constexpr (std::is_same_v<In, rgba32f> || std::is_same_v<In, rgba16f>) {
-      if (rounds_partials_to_rgba8(options_, format_of_input<In>())) {
+      if (roles_.rounds_partials) {
         frame_record mine;
         const image_view<const rgba8> rounded = record_rounded(view, visibility_position, number, read_error, mine);
         run_frame(rounded, mine, f, t0, rounded.bounds().area() * std::int64_t(sizeof(rgba8)));
@@ -569,7 +568,7 @@ void basic_compositor<Blend>::run_frame(image_view<const In> view, const frame_r
   const double t1 = MPI_Wtime();
   traffic t = run_exchange(view, failure);
   const double t2 = MPI_Wtime();
-  t.note_copied(copied + finish(f, failure, native_rgba8_frame<In>()));
+  t.note_copied(copied + finish(f, failure, roles_.composites_in_rgba8));
   const double t3 = MPI_Wtime();
   // Compute: the frame less what this rank spent blocked in MPI (the
   // metadata's collectives, the agreement, waiting for messages).

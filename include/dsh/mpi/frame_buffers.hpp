@@ -21,6 +21,7 @@
 #include "dsh/mpi/frame_stats.hpp"
 #include "dsh/mpi/gather.hpp"
 #include "dsh/mpi/options.hpp"
+#include "dsh/mpi/roles.hpp"
 #include "dsh/schedule.hpp"
 #include "dsh/working_buffer.hpp"
 
@@ -67,8 +68,9 @@ struct frame_buffers {
   // me reports: the step that ran out of memory, with its size when known.
   // With plan_unchanged (the plan of the last call, with the same options
   // and input format) the compiled part is kept: a steady frame allocates nothing.
+  // roles: rank me's in this frame (roles_of, dsh/mpi/roles.hpp).
   template <class In, blend_policy Blend>
-  void reserve(const options& o, const layout& l, const schedule& s, int me, int n, frame& f,
+  void reserve(const options& o, const frame_roles& roles, const layout& l, const schedule& s, int me, int n, frame& f,
                const std::vector<std::size_t>* gather_sizes = nullptr, bool plan_unchanged = false) {
     const char* step = "working buffer";
     std::size_t bytes = 0;
@@ -78,9 +80,9 @@ struct frame_buffers {
         compiled = false;
         hull = buffer_hull(l, s, me);
       }
-      const bool root_gathers = o.result.gather && me == o.result.root;
+      const bool root_gathers = roles.root;
       const rect r = root_gathers ? l.screen() : hull;
-      const bool native = composites_in_rgba8(o, format_of_input<In>());
+      const bool native = roles.composites_in_rgba8;
       const format accum = native ? format::rgba8 : format::rgba32f;
       bytes = std::size_t(r.area()) * bytes_per_pixel(accum);
       // A gathering root's result in the buffer's format is its working
@@ -90,7 +92,7 @@ struct frame_buffers {
       // the whole plan phase).
       auto reuse_result = [&]<class Accum>(image<Accum>& buffer) {
         constexpr format a = format_of<Accum>();
-        if (root_gathers && o.final_format == a && f.final_image.format() == a && !f.final_image.elsewhere() &&
+        if (roles.result_is_buffer && f.final_image.format() == a && !f.final_image.elsewhere() &&
             f.final_image.as<Accum>().pixels().size() > buffer.pixels().size())
           std::swap(buffer, f.final_image.as<Accum>());
         buffer.reshape(r);
@@ -109,7 +111,7 @@ struct frame_buffers {
       // owner regions) is clipped to those and
       // this frame's drawn bounds, where stale or new pixels may be.
       std::optional<rect> canvas_clip;
-      if (root_gathers && o.final_format == accum && (fills_regions || native) && Blend::is_identity(o.background)) {
+      if (roles.result_is_buffer && (fills_regions || native) && Blend::is_identity(o.background)) {
         const std::uint64_t id = native ? working8.storage() : working.storage();
         const bool was_identity = std::all_of(gather.canvas_background.begin(), gather.canvas_background.end(),
                                               [](std::byte b) { return b == std::byte{0}; });
@@ -123,7 +125,7 @@ struct frame_buffers {
         // itself) is read outside the drawn bounds at the end (gather.hpp);
         // elsewhere, when none of this rank's tasks reaches outside them
         // either, the buffer is never read there, so it need not be filled there.
-        if (!(root_gathers && o.final_format == accum)) {
+        if (!roles.result_is_buffer) {
           clip_fill_to_drawn(l, s, me);
         } else if (canvas_clip) {
           std::vector<rect> clipped = detail::clip_regions(fill.regions, *canvas_clip);

@@ -11,6 +11,7 @@
 #include "dsh/layout.hpp"
 #include "dsh/mpi/metadata.hpp"
 #include "dsh/mpi/options.hpp"
+#include "dsh/mpi/roles.hpp"
 #include "dsh/participation.hpp"
 #include "dsh/schedule.hpp"
 #include "dsh/strategy.hpp"
@@ -27,7 +28,7 @@ namespace dsh::mpi {
 // cluster, 13.1-13.7 against 9.6-10.6 ms on the paper one; docs/design.md.)
 [[nodiscard]] inline schedule frame_plan(const options& o, const layout& l, const plan_options& po) {
   schedule s = make_plan(o.method, l, po);
-  if (o.result.gather && o.deliver_to_root && o.wire == format::rgba32f)
+  if (delivers_to_root(o))  // dsh/mpi/roles.hpp
     s = deliver_to(l, std::move(s), o.result.root, true, /*root_tiles_only=*/true);
   if (o.method.tiled) sort_tasks_by_tile(s);  // messages list their pieces alike on both ends
   return s;

@@ -26,6 +26,7 @@
 #include "dsh/mpi/error.hpp"
 #include "dsh/mpi/options.hpp"
 #include "dsh/mpi/record.hpp"
+#include "dsh/mpi/roles.hpp"
 #include "dsh/mpi/tags.hpp"
 #include "dsh/participation.hpp"
 #include "dsh/strategy.hpp"
@@ -230,32 +231,6 @@ inline std::int64_t share_tight_rects_sparse(MPI_Comm comm, layout& l, const std
     }
   }
   return bytes;
-}
-
-// Whether ranks plan only the tiles they take part in under o: a tiled
-// strategy that plans subsets, unless every rank is to validate the whole
-// schedule (with a gathered result only the root does).
-[[nodiscard]] inline bool plans_own_tiles(const options& o) noexcept {
-  return o.method.tiled && o.method.plans_tile_subsets && (o.result.gather || !o.validate);
-}
-
-// Whether, under o, a gathering root plans every tile while
-// the other ranks plan their own: only to validate the whole schedule.
-// Otherwise the root plans its own tiles like any rank, and learns the other
-// owners' regions from their gather messages (gather.hpp), so no rank's
-// metadata or planning grows with the whole screen. (Until 2026-12-24 a root
-// without tight rects, below options::collective_gather_from and with a
-// fixed grid of at most n tiles, planned every tile too, so that deliver_to
-// could end every tile at it inside the exchange; measured on the engine of
-// that day, that cost more than the gather it saved: docs/design.md, step 3.)
-[[nodiscard]] inline bool root_plans_every_tile(const options& o) noexcept {
-  return plans_own_tiles(o) && o.result.gather && o.validate;
-}
-
-// Whether, under o, a gathering root's plan holds every owner region (it
-// plans the whole screen), so that it knows every gather message's size.
-[[nodiscard]] inline bool root_knows_owners(const options& o) noexcept {
-  return !plans_own_tiles(o) || root_plans_every_tile(o);
 }
 
 // Collective: the tight rects each rank plans with under o, sparse or to

@@ -52,7 +52,7 @@ inline constexpr tiles_spec auto_tiles{1, 1, true};
 // gather goes point to point; from it on it is one MPI_Gatherv (gather.hpp).
 // (Below it, until 2026-12-24, a gathering root without tight rects also
 // planned every tile, so that dsh::deliver_to ended every tile at it; no
-// longer: metadata.hpp, root_plans_every_tile.) Measured under SimGrid
+// longer: roles.hpp, root_plans_every_tile.) Measured under SimGrid
 // (gathered rgba32f, total to the root, medians over frames): at n = 64 point
 // to point and whole-screen delivery were faster (paper cluster, 512^2:
 // binary swap's gather 25 ms against 38, DSH-RF 2x2's 0.1 against 38). At
