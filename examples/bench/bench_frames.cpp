@@ -681,6 +681,8 @@ int main(int argc, char** argv) {
         // row says so (layout_changed = 1; analyze.py keeps it apart), so the
         // tables show a moving camera's frame beside a steady one.
         int round = 0;  // of this view's blocks (--rounds)
+        // A recorded frame's rep in its row: counted on across rounds (warm-ups keep theirs).
+        auto row_rep = [&](int rep) { return rep < 0 ? rep : rep + round * reps; };
         auto dsh_frame = [&](std::size_t c, int rep) {
           const bool changed = rep == -warmup && round == 0 && v > first_view && c != reference;
           const bool record = rep >= 0 || changed;
@@ -712,7 +714,7 @@ int main(int argc, char** argv) {
             }
             std::fprintf(out.f, "dsh,%d,%s,%d,%d,%zu,%s,%s,%dx%d,%s,%s,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%.0f,%d,%s,"
                          "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,%.9g,%.9g,%.0f,%.1f,%.0f,%.1f,%.0f,%s,%.9g,%.9g,%.9g,%d\n",
-                         n, grid_text.c_str(), v, rep < 0 ? rep : rep + round * reps, c,
+                         n, grid_text.c_str(), v, row_rep(rep), c,
                          std::string(configs[c].method.name).c_str(),
                          (configs[c].tiles + configs[c].tightness).c_str(), s.tile_columns, s.tile_rows, std::string(dsh::to_string(configs[c].wire)).c_str(),
                          configs[c].runs ? "runs" : "raw", early_text.c_str(), render_s, s.plan.max, s.exchange.max,
@@ -724,7 +726,7 @@ int main(int argc, char** argv) {
                          extra.metadata_bytes_max, extra.metadata_bytes_mean, extra.bytes_copied_max,
                          extra.bytes_copied_mean, extra.plan_reused, std::string(dsh::to_string(configs[c].input)).c_str(),
                          extra.compute_root, extra.compute_busiest_other, extra.compute_mean, changed ? 1 : 0);
-            if (!save_dir.empty() && v == 0 && rep == 0 && round == 0 && gi == 0 && configs[c].gather) {
+            if (!save_dir.empty() && v == 0 && row_rep(rep) == 0 && gi == 0 && configs[c].gather) {
               std::string name = configs[c].text;
               std::replace(name.begin(), name.end(), ',', '_');
               std::ofstream img(save_dir + "/" + name + ".f32", std::ios::binary);
@@ -797,12 +799,12 @@ int main(int argc, char** argv) {
             if (!std::isnan(diff)) worst->second = std::max(worst->second, diff);
             std::fprintf(out.f, "icet,%d,%s,%d,%d,-1,%s,-,1x1,%s,active-pixels,%s,%.9g,0,%.9g,0,%.9g,%.9g,%.0f,%.1f,0,0,0,0,0,gather,"
                          "%s,%d,%d,%.0f,%.0f,%.0f,%.3g,nan,nan,nan,nan,nan,nan,nan,%s,%.9g,%.9g,%.9g,0\n", n, grid_text.c_str(), v,
-                         rep + round * reps, ic.name.c_str(), wire.c_str(),
+                         row_rep(rep), ic.name.c_str(), wire.c_str(),
                          early_text.c_str(), render_s, seconds, seconds, seconds, bytes_max, bytes_sum / n,
                          ic.color == ICET_IMAGE_COLOR_RGBA_FLOAT ? "rgba32f" : "rgba8", sc.width, sc.height, active.sum,
                          active.max, active.composite, diff, ic.color == ICET_IMAGE_COLOR_RGBA_UBYTE && !ic.convert_in_timer ? "rgba8" : "rgba32f",
                          compute_root, compute_max_other, compute_sum / n);
-            if (!save_dir.empty() && v == 0 && rep == 0 && round == 0 && gi == 0) {
+            if (!save_dir.empty() && v == 0 && row_rep(rep) == 0 && gi == 0) {
               std::ofstream img(save_dir + "/" + ic.name + "_" + wire + ".f32", std::ios::binary);
               img.write(reinterpret_cast<const char*>(rgba.data()), std::streamsize(rgba.size() * sizeof(float)));
             }

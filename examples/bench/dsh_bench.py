@@ -291,11 +291,10 @@ def estimate_cpu_s(spec):
     0.148 s x (n / 64)^1.35 + 0.61 s per million pixels, of an IceT one
     0.095 s x (n / 64)^2.05 + 0.015 s per million pixels. Real-MPI runs: their measured wall time
     on an idle VM, roughly."""
-    if spec["platform"] == "real":
-        rounds = int(spec["args"][spec["args"].index("--rounds") + 1]) if "--rounds" in spec["args"] else 1
-        return {2: 71.0, 4: 88.0, 8: 41.0}.get(spec["n"], 90.0) * (0.4 + 0.6 * rounds)
     args = spec["args"]
     value = lambda flag, default: args[args.index(flag) + 1] if flag in args else default  # noqa: E731
+    if spec["platform"] == "real":
+        return {2: 71.0, 4: 88.0, 8: 41.0}.get(spec["n"], 90.0) * (0.4 + 0.6 * int(value("--rounds", "1")))
     w, h = (int(v) for v in spec["size"].split("x"))
     mpix = w * h / 1e6
     views, reps, rounds = int(value("--views", "1")), int(value("--reps", "1")), int(value("--rounds", "1"))
@@ -391,9 +390,9 @@ def run_simgrid(specs, jobs, limit, execute):
 
 # Rounds of each view's blocks in the runs of dsh against IceT (bench_frames --rounds): the host's
 # slow spells move whole blocks, so a configuration's frames are spread over the run in 3 blocks
-# per view rather than 1. Five runs of one modern n = 16 command each way (2026-12-24, idle VM):
-# IceT ÷ dsh float 1.20-1.62 with one block of 4 frames per view, 1.37-1.49 with 3 rounds of 2
-# (8-bit 1.23-1.39 and 1.29-1.39; docs/benchmarks.md). Not where a frame costs seconds of real
+# per view rather than 1. Eight runs of one modern n = 16 command each way (2026-12-24, idle VM;
+# docs/benchmarks.md, "Rounds against the host's slow spells"): the standard deviation of IceT ÷ dsh
+# went from 0.144 to 0.077 in float and from 0.095 to 0.059 in 8-bit (0.053 to 0.069 from float partials). Not where a frame costs seconds of real
 # time to simulate (n >= 1024, sizes above 512x512): 3 rounds would take 1.8x as long.
 # --rounds overrides it (1: the protocol before, one block of 4 frames per view).
 VERSUS_ROUNDS = 3
