@@ -190,10 +190,60 @@ def git(*args):
         return ""
 
 
+# What a run measures: the library, the benchmark programs and scripts, and the build.
+MEASURED = ["include", "examples/bench", "CMakeLists.txt", "cmake"]
+
+
 def commit_measured():
-    """HEAD's short hash, with "+dirty" when tracked files differ from it."""
-    head = git("rev-parse", "--short", "HEAD") or "unknown"
-    return head + ("+dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
+    """The last commit that changed what a run measures (MEASURED), with "+dirty" when those files
+    differ from it: commits of docs or of the --archive between the parts of a full run leave it."""
+    head = git("log", "-1", "--format=%h", "HEAD", "--", *MEASURED) or git("rev-parse", "--short", "HEAD") or "unknown"
+    return head + ("+dirty" if git("status", "--porcelain", "--untracked-files=no", "--", *MEASURED) else "")
+
+
+# --archive: the runs a full run has made so far, kept where git can carry them between sessions
+# (RESULTS is git-ignored, and a session's checkout may be new): each run's CSV compressed
+# (lzma), its calibration and its runs.json entry. Runs that save view 0's images (the real
+# n = 2 and 4 runs, for the errors against the oracle: 4 MB an image) are not archived: rerun
+# them (about 8 minutes together) in the session that writes the snapshot.
+def archive_store(archive, res, name, entry):
+    import lzma
+
+    os.makedirs(archive, exist_ok=True)
+    with open(os.path.join(res, entry["csv"]), "rb") as f, lzma.open(os.path.join(archive, entry["csv"] + ".xz"), "wb",
+                                                                   preset=9) as out:
+        shutil.copyfileobj(f, out)
+    if entry.get("calibration") and os.path.exists(os.path.join(res, entry["calibration"])):
+        shutil.copy(os.path.join(res, entry["calibration"]), os.path.join(archive, entry["calibration"]))
+    path = os.path.join(archive, "runs.json")
+    kept = json.load(open(path)) if os.path.exists(path) else {}
+    kept[name] = entry
+    json.dump(dict(sorted(kept.items())), open(path, "w"), indent=1)
+
+
+def archive_restore(archive, res, manifest):
+    """Puts the archived runs into RESULTS (those RESULTS lacks, or holds with another command):
+    --reuse then keeps each whose command is this run's. Returns their names."""
+    import lzma
+
+    path = os.path.join(archive, "runs.json")
+    if not os.path.exists(path):
+        return []
+    restored = []
+    for name, entry in json.load(open(path)).items():
+        here = manifest.get(name)
+        if here and here.get("command") == entry["command"] and os.path.exists(os.path.join(res, here["csv"])):
+            continue
+        src = os.path.join(archive, entry["csv"] + ".xz")
+        if not os.path.exists(src):
+            continue
+        with lzma.open(src, "rb") as f, open(os.path.join(res, entry["csv"]), "wb") as out:
+            shutil.copyfileobj(f, out)
+        if entry.get("calibration") and os.path.exists(os.path.join(archive, entry["calibration"])):
+            shutil.copy(os.path.join(archive, entry["calibration"]), os.path.join(res, entry["calibration"]))
+        manifest[name] = entry
+        restored.append(name)
+    return restored
 
 
 def machine_type():
@@ -520,6 +570,11 @@ def main():
                    help="GB the SimGrid runs at a time may take together (default: 80 %% of the memory, e.g. 19 of 24)")
     p.add_argument("--dry-run", action="store_true", help="list the runs and exit")
     p.add_argument("--reuse", action="store_true", help="keep runs already in RESULTS/runs.json with the same command")
+    p.add_argument("--archive", default=None,
+                   help="keep every run made (its CSV compressed, its calibration and runs.json entry) in DIR as well, and with "
+                        "--reuse restore the runs DIR holds first: a full run split across sessions whose checkouts are new, "
+                        "committed as it goes (docs/benchmarks.md, \"A full run across sessions\"); the runs that save view 0 "
+                        "(real n = 2 and 4) are not kept")
     p.add_argument("--snapshot", nargs="?", const=os.path.join(ROOT, "docs", "benchmarks"), default=None,
                    help="copy tables, summaries and plots to DIR (default docs/benchmarks) for committing")
     p.add_argument("--machine", default=None, help="machine type for the snapshot (default: detected, e.g. %s)" % machine_type())
@@ -538,6 +593,7 @@ def main():
         sys.exit("dsh-bench: the whole-body CT %s is missing. The benchmarks need the real 269x512x512 CT "
                  "(../shared/data/ct_whole_body_269x512x512_int16.npz); give its path with --ct." % a.ct)
     res = a.results = os.path.abspath(a.results)
+    a.archive = os.path.abspath(a.archive) if a.archive else None
     cache = os.path.join(res, "cache")
     log = os.path.join(res, "commands.log")
     dry = a.dry_run  # a dry run lists the runs and writes, fetches and builds nothing
@@ -614,6 +670,10 @@ def main():
     if not dry:
         os.makedirs(tmp, exist_ok=True)
     commit = commit_measured()
+    if a.archive and a.reuse:
+        restored = archive_restore(a.archive, res, manifest)
+        if restored:
+            say("restored %d runs from the archive %s" % (len(restored), a.archive))
 
     specs = plan_runs(a, have_icet_real, have_icet_smpi)
     if a.ranks is not None:
@@ -677,6 +737,8 @@ def main():
                                   cpu_s=round(r.cpu_s, 1), rss_gb=round(r.rss_gb, 1),
                                   load=[round(load0, 2), round(load1, 2)], check=check[0] if check else "")
             json.dump(manifest, open(manifest_path, "w"), indent=1)
+            if a.archive and not spec.get("view0"):
+                archive_store(a.archive, res, name, manifest[name])
         say("%s: %.0f s (cpu %.0f s, %.1f GB)%s" % (name, wall, r.cpu_s, r.rss_gb, ("; " + check[0][:160] + " ...") if check else ""))
 
     # Real MPI alone (its times are real), then SimGrid a.jobs at a time (run_simgrid).
@@ -699,7 +761,8 @@ def main():
     say("tables and plots")
     run([sys.executable, os.path.join(HERE, "analyze.py"), "--results", res, "--mode", "quick" if a.quick else "full"], log=log)
     if a.snapshot:
-        snapshot(res, a.snapshot, a.machine or machine_type(), " ".join(["build/bin/dsh-bench"] + sys.argv[1:]), a.quick)
+        snapshot(res, a.snapshot, a.machine or machine_type(), " ".join(["build/bin/dsh-bench"] + sys.argv[1:]), a.quick,
+                 a.archive)
     print(open(os.path.join(res, "README.md")).read())
     say("done: %s" % res)
 
@@ -792,7 +855,7 @@ def build(icet_native, icet_smpi, smpi, log):
              *(["dsh-bench-icet", "dsh-bench-zbuffer-icet"] if icet_smpi else [])], log=log)
 
 
-def snapshot(res, dest, machine, command, quick):
+def snapshot(res, dest, machine, command, quick, archive=None):
     """The small, committed part of a run: tables, summary CSVs, plots and a README saying what
     was measured (date, machine type, commit, commands and their wall times). Raw frames stay in RESULTS."""
     os.makedirs(dest, exist_ok=True)
@@ -830,12 +893,15 @@ def snapshot(res, dest, machine, command, quick):
                   "and the compute measured under SimGrid are slowed by the other work (see the runs table)." % (max(loads), cores), ""]
     lines += ["Written by `%s` on %s. Machine type: %s. Commit measured: %s." % (
                  command, datetime.date.today().isoformat(), machine, ", ".join(commits)),
-              "Runs made %s%s. The raw per-frame CSVs stay in `results/` (git-ignored); rerun the command for yours." % (
+              "Runs made %s%s. %s" % (
                  " to ".join([dates[0], dates[-1]] if len(dates) > 1 else dates),
                  ("; the whole command took %.1f minutes of wall time with --jobs %s%s" % (
                      total["wall_s"] / 60, total.get("jobs"),
                      " (%d runs kept from earlier commands by --reuse not counted)" % total["kept"] if total.get("kept") else ""))
-                 if total.get("wall_s") else ""), ""]
+                 if total.get("wall_s") else "",
+                 ("The raw per-frame CSVs of every run but those saving view 0 are in `%s` (lzma-compressed, with their "
+                  "runs.json); the rest stay in `results/` (git-ignored): rerun the command for yours." % os.path.relpath(archive, ROOT))
+                 if archive else "The raw per-frame CSVs stay in `results/` (git-ignored); rerun the command for yours."), ""]
     body = open(os.path.join(res, "README.md")).read().split("\n", 1)[1]
     lines.append(body)
     order = sorted(manifest, key=lambda k: (manifest[k]["platform"], manifest[k].get("dataset", ""), manifest[k]["size"],

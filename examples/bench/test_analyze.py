@@ -231,3 +231,32 @@ def test_compare_runs_reports_each_shared_ratio(tmp_path):
     assert "| paper | 512x512 | ct-body | 64 | 8-bit | 0.500 | 0.600 | **18.2 %** |" in out
     assert "modern" not in out
     assert "2 ratios compared; 1 differ by more than 10 % (largest 18.2 %)" in out
+
+
+def test_archive_round_trip(tmp_path):
+    """--archive: a run stored as it ends comes back, byte for byte, into a new results folder (a new
+    checkout's), with its calibration and runs.json entry; a run the folder already holds with the
+    same command is left alone, one with another command is replaced."""
+    res, archive, fresh = (str(tmp_path / d) for d in ("results", "archive", "fresh"))
+    for d in (res, fresh):
+        os.makedirs(d)
+    rows = [row("dsh", "dsh-rf", 0.002 + 0.001 * v, v) for v in range(3)]
+    entry = write_run(res, "paper-512x512-n4-icet", rows, None)
+    dsh_bench.archive_store(archive, res, "paper-512x512-n4-icet", entry)
+    assert os.path.exists(os.path.join(archive, "paper-512x512-n4-icet.csv.xz"))
+    assert not os.path.exists(os.path.join(archive, "paper-512x512-n4-icet.csv"))
+    manifest = {}
+    assert dsh_bench.archive_restore(archive, fresh, manifest) == ["paper-512x512-n4-icet"]
+    assert manifest["paper-512x512-n4-icet"] == entry
+    for f in ("paper-512x512-n4-icet.csv", "paper-512x512-n4-icet-calibration.json"):
+        assert open(os.path.join(fresh, f), "rb").read() == open(os.path.join(res, f), "rb").read()
+    assert dsh_bench.archive_restore(archive, fresh, manifest) == []  # the same command: kept as it is
+    manifest["paper-512x512-n4-icet"] = dict(entry, command="smpirun ... another")
+    assert dsh_bench.archive_restore(archive, fresh, manifest) == ["paper-512x512-n4-icet"]
+    assert manifest["paper-512x512-n4-icet"]["command"] == entry["command"]
+    json.dump(manifest, open(os.path.join(fresh, "runs.json"), "w"))
+    subprocess.run([sys.executable, os.path.join(HERE, "analyze.py"), "--results", fresh], check=True,
+                   stdout=subprocess.DEVNULL)
+    dest = os.path.join(fresh, "snap")
+    dsh_bench.snapshot(fresh, dest, "2-core VM", "build/bin/dsh-bench --snapshot", quick=False, archive=archive)
+    assert "lzma-compressed" in open(os.path.join(dest, "README.md")).read()
