@@ -190,15 +190,24 @@ def git(*args):
         return ""
 
 
-# What a run measures: the library, the benchmark programs and scripts, and the build.
-MEASURED = ["include", "examples/bench", "CMakeLists.txt", "cmake"]
+# What a run measures: the library, the benchmark programs, IceT's build and the build files
+# (not this script, whose runs' commands --reuse compares, nor the analysis).
+MEASURED = ["include", "cmake", "CMakeLists.txt", "examples/CMakeLists.txt", "examples/bench/CMakeLists.txt",
+            "examples/bench/platforms", "examples/bench/icet_build.py", "examples/bench/*.cpp", "examples/bench/*.hpp"]
 
 
 def commit_measured():
-    """The last commit that changed what a run measures (MEASURED), with "+dirty" when those files
-    differ from it: commits of docs or of the --archive between the parts of a full run leave it."""
-    head = git("log", "-1", "--format=%h", "HEAD", "--", *MEASURED) or git("rev-parse", "--short", "HEAD") or "unknown"
+    """HEAD's short hash, with "+dirty" when the files a run measures (MEASURED) differ from it."""
+    head = git("rev-parse", "--short", "HEAD") or "unknown"
     return head + ("+dirty" if git("status", "--porcelain", "--untracked-files=no", "--", *MEASURED) else "")
+
+
+def code_measured(commit):
+    """The last commit at or before `commit` that changed what a run measures: runs recorded at
+    commits that differ only in docs, analysis or the --archive (the parts of a full run made
+    in several sessions) measured the same code. `commit` itself where git cannot tell."""
+    base, dirty = (commit[:-len("+dirty")], "+dirty") if commit.endswith("+dirty") else (commit, "")
+    return (git("log", "-1", "--format=%h", base, "--", *MEASURED) or base) + dirty
 
 
 # --archive: the runs a full run has made so far, kept where git can carry them between sessions
@@ -868,7 +877,7 @@ def snapshot(res, dest, machine, command, quick, archive=None):
             or (f.endswith(".md") and f != "README.md")]
     for f in sorted(keep):
         shutil.copy(os.path.join(res, f), os.path.join(dest, f))
-    commits = sorted({m["commit"] for m in manifest.values()})
+    commits = sorted({code_measured(m["commit"]) for m in manifest.values()})
     dates = sorted({m["date"] for m in manifest.values()})
     loads = [x for m in manifest.values() for x in (m.get("load") or [])]
     cores = os.cpu_count() or 1

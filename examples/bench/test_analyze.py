@@ -260,3 +260,27 @@ def test_archive_round_trip(tmp_path):
     dest = os.path.join(fresh, "snap")
     dsh_bench.snapshot(fresh, dest, "2-core VM", "build/bin/dsh-bench --snapshot", quick=False, archive=archive)
     assert "lzma-compressed" in open(os.path.join(dest, "README.md")).read()
+
+
+def test_table2_from_a_sweep(tmp_path):
+    """The paper's Table 2 and 3 shapes from a D sweep (result distributed): binary swap against DSH-RF at
+    the D that measured best, per n. (Their rows went missing when the configuration key gained the input
+    format, b2a1c30, and nothing noticed: this test would have.)"""
+    res = str(tmp_path)
+    rows = []
+    for v in range(3):
+        for method, tiles, t in (("bswap", "1x1", 0.006), ("dsh-rf", "4x4", 0.003), ("dsh-rf", "16x16", 0.004)):
+            r = row("dsh", method, t, v)
+            r.update(result="distributed", final_format="-", tiles_requested=tiles if method == "dsh-rf" else "-",
+                     tiles=tiles, composite_s=t, render_s=0.01)
+            rows.append(r)
+    manifest = {"paper-512x512-n4-sweep": write_run(res, "paper-512x512-n4-sweep", rows, None)}
+    json.dump(manifest, open(os.path.join(res, "runs.json"), "w"))
+    subprocess.run([sys.executable, os.path.join(HERE, "analyze.py"), "--results", res], check=True, stdout=subprocess.DEVNULL)
+    t2 = [x for x in open(os.path.join(res, "table2-paper.md")).read().splitlines() if x.startswith("| 4 |")]
+    assert len(t2) == 1, t2
+    cells = [c.strip() for c in t2[0].strip("|").split("|")]
+    assert cells[6] == "16" and cells[7] == "6.000" and cells[8].startswith("3.000")  # D_m, T_BS, T_DSH
+    assert cells[3] == "%.2f" % (1 / 0.016) and cells[4] == "%.2f" % (1 / 0.013)  # fps with the 10 ms render
+    t3 = [x for x in open(os.path.join(res, "table3-paper.md")).read().splitlines() if x.startswith("| 4 |")]
+    assert len(t3) == 1, t3
