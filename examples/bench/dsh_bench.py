@@ -679,10 +679,12 @@ def main():
     if not dry:
         os.makedirs(tmp, exist_ok=True)
     commit = commit_measured()
-    if a.archive and a.reuse:
+    if a.archive and a.reuse and not dry:
         restored = archive_restore(a.archive, res, manifest)
         if restored:
             say("restored %d runs from the archive %s" % (len(restored), a.archive))
+    elif a.archive and a.reuse and os.path.exists(os.path.join(a.archive, "runs.json")):
+        say("would restore the runs the archive %s holds (%d)" % (a.archive, len(json.load(open(os.path.join(a.archive, "runs.json"))))))
 
     specs = plan_runs(a, have_icet_real, have_icet_smpi)
     if a.ranks is not None:
