@@ -154,6 +154,12 @@ def config_key(r):
     return ("dsh", r["method"], tiles, r["wire"], r["encoding"], r["result"], r["final_format"], input_format(r))
 
 
+def distributed_key(method, tiles="-"):
+    """config_key of a D sweep's dsh row (rgba32f wire and partials, active runs, result distributed):
+    the one place the lookups of the paper's tables spell it."""
+    return ("dsh", method, tiles, "rgba32f", "runs", "distributed", "-", "rgba32f")
+
+
 def label(k):
     lib, method, tiles, wire, enc, result, final, inp = k
     if lib == "icet":
@@ -492,7 +498,7 @@ def main():
         pix = {"dsh": [], "bs": []}
         for n in ns:
             g = group(dist[n])
-            bs = g.get(("dsh", "bswap", "-", "rgba32f", "runs", "distributed", "-", "rgba32f"), [])
+            bs = g.get(distributed_key("bswap"), [])
             best_t, best_k = best(g, lambda k: k[1] == "dsh-rf" and k[3] == "rgba32f" and k[4] == "runs", key="composite_s")
             if not bs or best_k is None:
                 continue
@@ -500,7 +506,7 @@ def main():
             T_bs, T_dsh = med(bs, "composite_s"), best_t
             R = med(bs, "render_s")
             f_bs, f_dsh = 1 / (R + T_bs), 1 / (R + T_dsh)
-            rk = g.get(("dsh", "radixk", "-", "rgba32f", "runs", "distributed", "-", "rgba32f"), [])
+            rk = g.get(distributed_key("radixk"), [])
             dr = [v for k, v in g.items() if k[1] == "direct" and k[3] == "rgba32f" and k[4] == "runs"]
             t2.append("| %d | %.1f | %.1f | %.2f | %.2f | %.1f | %d | %s | %s (%s-%s) | %s | %s |" % (
                 n, 100 * T_bs / (R + T_bs), 100 * T_dsh / (R + T_dsh), f_bs, f_dsh, 100 * (f_dsh - f_bs) / f_bs, dsh_rows[0]["d"],
@@ -513,7 +519,7 @@ def main():
                          if r["d"] == d]
                     cells.append("%g" % med(v, "stages") if v else "-")
             t3.append("| %d | %g | %s |" % (n, med(bs, "stages"), " | ".join(cells)))
-            auto = g.get(("dsh", "dsh-rf", "auto", "rgba32f", "runs", "distributed", "-", "rgba32f"), [])
+            auto = g.get(distributed_key("dsh-rf", "auto"), [])
             if auto:
                 picks = collections.Counter(r["d"] for r in auto).most_common()
                 # the first frame of each run calibrates the cost model: reported apart
@@ -656,7 +662,7 @@ def main():
                     plat, n, label(k), " (D_m)" if k == k_dm else "", ms(plan), ms(med(v, "metadata_s")), ms(med(v, "planning_s")),
                     ms(ex), ms(comp), 100 * plan / comp, sig(ex / bound) if bound > 0 else "-",
                     sig(med(v, "metadata_bytes_max")), sig(med(v, "bytes_copied_max"))))
-            bs = g.get(("dsh", "bswap", "-", "rgba32f", "runs", "distributed", "-", "rgba32f"))
+            bs = g.get(distributed_key("bswap"))
             if bs and k_dm:
                 targets.append("- %s n = %d: binary swap ÷ DSH-RF at D_m (%s) = **%.2f** (target ≥ 2 on the paper cluster); "
                                "plan ÷ compositing at D_m %.0f %% (target ≤ 10 %%); exchange ÷ schedule bound %s (target ≤ 2); "

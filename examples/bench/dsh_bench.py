@@ -215,15 +215,22 @@ def code_measured(commit):
 # (lzma), its calibration and its runs.json entry. Runs that save view 0's images (the real
 # n = 2 and 4 runs, for the errors against the oracle: 4 MB an image) are not archived: rerun
 # them (about 8 minutes together) in the session that writes the snapshot.
-def archive_store(archive, res, name, entry):
+def archive_copy(entry, src, dst, to_archive):
+    """A run's CSV (lzma-compressed in the archive) and its calibration, from folder src to dst."""
     import lzma
 
-    os.makedirs(archive, exist_ok=True)
-    with open(os.path.join(res, entry["csv"]), "rb") as f, lzma.open(os.path.join(archive, entry["csv"] + ".xz"), "wb",
-                                                                   preset=9) as out:
+    csv_src = os.path.join(src, entry["csv"] + ("" if to_archive else ".xz"))
+    csv_dst = os.path.join(dst, entry["csv"] + (".xz" if to_archive else ""))
+    with (open(csv_src, "rb") if to_archive else lzma.open(csv_src, "rb")) as f, \
+            (lzma.open(csv_dst, "wb", preset=9) if to_archive else open(csv_dst, "wb")) as out:
         shutil.copyfileobj(f, out)
-    if entry.get("calibration") and os.path.exists(os.path.join(res, entry["calibration"])):
-        shutil.copy(os.path.join(res, entry["calibration"]), os.path.join(archive, entry["calibration"]))
+    if entry.get("calibration") and os.path.exists(os.path.join(src, entry["calibration"])):
+        shutil.copy(os.path.join(src, entry["calibration"]), os.path.join(dst, entry["calibration"]))
+
+
+def archive_store(archive, res, name, entry):
+    os.makedirs(archive, exist_ok=True)
+    archive_copy(entry, res, archive, to_archive=True)
     path = os.path.join(archive, "runs.json")
     kept = json.load(open(path)) if os.path.exists(path) else {}
     kept[name] = entry
@@ -233,8 +240,6 @@ def archive_store(archive, res, name, entry):
 def archive_restore(archive, res, manifest):
     """Puts the archived runs into RESULTS (those RESULTS lacks, or holds with another command):
     --reuse then keeps each whose command is this run's. Returns their names."""
-    import lzma
-
     path = os.path.join(archive, "runs.json")
     if not os.path.exists(path):
         return []
@@ -243,13 +248,9 @@ def archive_restore(archive, res, manifest):
         here = manifest.get(name)
         if here and here.get("command") == entry["command"] and os.path.exists(os.path.join(res, here["csv"])):
             continue
-        src = os.path.join(archive, entry["csv"] + ".xz")
-        if not os.path.exists(src):
+        if not os.path.exists(os.path.join(archive, entry["csv"] + ".xz")):
             continue
-        with lzma.open(src, "rb") as f, open(os.path.join(res, entry["csv"]), "wb") as out:
-            shutil.copyfileobj(f, out)
-        if entry.get("calibration") and os.path.exists(os.path.join(archive, entry["calibration"])):
-            shutil.copy(os.path.join(archive, entry["calibration"]), os.path.join(res, entry["calibration"]))
+        archive_copy(entry, archive, res, to_archive=False)
         manifest[name] = entry
         restored.append(name)
     return restored
