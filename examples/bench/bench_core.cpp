@@ -14,6 +14,10 @@
 //             48 and 512 pixels, one kernel call per span (composite_piece
 //             calls a kernel per run of active pixels, 41 pixels on average
 //             on the benchmark CT), as ns/px and the ratio to one long span.
+//   encode:   the active-runs encoder (dsh::build_message, one 512x512
+//             piece) on rows of alternating active and transparent spans of
+//             random lengths, 4, 16, 48 and 512 pixels on average, as ns/px and the ratio to a memcpy of
+//             the image: the pass every sending rank makes per message.
 //   The first line says which SIMD instructions the build targets.
 #include <algorithm>
 #include <chrono>
@@ -257,6 +261,55 @@ void bench_scans(bool quick) {
   }
 }
 
+// build_message's active-runs encoding of one 512x512 piece whose rows
+// alternate active and transparent spans of random lengths, 1 to 2 span - 1
+// pixels (span on average), against a memcpy of the image, interleaved run
+// by run.
+template <dsh::pixel_format P>
+void bench_encode(const char* name, int reps) {
+  const int w = 512, h = 512;
+  const std::size_t n = std::size_t(w) * std::size_t(h);
+  const auto pixels = random_pixels<P>(n, 7);
+  std::printf("%-10s", name);
+  for (const int span : {4, 16, 48, 512}) {
+    dsh::image<P> img(w, h);
+    std::mt19937 rng{unsigned(span)};
+    std::uniform_int_distribution<int> length(1, 2 * span - 1);
+    for (int y = 0; y < h; ++y) {
+      bool active = rng() % 2 != 0;
+      for (int x = 0; x < w; active = !active) {
+        const int end = std::min(w, x + length(rng));
+        for (; x < end; ++x)
+          if (active) img.at(x, y) = pixels[std::size_t(y * w + x)];
+      }
+    }
+    const std::vector<dsh::rect> regions{img.bounds()};
+    std::vector<P> scratch;
+    std::vector<P> copy(n);
+    dsh::byte_buffer msg;
+    std::vector<double> t_encode, t_copy;
+    for (int r = 0; r < reps; ++r) {
+      t_encode.push_back(seconds_of([&] {
+        dsh::build_message<P, P>(msg, img.const_view(), regions, dsh::encoding::active_runs, scratch);
+      }));
+      t_copy.push_back(seconds_of([&] { std::memcpy(copy.data(), img.pixels().data(), img.pixels().size_bytes()); }));
+    }
+    const double te = median(t_encode), tc = median(t_copy);
+    std::printf("  %3d px %6.3f ns/px %5.2fx memcpy", span, te / double(n) * 1e9, te / tc);
+  }
+  std::printf("\n");
+}
+
+void bench_encodes(bool quick) {
+  const int reps = quick ? 11 : 41;
+  std::printf("== the active-runs encoder on a 512x512 piece, rows of alternating active and transparent spans "
+              "(mean length), median of %d runs\n",
+              reps);
+  bench_encode<dsh::rgba8>("rgba8", reps);
+  bench_encode<dsh::rgba16f>("rgba16f", reps);
+  bench_encode<dsh::rgba32f>("rgba32f", reps);
+}
+
 // The SIMD instruction sets this build targets (the kernels' paths follow them).
 const char* simd_paths() {
 #if defined(__AVX2__) && defined(__F16C__)
@@ -285,5 +338,6 @@ int main(int argc, char** argv) {
   bench_planning(quick);
   bench_kernels(quick);
   bench_scans(quick);
+  bench_encodes(quick);
   return 0;
 }

@@ -24,6 +24,7 @@
 #include "dsh/blend.hpp"
 #include "dsh/byte_buffer.hpp"
 #include "dsh/detail/denormals.hpp"
+#include "dsh/detail/identity_scan.hpp"
 #include "dsh/detail/pieces.hpp"
 #include "dsh/encoding.hpp"
 #include "dsh/error.hpp"
@@ -84,7 +85,8 @@ template <compositing_pixel Wire>
 // Appends one piece: region of buf converted to Wire (pixels of the region
 // outside buf are the policy's identity), as active runs if allowed and
 // smaller than raw. One pass over the region (a second only when runs lose); rows are
-// converted through a one-row scratch. Returns the payload bytes written.
+// converted through a one-row scratch, and scanned for runs by
+// dsh/detail/identity_scan.hpp (SSE2 where the policy is over). Returns the payload bytes written.
 // With flush_source (buf is a caller's float image, not an engine buffer),
 // float subnormals are flushed to zero on the way, as the engines do when
 // they load a partial into their buffer (dsh/detail/denormals.hpp).
@@ -128,8 +130,7 @@ std::size_t append_piece(byte_buffer& out, image_view<const Accum> buf, const re
     for (int y = region.y0; y < region.y1 && runs; ++y) {
       const Wire* row = row_of(y);
       for (std::size_t x = 0; x < w;) {
-        std::size_t end = x;
-        while (end < w && Blend::is_identity(row[end])) ++end;
+        std::size_t end = detail::identity_end<Blend>(row, x, w);
         if (end > x) {  // zeros: close the open run, count them
           if (open) {
             std::uint32_t c = std::uint32_t(count);
@@ -141,7 +142,7 @@ std::size_t append_piece(byte_buffer& out, image_view<const Accum> buf, const re
           x = end;
           continue;
         }
-        while (end < w && !Blend::is_identity(row[end])) ++end;
+        end = detail::active_end<Blend>(row, x, w);
         if (!open) {
           run_header = out.size();
           detail::put_u32(out, std::uint32_t(skip));

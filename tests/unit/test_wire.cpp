@@ -1,11 +1,15 @@
 // Messages on the wire (dsh/wire.hpp): raw and active-pixel pieces.
 #include <catch2/catch.hpp>
 
+#include <cstdint>
 #include <cstring>
 #include <memory>
+#include <random>
+#include <vector>
 
 #include "dsh/receive.hpp"
 #include "dsh/wire.hpp"
+#include "dsh/zbuffer.hpp"
 
 namespace {
 dsh::image<dsh::rgba32f> sparse_image() {
@@ -103,4 +107,44 @@ TEST_CASE("copy_piece writes every pixel of the region; corrupt runs are errors 
   }
   CHECK_THROWS_WITH((dsh::composite_piece<dsh::rgba32f, dsh::rgba32f>(buf.view(), cut_header.second, false)), Catch::Contains("corrupt"));
   CHECK_THROWS_WITH((dsh::copy_piece<dsh::rgba32f, dsh::rgba32f>(buf.view(), cut_header.second)), Catch::Contains("corrupt"));
+}
+
+namespace {
+// The encoder's scans against the scalar definition, from every start of
+// rows of identity pixels and pixels with one set bit (in any byte: each
+// lane of the vector path), for each wire format and the z-buffer policy.
+template <class P, class Blend = dsh::over_blend>
+void check_identity_scans(std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  for (int trial = 0; trial < 400; ++trial) {
+    const std::size_t n = std::size_t(rng() % 70);
+    std::vector<P> row(n, Blend::template identity<P>());
+    const unsigned density = rng() % 4;  // 0: all identity ... 3: mostly set
+    for (P& p : row) {
+      if (rng() % 4 >= 3 - density) continue;
+      unsigned char bytes[sizeof(P)];
+      std::memcpy(bytes, &p, sizeof(P));
+      bytes[rng() % sizeof(P)] ^= static_cast<unsigned char>(1u << (rng() % 8));
+      std::memcpy(&p, bytes, sizeof(P));
+    }
+    for (std::size_t x = 0; x <= n; ++x) {
+      std::size_t zero_end = x, live_end = x;
+      while (zero_end < n && Blend::is_identity(row[zero_end])) ++zero_end;
+      while (live_end < n && !Blend::is_identity(row[live_end])) ++live_end;
+      REQUIRE(dsh::detail::identity_end<Blend>(row.data(), x, n) == zero_end);
+      REQUIRE(dsh::detail::active_end<Blend>(row.data(), x, n) == live_end);
+    }
+  }
+}
+}  // namespace
+
+TEST_CASE("the active-runs scans agree with is_identity on every pixel", "[wire]") {
+  check_identity_scans<dsh::rgba8>(1);
+  check_identity_scans<dsh::rgba16f>(2);
+  check_identity_scans<dsh::rgba32f>(3);
+  check_identity_scans<dsh::rgb8z24, dsh::zbuffer_blend>(4);
+  // -0.0 is not the identity (over would turn it into +0.0).
+  const std::vector<dsh::rgba32f> row{{}, {}, {}, {}, {}, {-0.0f, 0, 0, 0}, {}, {}};
+  CHECK(dsh::detail::identity_end<dsh::over_blend>(row.data(), 0, row.size()) == 5);
+  CHECK(dsh::detail::active_end<dsh::over_blend>(row.data(), 5, row.size()) == 6);
 }
