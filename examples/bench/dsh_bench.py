@@ -95,6 +95,9 @@ PHASES = ["real", "paper", "modern", "head", "sizes", "error"]
 # at n = 16 on the modern cluster dsh's point-to-point gather took 1.5 ms instead of 0.17 and
 # its binary swap 1.74 ms against IceT's 0.41, while IceT's own times did not move with the
 # setting (docs/benchmarks.md, "SimGrid's MPI_Waitsome"). 1e-7: the cost of a real test.
+# Since dsh waits with MPI_Waitany under SimGrid (dsh/mpi/chunked.hpp: SimGrid's MPI_Waitsome
+# also leaks, docs/benchmarks.md "SimGrid's MPI_Waitsome leaks"), neither library calls a test
+# there; the setting stays for programs that do.
 def smpi_config(compute):
     return ["--cfg=smpi/host-speed:1Gf", "--cfg=smpi/simulate-computation:" + ("yes" if compute else "no"),
             "--cfg=smpi/coll-selector:mpich", "--cfg=smpi/test:1e-7"]

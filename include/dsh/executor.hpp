@@ -16,7 +16,8 @@
 //
 // The executor never blocks on its own except in Transport::wait_sends: the
 // driver reports completed receives (arrived), then calls resume(). The MPI
-// engine (dsh/mpi/exchange.hpp) drives one rank with MPI_Waitsome; the
+// engine (dsh/mpi/exchange.hpp) drives one rank with MPI_Waitsome (MPI_Waitany
+// under SimGrid); the
 // in-process engine (dsh/serial/execute.hpp) drives every rank in one
 // process over a loopback (dsh/serial/loopback.hpp), in any order.
 //

@@ -160,8 +160,24 @@ class chunked_receives {
     for (bool finished_one = false; !finished_one;) {
       int completed = 0;
       const double t0 = MPI_Wtime();
+#if defined(SMPI_H)
+      // Under SimGrid (its <mpi.h> defines SMPI_H) one request at a time:
+      // SimGrid 3.32's MPI_Waitsome waits for one request and then test()s
+      // every other pending one, and each such test stays in the rank's list
+      // of activities until the rank exits. The list grows by about k^2 / 2
+      // entries a frame at a root waiting on k messages, every later
+      // activity of that rank scans it, and the simulated compute (host CPU
+      // time) and the host time of a long simulation grow frame by frame
+      // (docs/benchmarks.md, "SimGrid's MPI_Waitsome leaks"). MPI_Waitany
+      // neither tests nor leaks; real MPI keeps MPI_Waitsome.
+      int index = MPI_UNDEFINED;
+      detail::check(MPI_Waitany(int(requests_.size()), requests_.data(), &index, statuses_.data()), "MPI_Waitany");
+      completed = index == MPI_UNDEFINED ? MPI_UNDEFINED : 1;
+      if (index != MPI_UNDEFINED) indices_[0] = index;
+#else
       detail::check(MPI_Waitsome(int(requests_.size()), requests_.data(), &completed, indices_.data(), statuses_.data()),
                     "MPI_Waitsome");
+#endif
       waited_ += MPI_Wtime() - t0;
       if (completed == MPI_UNDEFINED) return false;
       for (int c = 0; c < completed; ++c) {

@@ -4,7 +4,8 @@
 // schedule (dsh/program.hpp) as a dataflow over MPI: each rank posts a
 // message (one per (me, dst, stage), holding all of that pair's regions,
 // dsh/wire.hpp) as soon as every pixel it carries is final for its stage,
-// and composites pieces as they arrive (MPI_Waitsome), in the order the
+// and composites pieces as they arrive (MPI_Waitsome; MPI_Waitany under
+// SimGrid, dsh/mpi/chunked.hpp), in the order the
 // schedule fixes per pixel. The in-process engine (dsh/serial/execute.hpp)
 // runs the same executor over a loopback, so the two give the same bits for
 // the same schedule, options and blend policy. Stages have their own tags,

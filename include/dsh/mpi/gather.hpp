@@ -553,7 +553,8 @@ std::int64_t gather(MPI_Comm comm, const layout& l, const schedule& s, image<Acc
       from.push_back(q);
     }
     // Chunks complete as MPI_Waitsome reports them: one call can complete many
-    // messages (and SimGrid's Waitany costs O(pending) per call, O(n^2) for a gather).
+    // messages. Under SimGrid one a call (MPI_Waitany, chunked.hpp): O(pending)
+    // host time per call, O(n^2) for a gather, but nothing that accumulates.
     while (in.wait_some([&](std::size_t slot, std::size_t bytes) {
       place(from[slot], ws.in[std::size_t(from[slot])].data(), bytes);
     })) {

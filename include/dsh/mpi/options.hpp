@@ -68,7 +68,9 @@ inline constexpr tiles_spec auto_tiles{1, 1, true};
 // pending request that a point-to-point gather's MPI_Waitsome tests, and
 // MPI_Gatherv nothing; with 1e-7 (the benchmark's setting since) point to point is still
 // faster at n = 64 on both clusters (docs/benchmarks.md, "SimGrid's
-// MPI_Waitsome"); n = 256 and 1024 are not rechecked.
+// MPI_Waitsome"); n = 256 and 1024 are not rechecked. Since 2026-12-25 dsh
+// waits with MPI_Waitany under SimGrid (dsh/mpi/chunked.hpp), which no
+// smpi/test charges; the default has not been rechecked under it.
 inline constexpr int collective_gather_ranks = 512;
 
 struct options {
