@@ -640,13 +640,41 @@ int main(int argc, char** argv) {
       scene dimmer = a;  // other pixels, the same rects, tight rects and order: the same plan
       for (auto& fr : dimmer.frames)
         for (auto& p : fr.pixels()) p = {p.r * 0.5f, p.g * 0.5f, p.b * 0.5f, p.a * 0.5f};
+      // The same rects and order, other tight rects: each rank's rect keeps
+      // only its first and last rows (its corners drawn, so that the rect
+      // stays), so a tile that held rows between them holds only a row's
+      // worth now, or nothing. A steady frame (records unchanged) must not
+      // be assumed from the rects alone.
+      scene hollow = a;
+      for (auto& fr : hollow.frames) {
+        const dsh::rect r = dsh::active_bounds(fr.const_view());
+        if (r.height() < 3) continue;
+        for (const int y : {r.y0, r.y1 - 1})
+          for (const int x : {r.x0, r.x1 - 1}) fr.at(x, y) = {0.25f, 0.25f, 0.25f, 0.5f};
+        for (int y = r.y0 + 1; y < r.y1 - 1; ++y)
+          for (int x = r.x0; x < r.x1; ++x) fr.at(x, y) = {};
+      }
       auto layout_of = [](const scene& s) {
         std::vector<dsh::rect> r;
         for (const auto& fr : s.frames) r.push_back(dsh::active_bounds(fr.const_view()));
         return std::make_pair(s.order, r);
       };
       const bool b_differs = layout_of(a) != layout_of(b);
-      const std::vector<std::pair<const scene*, int>> frames{{&a, 0}, {&a, n}, {&b, 0}, {&a, 0}, {&dimmer, n}, {&dimmer, n}};
+      check(layout_of(hollow) == layout_of(a), "plan reuse: the hollow scene keeps every rect");
+      {  // some rank's tight rects differ in value only (as many of them), on the tiling below
+        const dsh::tiling t(w, h, 3, 2);
+        bool value_only = false;
+        for (int q = 0; q < n; ++q) {
+          const auto before = dsh::active_bounds_per_tile(a.frames[std::size_t(q)].const_view(), t);
+          const auto after = dsh::active_bounds_per_tile(hollow.frames[std::size_t(q)].const_view(), t);
+          value_only = value_only || (before.size() == after.size() && before != after);
+        }
+        check(value_only, "plan reuse: no rank's tight rects differ in value only (the hollow scene tests nothing)");
+      }
+      // -1: how many ranks reuse their plan is not checked (it depends on
+      // which ranks share tiles with the changed ones).
+      const std::vector<std::pair<const scene*, int>> frames{{&a, 0},      {&a, n},  {&b, 0},      {&a, 0},
+                                                             {&hollow, -1}, {&a, -1}, {&dimmer, n}, {&dimmer, n}};
       for (const dsh::strategy& m : {dsh::method::dsh_rf, dsh::method::direct, dsh::method::bswap}) {
         for (const bool gather : {true, false}) {
           const dsh::mpi::options o{.method = m, .tiles = {3, 2},
@@ -662,9 +690,29 @@ int main(int argc, char** argv) {
             const std::string what = "plan reuse " + std::string(m.name) + (gather ? " gather" : " distributed") +
                                      " frame " + std::to_string(k);
             check(fresh.settings().method == m && want.stats.plan_reused == 0, what + ": a fresh compositor reused a plan");
-            if (k != 2 || b_differs)
+            if ((k != 2 || b_differs) && frames[k].second >= 0)
               check(g.stats.plan_reused == frames[k].second,
                     what + ": " + std::to_string(g.stats.plan_reused) + " ranks reused, expected " + std::to_string(frames[k].second));
+            // A frame whose records all say unchanged is steady: the records
+            // are all its metadata (no tight rects, no gather sizes).
+            const std::int64_t records = std::int64_t(dsh::mpi::frame_record::ints * sizeof(int)) * n;
+            if (frames[k].second == n)
+              check(g.stats.local_metadata_bytes == records,
+                    what + ": a steady frame moved " + std::to_string(g.stats.local_metadata_bytes) +
+                        " bytes of metadata, expected the records' " + std::to_string(records));
+            // Into and out of the hollow scene: a tiled strategy with tight
+            // rects plans afresh where they changed (a rank whose tight rects
+            // changed does; were the frame taken for steady, the way back
+            // would composite a's pixels with hollow's smaller tight rects
+            // and differ from the fresh compositor's image, checked below);
+            // any other plans with the rects alone, and both frames are steady.
+            if (frames[k].second < 0) {
+              if (dsh::mpi::fixed_tight_tiles(o))
+                check(g.stats.plan_reused < n, what + ": every rank reused its plan although tight rects changed");
+              else
+                check(g.stats.plan_reused == n && g.stats.local_metadata_bytes == records,
+                      what + ": not steady although every rect and position is the last frame's");
+            }
             check(g.final_image == want.final_image && g.owned == want.owned, what + ": differs from a fresh compositor's");
             if (gather && me == root) check(g.final_image.as<dsh::rgba32f>() == in_process(c, s), what + ": differs from in-process");
           }

@@ -14,7 +14,10 @@
 //  2. one MPI_Allgather of fixed records (record.hpp, metadata.hpp): every
 //     rank sees the same first problem — options that differ, a local error,
 //     positions that are not a permutation — and throws the same dsh::error
-//     before any pixel moves (agreement.hpp);
+//     before any pixel moves (agreement.hpp). When every record says that
+//     its rank's part of the layout is the last frame's, the frame is steady
+//     (steady_frame): steps 3 and 4 are the last frame's, and the frame goes
+//     on to step 5 with no other collective;
 //  3. tight per-tile rects, only to the ranks that share a tile
 //     (metadata.hpp); planning of the tiles this rank takes part in, a
 //     gathering root's too (frame_plan.hpp: the strategy table, dsh/plan.hpp;
@@ -111,6 +114,7 @@ class basic_compositor {
                              "cannot change after construction (reconfigure keeps the communicator)");
     fingerprint_ = options_fingerprint(options_);
     plan_valid_ = false;
+    steady_ready_ = false;
     auto_.reset();
   }
 
@@ -286,6 +290,51 @@ class basic_compositor {
       local_error_ = std::move(read_error);
       mine.failed = 1;
     }
+  }
+
+  // Before step 2, whether this rank's part of the frame is the last
+  // frame's: the last frame ran to the end, its plan is the one held, and
+  // this rank's record (position, rect, count of tight rects, options), its
+  // tight rects and its roles are what they were. If so, it sizes every
+  // buffer of the frame for that plan now (step 4's reserve, which on a
+  // steady frame allocates nothing), so that a failure of it rides on the
+  // records (mine.failed) and nothing is left to fail before the exchange.
+  template <class In>
+  [[nodiscard]] bool expects_steady(frame_record& mine, frame& f) {
+    if (!steady_ready_ || !plan_valid_ || mine.failed || (options_.method.tiled && options_.tiles.automatic) ||
+        last_records_.size() != std::size_t(size()) || !mine.same_part(last_records_[std::size_t(rank())]) ||
+        roles_ != last_roles_ || (fixed_tight_tiles(options_) && my_tiles_ != last_tiles_))
+      return false;
+    try {
+      buffers_.template reserve<In, Blend>(options_, roles_, layout_, schedule_, rank(), size(), f,
+                                           roles_.learns_gather_sizes ? &buffers_.root_gather_sizes : nullptr, true);
+    } catch (const error& e) {
+      local_error_ = e;
+      mine.failed = 1;
+      return false;
+    }
+    return true;
+  }
+
+  // After step 2, on every rank alike: the frame is steady when every rank's
+  // record says unchanged. Each rank compared its record with its own copy
+  // of the last frame's records, and those are the same on every rank (the
+  // last frame's, kept only when it ran to the end everywhere), so then the
+  // whole layout — every rect, position and tight rect — is the last
+  // frame's: so are every rank's plan, gather message size and buffers
+  // (reserved in expects_steady). Nothing can fail between the records and
+  // the exchange, so the tight rects' messages, the gather sizes' MPI_Gather
+  // and step 4's agreement are left out.
+  [[nodiscard]] static bool steady_frame(const std::vector<frame_record>& records) noexcept {
+    return std::all_of(records.begin(), records.end(), [](const frame_record& r) { return r.unchanged != 0; });
+  }
+  // After a frame that ran to the end on every rank (its statistics' reduction
+  // found no failure anywhere): what the next frame's expects_steady compares with.
+  void remember_frame() {
+    last_records_ = records_;  // same sizes from frame to frame: no allocation once steady
+    last_tiles_ = my_tiles_;
+    last_roles_ = roles_;
+    steady_ready_ = true;
   }
 
   // Step 2: the same verdict on every rank.
@@ -494,6 +543,13 @@ class basic_compositor {
   plan_options plan_options_;  // what schedule_ was planned with
   bool plan_valid_ = false;    // schedule_ is the plan of layout_ and plan_options_
   bool reused_ = false;        // this frame reused it
+  bool steady_ = false;        // this frame was steady (steady_frame)
+  // What a steady frame compares with: the last frame's records (the same on
+  // every rank), this rank's tight rects and roles then; valid while steady_ready_.
+  std::vector<frame_record> last_records_;
+  std::vector<tile_rect> last_tiles_;
+  frame_roles last_roles_;
+  bool steady_ready_ = false;
   frame_roles roles_;          // this frame's, set first (dsh/mpi/roles.hpp)
   auto_tiles_state auto_;
   std::optional<cost_model> model_;
@@ -515,7 +571,7 @@ class basic_compositor {
   // Steps 2-7 of a frame whose step 1 made `mine` (t0: when the frame began;
   // copied: the bytes step 1 wrote, the rounded partial's).
   template <class In>
-  void run_frame(image_view<const In> view, const frame_record& mine, frame& f, double t0, std::int64_t copied = 0);
+  void run_frame(image_view<const In> view, frame_record mine, frame& f, double t0, std::int64_t copied = 0);
 };
 
 template <blend_policy Blend>
@@ -546,16 +602,18 @@ void basic_compositor<Blend>::composite_into(image_view<P> local, int visibility
     // next frame estimates tilings afresh on every rank, and plans afresh.
     auto_.reset();
     plan_valid_ = false;
+    steady_ready_ = false;
     throw;
   }
 }
 
 template <blend_policy Blend>
 template <class In>
-void basic_compositor<Blend>::run_frame(image_view<const In> view, const frame_record& mine, frame& f, double t0,
+void basic_compositor<Blend>::run_frame(image_view<const In> view, frame_record mine, frame& f, double t0,
                                         std::int64_t copied) {
   std::vector<tile_rect>& my_tiles = my_tiles_;
   frame_times times;
+  mine.unchanged = expects_steady<In>(mine, f) ? 1 : 0;
   const double m0 = MPI_Wtime();
   exchange_records(comm_->get(), mine, record_ints_, records_);
   const std::vector<frame_record>& records = records_;
@@ -563,8 +621,13 @@ void basic_compositor<Blend>::run_frame(image_view<const In> view, const frame_r
   times.metadata_bytes = std::int64_t(frame_record::ints * sizeof(int)) * size();  // sent 1, received n - 1
   agree_on_records(records);
   held_failure failure;  // local failures from here on, agreed in steps 4 and 7
-  plan_frame(view, records, my_tiles, failure, times);
-  prepare<In>(f, failure, times);
+  steady_ = steady_frame(records);
+  if (steady_) {
+    reused_ = true;
+  } else {
+    plan_frame(view, records, my_tiles, failure, times);
+    prepare<In>(f, failure, times);
+  }
   const double t1 = MPI_Wtime();
   traffic t = run_exchange(view, failure);
   const double t2 = MPI_Wtime();
@@ -575,6 +638,7 @@ void basic_compositor<Blend>::run_frame(image_view<const In> view, const frame_r
   const double waited = times.metadata + times.agreement + buffers_.exchange.waited +
                         (options_.result.gather ? buffers_.gather.waited : 0.0);
   f.stats = frame_statistics(t, t1 - t0, t2 - t1, t3 - t2, t3 - t0, std::max(0.0, (t3 - t0) - waited), times, failure);
+  remember_frame();
   // Automatic tiles learn from this frame's time (reduced: the same on every rank).
   if (options_.method.tiled && options_.tiles.automatic) auto_.observe(f.stats.composite.max);
 }

@@ -2,8 +2,9 @@
 // and the fingerprint of the options every rank must share.
 //
 // One MPI_Allgather of these records (dsh/mpi/metadata.hpp) tells every rank
-// the layout's global part and whether anybody failed, before any pixel
-// moves. The fingerprint is a hash of every option the ranks must agree on;
+// the layout's global part, whether anybody failed and whether the frame is
+// steady (every rank's part unchanged: dsh/mpi/compositor.hpp), before any
+// pixel moves. The fingerprint is a hash of every option the ranks must agree on;
 // when two differ, a second exchange (on that error path only) finds the
 // first option that differs and both values.
 #pragma once
@@ -44,14 +45,23 @@ struct frame_record {
   int tile_rects = 0;           // how many tight per-tile rects it shares next
   std::uint32_t fingerprint = 0;
   std::int64_t frame_number = no_frame_number;  // the caller's, or none: compared across ranks
+  // 1: this rank's part of the layout is the last frame's, and its buffers
+  // are sized for the last frame's plan already: when every rank says so,
+  // the frame is steady (dsh/mpi/compositor.hpp, steady_frame).
+  int unchanged = 0;
 
   static constexpr std::int64_t no_frame_number = INT64_MIN;
-  static constexpr int ints = 10;
+  static constexpr int ints = 11;
   [[nodiscard]] std::array<int, ints> pack() const noexcept {
     const auto number = std::bit_cast<std::uint64_t>(frame_number);
     return {failed, visibility_position, active.x0, active.y0, active.x1, active.y1, tile_rects,
             std::bit_cast<int>(fingerprint), std::bit_cast<int>(std::uint32_t(number)),
-            std::bit_cast<int>(std::uint32_t(number >> 32))};
+            std::bit_cast<int>(std::uint32_t(number >> 32)), unchanged};
+  }
+  // The same layout and options (not the frame number, the verdict or unchanged).
+  [[nodiscard]] bool same_part(const frame_record& o) const noexcept {
+    return visibility_position == o.visibility_position && active == o.active && tile_rects == o.tile_rects &&
+           fingerprint == o.fingerprint;
   }
   [[nodiscard]] static frame_record unpack(const int* v) noexcept {
     frame_record r;
@@ -62,6 +72,7 @@ struct frame_record {
     r.fingerprint = std::bit_cast<std::uint32_t>(v[7]);
     r.frame_number = std::bit_cast<std::int64_t>(std::uint64_t(std::bit_cast<std::uint32_t>(v[8])) |
                                                  std::uint64_t(std::bit_cast<std::uint32_t>(v[9])) << 32);
+    r.unchanged = v[10];
     return r;
   }
 };
