@@ -114,7 +114,6 @@ class basic_compositor {
                              "cannot change after construction (reconfigure keeps the communicator)");
     fingerprint_ = options_fingerprint(options_);
     plan_valid_ = false;
-    steady_ready_ = false;
     auto_.reset();
   }
 
@@ -301,13 +300,12 @@ class basic_compositor {
   // records (mine.failed) and nothing is left to fail before the exchange.
   template <class In>
   [[nodiscard]] bool expects_steady(frame_record& mine, frame& f) {
-    if (!steady_ready_ || !plan_valid_ || mine.failed || (options_.method.tiled && options_.tiles.automatic) ||
+    if (!plan_valid_ || mine.failed || (options_.method.tiled && options_.tiles.automatic) ||
         last_records_.size() != std::size_t(size()) || !mine.same_part(last_records_[std::size_t(rank())]) ||
         roles_ != last_roles_ || (fixed_tight_tiles(options_) && my_tiles_ != last_tiles_))
       return false;
     try {
-      buffers_.template reserve<In, Blend>(options_, roles_, layout_, schedule_, rank(), size(), f,
-                                           roles_.learns_gather_sizes ? &buffers_.root_gather_sizes : nullptr, true);
+      reserve_buffers<In>(f, true);
     } catch (const error& e) {
       local_error_ = e;
       mine.failed = 1;
@@ -331,10 +329,27 @@ class basic_compositor {
   // After a frame that ran to the end on every rank (its statistics' reduction
   // found no failure anywhere): what the next frame's expects_steady compares with.
   void remember_frame() {
-    last_records_ = records_;  // same sizes from frame to frame: no allocation once steady
+    // The records are the next frame's to overwrite: swapped, not copied, and
+    // the lists that take the next frame's keep their room (allocated on the
+    // first frame only).
+    std::swap(last_records_, records_);
+    try {
+      if (records_.capacity() < last_records_.size()) records_.reserve(last_records_.size());
+    } catch (const std::bad_alloc&) {  // local: this rank just says changed next frame
+      std::swap(last_records_, records_);
+      last_records_.clear();
+    }
     last_tiles_ = my_tiles_;
     last_roles_ = roles_;
-    steady_ready_ = true;
+  }
+
+  // Step 4's sizing of every buffer for the plan held (plan_unchanged: the
+  // last frame's), with the root's gather sizes where it learns them.
+  template <class In>
+  void reserve_buffers(frame& f, bool plan_unchanged) {
+    buffers_.template reserve<In, Blend>(options_, roles_, layout_, schedule_, rank(), size(), f,
+                                         roles_.learns_gather_sizes ? &buffers_.root_gather_sizes : nullptr,
+                                         plan_unchanged);
   }
 
   // Step 2: the same verdict on every rank.
@@ -442,10 +457,7 @@ class basic_compositor {
       times.metadata += MPI_Wtime() - m0;
       times.metadata_bytes += std::int64_t(sizeof(unsigned long long)) * (rank() == options_.result.root ? size() - 1 : 1);
     }
-    attempt(failure, rank(), "buffers", [&] {
-      buffers_.template reserve<In, Blend>(options_, roles_, layout_, schedule_, rank(), size(), f,
-                                           sized ? &sizes : nullptr, reused_);
-    });
+    attempt(failure, rank(), "buffers", [&] { reserve_buffers<In>(f, reused_); });
     const double a0 = MPI_Wtime();
     agree(comm_->get(), failure.own);
     times.agreement = MPI_Wtime() - a0;
@@ -543,13 +555,12 @@ class basic_compositor {
   plan_options plan_options_;  // what schedule_ was planned with
   bool plan_valid_ = false;    // schedule_ is the plan of layout_ and plan_options_
   bool reused_ = false;        // this frame reused it
-  bool steady_ = false;        // this frame was steady (steady_frame)
   // What a steady frame compares with: the last frame's records (the same on
-  // every rank), this rank's tight rects and roles then; valid while steady_ready_.
+  // every rank), this rank's tight rects and roles then; valid while plan_valid_
+  // (set only by a frame that ran to the end, reset with the plan).
   std::vector<frame_record> last_records_;
   std::vector<tile_rect> last_tiles_;
   frame_roles last_roles_;
-  bool steady_ready_ = false;
   frame_roles roles_;          // this frame's, set first (dsh/mpi/roles.hpp)
   auto_tiles_state auto_;
   std::optional<cost_model> model_;
@@ -602,7 +613,6 @@ void basic_compositor<Blend>::composite_into(image_view<P> local, int visibility
     // next frame estimates tilings afresh on every rank, and plans afresh.
     auto_.reset();
     plan_valid_ = false;
-    steady_ready_ = false;
     throw;
   }
 }
@@ -621,8 +631,7 @@ void basic_compositor<Blend>::run_frame(image_view<const In> view, frame_record 
   times.metadata_bytes = std::int64_t(frame_record::ints * sizeof(int)) * size();  // sent 1, received n - 1
   agree_on_records(records);
   held_failure failure;  // local failures from here on, agreed in steps 4 and 7
-  steady_ = steady_frame(records);
-  if (steady_) {
+  if (steady_frame(records)) {
     reused_ = true;
   } else {
     plan_frame(view, records, my_tiles, failure, times);
